@@ -1,0 +1,1 @@
+"""Physics: gear geometry, potential-energy mesh stiffness, 6-DOF dynamics."""

@@ -1,0 +1,248 @@
+"""Tooth faults: circular pits on a pinion flank, and broken teeth.
+
+Pit geometry follows Liang, Zhang, Liu & Zuo (2016), "Evaluating the time-varying
+mesh stiffness of a planetary gear set with tooth pitting" (and the seed paper's
+Eqs. 14-16): a pit is a cylinder of radius ``r`` and depth ``delta`` cut into the
+flank. Its position is given by the radius of its centre on the involute flank
+(``center_radius_m``, distance from the gear centre) and its position across the
+face width (``center_z_m``, from one end face).
+
+Severity is the pitted area as a fraction of the *active* flank area (the flank
+between the start-of-contact radius and the tip, over the full face width), which
+is what "25 % pitting" means in the seed paper. Both areas are measured in the
+plane of the tooth height coordinate ``x`` (along the tooth centre line) and the
+face-width coordinate ``z``: the flank of a spur tooth is nearly radial, so this is
+the projection the beam model uses for ``Delta L_x``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .geometry import Gear, GearPair
+
+__all__ = [
+    "Pit",
+    "PittedTooth",
+    "BrokenTooth",
+    "active_flank_x_range_m",
+    "flank_x_at_radius_m",
+    "pitted_area_fraction",
+    "random_pitted_tooth",
+    "validate_faults",
+]
+
+
+@dataclass(frozen=True)
+class Pit:
+    """A circular pit on a pinion flank (all lengths in metres)."""
+
+    radius_m: float
+    depth_m: float
+    center_radius_m: float
+    center_z_m: float
+
+    def __post_init__(self) -> None:
+        for f in ("radius_m", "depth_m", "center_radius_m", "center_z_m"):
+            v = getattr(self, f)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"Pit.{f} = {v!r}: must be a positive finite number")
+
+
+@dataclass(frozen=True)
+class PittedTooth:
+    """Pinion tooth ``tooth`` (0-based; tooth 0 enters mesh at pinion angle 0) with pits."""
+
+    tooth: int
+    pits: tuple[Pit, ...] = field(default_factory=tuple)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "pits", tuple(self.pits))
+        if not isinstance(self.tooth, (int, np.integer)) or self.tooth < 0:
+            raise ValueError(f"PittedTooth.tooth = {self.tooth!r}: must be an integer >= 0")
+
+
+@dataclass(frozen=True)
+class BrokenTooth:
+    """A broken tooth on the pinion or the wheel.
+
+    The tooth keeps ``remaining_width_fraction`` of its face width (tooth breakage
+    across the face, as in Chaari, Fakhfakh & Haddar 2009). Every compliance term of
+    the potential-energy model scales with 1/width, so the stiffness of each pair
+    this tooth takes part in is scaled by that fraction; 0 is a missing tooth.
+    """
+
+    tooth: int
+    gear: str = "pinion"
+    remaining_width_fraction: float = 0.5
+
+    def __post_init__(self) -> None:
+        if self.gear not in ("pinion", "wheel"):
+            raise ValueError(f"BrokenTooth.gear = {self.gear!r}: must be 'pinion' or 'wheel'")
+        if not isinstance(self.tooth, (int, np.integer)) or self.tooth < 0:
+            raise ValueError(f"BrokenTooth.tooth = {self.tooth!r}: must be an integer >= 0")
+        f = self.remaining_width_fraction
+        if not (0.0 <= f < 1.0):
+            raise ValueError(f"BrokenTooth.remaining_width_fraction = {f!r}: must lie in [0, 1)")
+
+
+# --- flank coordinates -------------------------------------------------------
+
+def flank_x_at_radius_m(gear: Gear, radius_m):
+    """Tooth-height coordinate x (along the centre line, from the gear centre) of the
+    involute flank point at ``radius_m`` (seed Eq. 6/8: x = R_b[cos a - (a2 - a) sin a],
+    with roll angle a2 - a = sqrt((r/R_b)^2 - 1))."""
+    rb = gear.base_radius_m
+    r = np.asarray(radius_m, dtype=float)
+    roll = np.sqrt(np.maximum((r / rb) ** 2 - 1.0, 0.0))
+    alpha = gear.half_base_tooth_angle_rad - roll
+    return rb * (np.cos(alpha) - roll * np.sin(alpha))
+
+
+def contact_start_radius_m(pair: GearPair) -> float:
+    """Pinion radius where contact begins (the wheel tip touches the pinion flank)."""
+    return math.hypot(pair.pinion.base_radius_m, pair.contact_start_m)
+
+
+def active_flank_x_range_m(pair: GearPair) -> tuple[float, float]:
+    """(x at start of contact, x at the tip) of the pinion's active flank."""
+    p = pair.pinion
+    return (float(flank_x_at_radius_m(p, contact_start_radius_m(pair))),
+            float(flank_x_at_radius_m(p, p.addendum_radius_m)))
+
+
+def pitted_area_fraction(pair: GearPair, pits) -> float:
+    """Pitted area / active flank area (the seed paper's "percent pitting")."""
+    x0, x1 = active_flank_x_range_m(pair)
+    area = sum(math.pi * p.radius_m**2 for p in pits)
+    return area / ((x1 - x0) * pair.pinion.face_width_m)
+
+
+def _half_thickness_at_x_m(gear: Gear, x_m: float) -> float:
+    """Half tooth thickness h_x at tooth-height x on the involute (bisection in alpha)."""
+    rb, a2 = gear.base_radius_m, gear.half_base_tooth_angle_rad
+    lo, hi = -1.0, a2  # x decreases with alpha on this range
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        if rb * (math.cos(mid) - (a2 - mid) * math.sin(mid)) > x_m:
+            lo = mid
+        else:
+            hi = mid
+    a = 0.5 * (lo + hi)
+    return rb * (math.sin(a) + (a2 - a) * math.cos(a))
+
+
+def validate_faults(pair: GearPair, faults) -> None:
+    """Raise ValueError, naming the fault, field and value, for any fault that does not fit."""
+    x0, x1 = active_flank_x_range_m(pair)
+    width = pair.pinion.face_width_m
+    seen_teeth: dict[tuple[str, int], str] = {}
+    for i, fault in enumerate(faults):
+        where = f"faults[{i}]"
+        if isinstance(fault, PittedTooth):
+            gear, kind = "pinion", "pitted"
+        elif isinstance(fault, BrokenTooth):
+            gear, kind = fault.gear, "broken"
+        else:
+            raise ValueError(f"{where} = {fault!r}: must be a PittedTooth or a BrokenTooth")
+        teeth = pair.pinion.teeth if gear == "pinion" else pair.wheel.teeth
+        if fault.tooth >= teeth:
+            raise ValueError(f"{where}.tooth = {fault.tooth}: the {gear} has only {teeth} teeth "
+                             f"(0..{teeth - 1})")
+        key = (gear, int(fault.tooth))
+        if key in seen_teeth:
+            raise ValueError(f"{where}.tooth = {fault.tooth}: {gear} tooth already has a "
+                             f"{seen_teeth[key]} fault; put all pits of a tooth in one PittedTooth")
+        seen_teeth[key] = kind
+        if kind != "pitted":
+            continue
+        for j, pit in enumerate(fault.pits):
+            pw = f"{where}.pits[{j}]"
+            xc = float(flank_x_at_radius_m(pair.pinion, pit.center_radius_m))
+            if pit.center_radius_m > pair.pinion.addendum_radius_m or xc - pit.radius_m < x0 \
+                    or xc + pit.radius_m > x1:
+                raise ValueError(
+                    f"{pw}.center_radius_m = {pit.center_radius_m!r} with radius_m = "
+                    f"{pit.radius_m!r}: the pit does not fit on the active flank (tooth height "
+                    f"x from {x0:.6g} to {x1:.6g} m; pit spans {xc - pit.radius_m:.6g} to "
+                    f"{xc + pit.radius_m:.6g} m)")
+            if pit.center_z_m - pit.radius_m < 0 or pit.center_z_m + pit.radius_m > width:
+                raise ValueError(f"{pw}.center_z_m = {pit.center_z_m!r} with radius_m = "
+                                 f"{pit.radius_m!r}: the pit does not fit in the face width "
+                                 f"{width:.6g} m")
+            h_min = _half_thickness_at_x_m(pair.pinion, xc + pit.radius_m)
+            if pit.depth_m >= h_min:
+                raise ValueError(f"{pw}.depth_m = {pit.depth_m!r}: must be smaller than the "
+                                 f"half tooth thickness {h_min:.6g} m where the pit sits")
+            for k, other in enumerate(fault.pits[:j]):
+                xo = float(flank_x_at_radius_m(pair.pinion, other.center_radius_m))
+                d = math.hypot(xc - xo, pit.center_z_m - other.center_z_m)
+                if d < pit.radius_m + other.radius_m:
+                    raise ValueError(f"{pw}: overlaps {where}.pits[{k}] (centre distance "
+                                     f"{d:.6g} m < sum of radii "
+                                     f"{pit.radius_m + other.radius_m:.6g} m)")
+
+
+def _radius_at_x_m(gear: Gear, x_m: float) -> float:
+    """Inverse of :func:`flank_x_at_radius_m` (bisection)."""
+    lo, hi = gear.base_radius_m, gear.addendum_radius_m * 1.01
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        if float(flank_x_at_radius_m(gear, mid)) < x_m:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def random_pitted_tooth(pair: GearPair, severity: float, radius_m: float, depth_m: float,
+                        seed: int, tooth: int = 0, radius_jitter: float = 0.0,
+                        max_tries: int = 20000) -> PittedTooth:
+    """A seeded random layout of non-overlapping pits covering ``severity`` of the flank.
+
+    Pits are added one at a time (random sequential adsorption) until the pitted area
+    fraction reaches ``severity``; the last pit's radius is shrunk so the fraction is
+    met exactly (to within float rounding). Radii are drawn uniformly in
+    ``radius_m * [1 - radius_jitter, 1 + radius_jitter]``. Raises ValueError when the
+    flank cannot hold that many pits of that size (random packing saturates near 50 %).
+    """
+    if not (0.0 < severity < 1.0):
+        raise ValueError(f"severity = {severity!r}: must lie in (0, 1) (pitted area fraction)")
+    if not (0.0 <= radius_jitter < 1.0):
+        raise ValueError(f"radius_jitter = {radius_jitter!r}: must lie in [0, 1)")
+    if not radius_m > 0:
+        raise ValueError(f"radius_m = {radius_m!r}: must be positive")
+    rng = np.random.default_rng(seed)
+    x0, x1 = active_flank_x_range_m(pair)
+    width = pair.pinion.face_width_m
+    target_area = severity * (x1 - x0) * width
+    if 2 * radius_m * (1.0 + radius_jitter) > min(x1 - x0, width):
+        raise ValueError(f"radius_m = {radius_m!r}: a pit this size does not fit on the active "
+                         f"flank ({x1 - x0:.4g} m x {width:.4g} m)")
+    placed: list[tuple[float, float, float]] = []  # (x, z, r)
+    area = 0.0
+    tries = 0
+    while area < target_area * (1 - 1e-12):
+        r = radius_m * (1.0 + radius_jitter * rng.uniform(-1.0, 1.0))
+        r = min(r, math.sqrt((target_area - area) / math.pi))
+        for _ in range(max_tries):
+            tries += 1
+            x = rng.uniform(x0 + r, x1 - r)
+            z = rng.uniform(r, width - r)
+            if all(math.hypot(x - px, z - pz) >= r + pr for px, pz, pr in placed):
+                placed.append((x, z, r))
+                area += math.pi * r * r
+                break
+        else:
+            raise ValueError(
+                f"severity = {severity!r}: could not place non-overlapping pits of radius_m = "
+                f"{radius_m!r} beyond {area / ((x1 - x0) * width):.3f} of the flank; use smaller pits")
+    pits = tuple(Pit(radius_m=r, depth_m=depth_m,
+                     center_radius_m=_radius_at_x_m(pair.pinion, x), center_z_m=z)
+                 for x, z, r in placed)
+    result = PittedTooth(tooth=tooth, pits=pits)
+    validate_faults(pair, [result])
+    return result

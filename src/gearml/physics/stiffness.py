@@ -1,0 +1,325 @@
+"""Time-varying mesh stiffness (TVMS) of a spur pair by the potential-energy method.
+
+Per tooth, the compliance along the line of action is the sum of bending, shear and
+axial compressive terms of a non-uniform cantilever (Yang & Lin 1987; Tian 2004;
+seed paper Eqs. 2-12 with the corrections listed in ``docs/physics.md``: ``alpha_2 - alpha``
+instead of ``alpha_2 + alpha`` in Eqs. 10, 18, 19; no stray ``R_b`` in Eq. 11; the pit
+inertia term ``Delta I_x / R_b^3`` in Eq. 18) and the fillet-foundation term of Sainsot,
+Velex & Duverger (2004). Per pair the Hertzian contact term (seed Eq. 9/17) is added
+(Eq. 13/21), and k_t is the sum over pairs in contact.
+
+Integration variable: ``alpha`` parametrises the involute, from the contact point
+(``alpha = -alpha_1``) to the root of the beam (``alpha_r``). With
+``g(alpha) = (alpha_2 - alpha) sin(alpha) - cos(alpha)`` the bending integrand is
+``w_b(alpha) [1 + cos(alpha_1) g(alpha)]^2``; expanding the square turns every term
+into a cumulative integral of a function of ``alpha`` alone, so a whole mesh cycle
+costs one cumulative quadrature per tooth instead of one quadrature per contact point.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .faults import BrokenTooth, Pit, PittedTooth, flank_x_at_radius_m, validate_faults
+from .geometry import Gear, GearPair
+
+__all__ = [
+    "MeshStiffness",
+    "PairCompliance",
+    "SAINSOT_2004_COEFFICIENTS",
+    "hertz_stiffness_n_per_m",
+    "mesh_stiffness",
+    "pair_compliance",
+    "tooth_compliance",
+]
+
+# Sainsot, Velex & Duverger (2004), J. Mech. Des. 126(4) 748-752, Table 1:
+# X*(h_f, theta_f) = A/theta_f^2 + B h_f^2 + C h_f/theta_f + D/theta_f + E h_f + F
+SAINSOT_2004_COEFFICIENTS = {
+    "L": (-5.574e-5, -1.9986e-3, -2.3015e-4, 4.7702e-3, 0.0271, 6.8045),
+    "M": (60.111e-5, 28.100e-3, -83.431e-4, -9.9256e-3, 0.1624, 0.9086),
+    "P": (-50.952e-5, 185.50e-3, 0.0538e-4, 53.300e-3, 0.2895, 0.9236),
+    "Q": (-6.2042e-5, 9.0889e-3, -4.0964e-4, 7.8297e-3, -0.1472, 0.6904),
+}
+
+_N_QUADRATURE = 1601  # nodes of the cumulative trapezoid per tooth (error < 1e-5 relative)
+
+
+@dataclass(frozen=True)
+class MeshStiffness:
+    """Mesh stiffness tabulated over one fault period of pinion rotation.
+
+    ``pinion_angle_rad`` is a uniform grid ``[0, period_rad)``; the table repeats with
+    ``period_rad`` (one pinion revolution when only pinion teeth are faulty, more when a
+    wheel tooth is). Evaluate anywhere with :meth:`at` (periodic linear interpolation,
+    which spreads each engagement jump over one grid step).
+    """
+
+    pinion_angle_rad: np.ndarray
+    stiffness_n_per_m: np.ndarray
+    period_rad: float
+
+    @property
+    def step_rad(self) -> float:
+        return self.period_rad / self.stiffness_n_per_m.size
+
+    @property
+    def mean_n_per_m(self) -> float:
+        return float(np.mean(self.stiffness_n_per_m))
+
+    def at(self, pinion_angle_rad) -> np.ndarray:
+        """k_t (N/m) at any pinion angle(s), by periodic linear interpolation."""
+        phi = np.asarray(pinion_angle_rad, dtype=float)
+        u = np.mod(phi, self.period_rad) / self.step_rad
+        i0 = np.floor(u).astype(np.int64)
+        frac = u - i0
+        n = self.stiffness_n_per_m.size
+        i0 %= n
+        k = self.stiffness_n_per_m
+        return k[i0] * (1.0 - frac) + k[(i0 + 1) % n] * frac
+
+
+@dataclass(frozen=True)
+class PairCompliance:
+    """Compliances (m/N) of one tooth pair along the line of action, per contact position."""
+
+    contact_m: np.ndarray
+    hertz: np.ndarray
+    pinion_bending: np.ndarray
+    pinion_shear: np.ndarray
+    pinion_axial: np.ndarray
+    pinion_fillet: np.ndarray
+    wheel_bending: np.ndarray
+    wheel_shear: np.ndarray
+    wheel_axial: np.ndarray
+    wheel_fillet: np.ndarray
+
+    @property
+    def total(self) -> np.ndarray:
+        return (self.hertz + self.pinion_bending + self.pinion_shear + self.pinion_axial
+                + self.pinion_fillet + self.wheel_bending + self.wheel_shear + self.wheel_axial
+                + self.wheel_fillet)
+
+    @property
+    def stiffness_n_per_m(self) -> np.ndarray:
+        return 1.0 / self.total
+
+
+def hertz_stiffness_n_per_m(pinion: Gear, wheel: Gear, width_m) -> np.ndarray:
+    """Hertzian line-contact stiffness, seed Eq. 9/17: pi E L / (4 (1 - nu^2)) for equal
+    materials; for unequal ones ``1/k = 2/(pi L) [(1-nu1^2)/E1 + (1-nu2^2)/E2]``."""
+    s = ((1 - pinion.poisson_ratio**2) / pinion.youngs_modulus_pa
+         + (1 - wheel.poisson_ratio**2) / wheel.youngs_modulus_pa)
+    return np.pi * np.asarray(width_m, dtype=float) / (2.0 * s)
+
+
+def _pit_width_loss_m(x_m: np.ndarray, pits_x: list[tuple[float, float]]) -> np.ndarray:
+    """Delta L_x (Liang et al. 2016; seed Eq. 14): sum of pit chords at tooth height x."""
+    loss = np.zeros_like(x_m)
+    for xc, r in pits_x:
+        d2 = r * r - (x_m - xc) ** 2
+        loss += 2.0 * np.sqrt(np.clip(d2, 0.0, None))
+    return loss
+
+
+def _fillet_root_angle_rad(gear: Gear) -> float:
+    """theta_f: half the angle the tooth subtends at the root circle, for a tooth generated
+    by a standard rack whose tip is rounded with radius rho* = c*/(1 - sin alpha_0) modules
+    (c* = dedendum - addendum coefficient): theta_f = [pi/2 + 2 tan(alpha_0)(h_a* - rho*)
+    + 2 rho*/cos(alpha_0)] / Z. This is the root geometry Sainsot et al. (2004) fitted
+    their coefficients on (also used by Chaari et al. 2009 and Ma et al. 2014)."""
+    a0 = gear.pressure_angle_rad
+    clearance = gear.dedendum_coeff - gear.addendum_coeff
+    rho = clearance / (1.0 - math.sin(a0))
+    return (math.pi / 2 + 2 * math.tan(a0) * (gear.addendum_coeff - rho)
+            + 2 * rho / math.cos(a0)) / gear.teeth
+
+
+def tooth_compliance(gear: Gear, alpha1_rad, pits: tuple[Pit, ...] = (), fillet: bool = True,
+                     width_m: float | None = None) -> dict[str, np.ndarray]:
+    """Bending, shear, axial and fillet compliances (m/N) of one tooth of ``gear``.
+
+    ``alpha1_rad`` is the angle between the contact force and the normal to the tooth
+    centre line (seed Eq. 5); a contact at distance ``s`` from the gear's base tangent
+    point on the line of action has ``alpha_1 = s / R_b - alpha_2``.
+    """
+    a1 = np.atleast_1d(np.asarray(alpha1_rad, dtype=float))
+    rb, rf = gear.base_radius_m, gear.root_radius_m
+    a2 = gear.half_base_tooth_angle_rad
+    E, nu = gear.youngs_modulus_pa, gear.poisson_ratio
+    L = gear.face_width_m if width_m is None else width_m
+
+    if rf < rb:  # root circle below the base circle: beam starts on the base circle
+        alpha_r = a2
+    else:        # root circle above: beam starts where the involute meets the root circle
+        alpha_r = a2 - math.sqrt((rf / rb) ** 2 - 1.0)
+
+    # Fine grid from the deepest contact the table needs up to the beam root.
+    alpha_lo = min(float(np.min(-a1)), alpha_r) - 1e-9
+    alpha = np.linspace(alpha_lo, alpha_r, _N_QUADRATURE)
+    roll = a2 - alpha
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    h = sa + roll * ca                         # h_x / R_b  (seed Eq. 8)
+    dxw = roll * ca                            # |dx / d alpha| / R_b  (seed Eq. 7)
+    g = roll * sa - ca                         # bending lever term
+    if pits:
+        x = rb * (ca - roll * sa)              # tooth height (seed Eq. 6)
+        pits_x = [(float(flank_x_at_radius_m(gear, p.center_radius_m)), p.radius_m) for p in pits]
+        dL = _pit_width_loss_m(x, pits_x)
+        depth = np.zeros_like(x)
+        for (xc, r), p in zip(pits_x, pits):
+            depth = np.where(np.abs(x - xc) < r, p.depth_m, depth)
+        dA = dL * depth                                            # seed Eq. 15
+        hx = rb * h
+        Ax = 2.0 * hx * L
+        # Parallel-axis theorem about the shifted centroid (physics.md; seed Eq. 16 drops
+        # the middle term).
+        arm = hx - depth / 2.0
+        dI = dL * depth**3 / 12.0 + dA * arm**2 + (dA * arm) ** 2 / (Ax - dA)
+    else:
+        dA = dI = 0.0
+    wb = 3.0 * dxw / (E * (2.0 * L * h**3 - 3.0 * dI / rb**3))
+    ws = 1.2 * (1.0 + nu) * dxw / (E * (L * h - dA / (2.0 * rb)))
+    wa = dxw / (E * (2.0 * L * h - dA / rb))
+
+    def cum_from_root(f):
+        # integral from alpha to alpha_r, for every grid alpha (cumulative trapezoid)
+        seg = 0.5 * (f[1:] + f[:-1]) * np.diff(alpha)
+        out = np.zeros_like(f)
+        out[:-1] = np.cumsum(seg[::-1])[::-1]
+        return out
+
+    at = -a1
+    I0 = np.interp(at, alpha, cum_from_root(wb))
+    I1 = np.interp(at, alpha, cum_from_root(wb * g))
+    I2 = np.interp(at, alpha, cum_from_root(wb * g * g))
+    S = np.interp(at, alpha, cum_from_root(ws))
+    A = np.interp(at, alpha, cum_from_root(wa))
+    c1, s1 = np.cos(a1), np.sin(a1)
+    bending = I0 + 2.0 * c1 * I1 + c1**2 * I2
+    shear = c1**2 * S
+    axial = s1**2 * A
+
+    if rf < rb:  # straight segment between root and base circle (physics.md, Tian 2004)
+        k = rf / rb
+        a3 = math.asin(rb * math.sin(a2) / rf)
+        bending = bending + ((1 - k * c1 * math.cos(a3)) ** 3 - (1 - c1 * math.cos(a2)) ** 3) / (
+            2.0 * E * L * c1 * math.sin(a2) ** 3)
+        seg = math.cos(a2) - k * math.cos(a3)
+        shear = shear + 1.2 * (1 + nu) * c1**2 * seg / (E * L * math.sin(a2))
+        axial = axial + s1**2 * seg / (2.0 * E * L * math.sin(a2))
+
+    if fillet:
+        fil = _fillet_compliance(gear, a1, L)
+    else:
+        fil = np.zeros_like(a1)
+    return {"bending": bending, "shear": shear, "axial": axial, "fillet": fil}
+
+
+def _fillet_compliance(gear: Gear, a1: np.ndarray, width_m: float) -> np.ndarray:
+    """Fillet-foundation compliance, Sainsot et al. (2004) Eq. 9:
+    1/k_f = cos^2(a_m)/(E L) [L* (u_f/S_f)^2 + M* (u_f/S_f) + P* (1 + Q* tan^2 a_m)].
+
+    ``a_m`` is the angle of the force with the normal to the tooth centre line
+    (``alpha_1``); ``u_f`` is the distance, along the centre line, from the root circle
+    to the point where the line of the force crosses the centre line; ``S_f = 2 R_f
+    theta_f`` the root tooth thickness; ``h_f = R_f / r_int`` with the bore radius.
+    """
+    rb, rf, a2 = gear.base_radius_m, gear.root_radius_m, gear.half_base_tooth_angle_rad
+    theta_f = _fillet_root_angle_rad(gear)
+    h_f = rf / gear.bore_radius_m
+
+    def coeff(name):
+        A, B, C, D, Ee, F = SAINSOT_2004_COEFFICIENTS[name]
+        return A / theta_f**2 + B * h_f**2 + C * h_f / theta_f + D / theta_f + Ee * h_f + F
+
+    Ls, Ms, Ps, Qs = coeff("L"), coeff("M"), coeff("P"), coeff("Q")
+    # Contact point (seed Eq. 8): x_c = R_b[(a1+a2) sin a1 + cos a1], h_c = R_b[(a1+a2) cos a1 - sin a1]
+    roll = a1 + a2
+    x_c = rb * (roll * np.sin(a1) + np.cos(a1))
+    h_c = rb * (roll * np.cos(a1) - np.sin(a1))
+    u_f = x_c - h_c * np.tan(a1) - rf
+    S_f = 2.0 * rf * theta_f
+    ratio = u_f / S_f
+    return (np.cos(a1) ** 2 / (gear.youngs_modulus_pa * width_m)) * (
+        Ls * ratio**2 + Ms * ratio + Ps * (1.0 + Qs * np.tan(a1) ** 2))
+
+
+def pair_compliance(pair: GearPair, contact_m, pinion_pits: tuple[Pit, ...] = (),
+                    fillet: bool = True) -> PairCompliance:
+    """Compliance of one pinion/wheel tooth pair at contact positions ``contact_m``
+    (distance along the line of action from the pinion's base tangent point T1)."""
+    s = np.atleast_1d(np.asarray(contact_m, dtype=float))
+    p, w = pair.pinion, pair.wheel
+    L = pair.face_width_m
+    a1p = s / p.base_radius_m - p.half_base_tooth_angle_rad
+    a1w = (pair.line_of_action_m - s) / w.base_radius_m - w.half_base_tooth_angle_rad
+    cp = tooth_compliance(p, a1p, pinion_pits, fillet, width_m=L)
+    cw = tooth_compliance(w, a1w, (), fillet, width_m=L)
+    if pinion_pits:
+        x_contact = p.base_radius_m * ((a1p + p.half_base_tooth_angle_rad) * np.sin(a1p) + np.cos(a1p))
+        pits_x = [(float(flank_x_at_radius_m(p, q.center_radius_m)), q.radius_m) for q in pinion_pits]
+        width = L - _pit_width_loss_m(x_contact, pits_x)   # seed Eq. 17: L - Delta L at contact
+    else:
+        width = np.full_like(s, L)
+    hertz = 1.0 / hertz_stiffness_n_per_m(p, w, width)
+    return PairCompliance(s, hertz, cp["bending"], cp["shear"], cp["axial"], cp["fillet"],
+                          cw["bending"], cw["shear"], cw["axial"], cw["fillet"])
+
+
+def mesh_stiffness(pair: GearPair, faults=(), points_per_mesh: int = 256,
+                   fillet: bool = True) -> MeshStiffness:
+    """TVMS table of ``pair`` with ``faults`` (PittedTooth / BrokenTooth), per pinion angle.
+
+    Pinion tooth ``j`` enters mesh at pinion angle ``j * 2 pi / Z1`` and meets wheel tooth
+    ``j mod Z2``. The table spans one pinion revolution when only pinion teeth are faulty
+    (a damaged tooth shows once per revolution), and ``lcm(Z1, Z2)`` meshes when a wheel
+    tooth is broken. Each pair carries load while its contact point lies on
+    ``[contact_start_m, contact_end_m)``, i.e. for ``epsilon`` mesh periods.
+    """
+    if not (isinstance(points_per_mesh, (int, np.integer)) and points_per_mesh >= 16):
+        raise ValueError(f"points_per_mesh = {points_per_mesh!r}: must be an integer >= 16")
+    faults = tuple(faults)
+    validate_faults(pair, faults)
+    z1, z2 = pair.pinion.teeth, pair.wheel.teeth
+    wheel_faulty = any(isinstance(f, BrokenTooth) and f.gear == "wheel" for f in faults)
+    n_meshes = math.lcm(z1, z2) if wheel_faulty else z1
+    n = int(points_per_mesh)
+    eps = pair.contact_ratio
+    n_local = int(math.ceil(eps * n))
+    local = np.arange(n_local)
+    s = pair.contact_start_m + pair.base_pitch_m * local / n
+    in_contact = local < eps * n
+
+    healthy = pair_compliance(pair, s, fillet=fillet).stiffness_n_per_m
+    pinion_curves = {}
+    pinion_scale = np.ones(z1)
+    wheel_scale = np.ones(z2)
+    for f in faults:
+        if isinstance(f, PittedTooth) and f.pits:
+            pinion_curves[int(f.tooth)] = pair_compliance(pair, s, f.pits, fillet).stiffness_n_per_m
+        elif isinstance(f, BrokenTooth):
+            (pinion_scale if f.gear == "pinion" else wheel_scale)[f.tooth] = f.remaining_width_fraction
+
+    total = np.zeros(n_meshes * n)
+    i = np.arange(n_meshes * n)
+    mesh_idx, phase = np.divmod(i, n)
+    for k in range(int(math.ceil(eps)) + 1):
+        l = phase + k * n
+        ok = l < n_local
+        ok[ok] &= in_contact[l[ok]]
+        engagement = mesh_idx - k
+        tp = np.mod(engagement, z1)
+        tw = np.mod(engagement, z2)
+        kp = healthy[np.minimum(l, n_local - 1)].copy()
+        for tooth, curve in pinion_curves.items():
+            sel = tp == tooth
+            kp[sel] = curve[np.minimum(l[sel], n_local - 1)]
+        kp *= pinion_scale[tp] * wheel_scale[tw]
+        total += np.where(ok, kp, 0.0)
+    period = n_meshes * pair.mesh_period_rad
+    angle = np.arange(n_meshes * n) * (pair.mesh_period_rad / n)
+    return MeshStiffness(angle, total, period)
