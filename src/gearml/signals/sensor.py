@@ -1,0 +1,483 @@
+"""Sensor model: from simulated bearing acceleration to what a rig accelerometer records.
+
+Plain functions on arrays (scipy.signal style) plus a :class:`SensorModel` that chains them.
+The chain follows the usual measurement path for a gearbox casing accelerometer
+(Randall, *Vibration-based Condition Monitoring*, Wiley 2011, ch. 2-3):
+
+1. :func:`housing_transfer` -- the pinion bearing acceleration ``ÿ1`` is transmitted to the
+   accelerometer through one or more lightly damped housing resonances (SDOF modes, a few kHz,
+   damping ratio a few per cent), modelled as base-excited SDOF oscillators.
+2. :func:`decimate_to_rate` -- anti-alias filter and integer decimation to the rig rate
+   (10 kHz by default), zero phase.
+3. :func:`add_white_noise` -- additive Gaussian white noise at a given SNR,
+   ``sigma = rms(x) * 10**(-snr_db / 20)``.
+
+:func:`tach_pulses` builds a once-per-revolution tach channel from the nominal pinion angle.
+
+Units are SI and appear in argument names (``_hz``, ``_s``, ``_rad``, ``_m_s2``, ``_v``).
+Invalid arguments raise :class:`ValueError` naming the argument and its value.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Literal, Sequence
+
+import numpy as np
+from scipy import signal as _sig
+
+__all__ = [
+    "HousingForm",
+    "SensorModel",
+    "add_white_noise",
+    "antialias_fir",
+    "decimate_to_rate",
+    "decimation_factor",
+    "housing_mode_sos",
+    "housing_response_analog",
+    "housing_transfer",
+    "tach_edges",
+    "tach_pulses",
+]
+
+HousingForm = Literal["transmissibility", "relative"]
+_FORMS = ("transmissibility", "relative")
+
+# Anti-alias specification (see decimate_to_rate): passband edge and stopband edge as
+# fractions of the OUTPUT rate, and the Kaiser design attenuation in dB. 75 dB design
+# attenuation leaves margin over the 60 dB requirement at the stopband edge.
+PASSBAND_EDGE_FRAC = 0.4
+STOPBAND_EDGE_FRAC = 0.5
+ANTIALIAS_ATTEN_DB = 75.0
+
+
+# --------------------------------------------------------------------------------------------
+# helpers
+# --------------------------------------------------------------------------------------------
+def _as_rng(rng) -> np.random.Generator:
+    """Generator from a Generator, an int seed, a SeedSequence, or None (fresh entropy)."""
+    if isinstance(rng, np.random.Generator):
+        return rng
+    if rng is None or isinstance(rng, (int, np.integer, np.random.SeedSequence)):
+        return np.random.default_rng(rng)
+    raise ValueError(f"rng must be a numpy Generator, an int seed or None, got {rng!r}")
+
+
+def _positive_finite(name: str, value) -> float:
+    v = float(value)
+    if not (math.isfinite(v) and v > 0.0):
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    return v
+
+
+def _as_1d_floats(name: str, values) -> tuple[float, ...]:
+    arr = np.atleast_1d(np.asarray(values, dtype=float))
+    if arr.ndim != 1 or arr.size == 0:
+        raise ValueError(f"{name} must be a non-empty 1-D sequence, got {values!r}")
+    return tuple(float(v) for v in arr)
+
+
+def _check_modes(fs_hz, resonances_hz, damping_ratios, gains):
+    """Validate and normalise mode parameters; returns (fs, fn tuple, zeta tuple, gain tuple).
+
+    ``fs_hz=None`` skips the Nyquist check (used before the input rate is known).
+    """
+    fs = math.inf if fs_hz is None else _positive_finite("fs_hz", fs_hz)
+    fn = _as_1d_floats("resonances_hz", resonances_hz)
+    zeta = _as_1d_floats("damping_ratios", damping_ratios)
+    if len(zeta) == 1 and len(fn) > 1:
+        zeta = zeta * len(fn)
+    if len(zeta) != len(fn):
+        raise ValueError(
+            f"damping_ratios must have one entry per resonance ({len(fn)}), got {damping_ratios!r}"
+        )
+    for f in fn:
+        if not (math.isfinite(f) and 0.0 < f < fs / 2.0):
+            limit = "" if fs == math.inf else f" and below fs_hz/2 = {fs / 2.0:g} Hz"
+            raise ValueError(f"resonances_hz entries must be positive{limit}, got {f!r}")
+    for z in zeta:
+        if not (math.isfinite(z) and 0.0 < z < 1.0):
+            raise ValueError(f"damping_ratios entries must lie in (0, 1), got {z!r}")
+    if gains is None:
+        g = tuple(1.0 / len(fn) for _ in fn)
+    else:
+        g = _as_1d_floats("gains", gains)
+        if len(g) != len(fn):
+            raise ValueError(f"gains must have one entry per resonance ({len(fn)}), got {gains!r}")
+        if not all(math.isfinite(v) for v in g):
+            raise ValueError(f"gains must be finite, got {gains!r}")
+    return fs, fn, zeta, g
+
+
+def _check_form(form) -> str:
+    if form not in _FORMS:
+        raise ValueError(f"form must be one of {_FORMS}, got {form!r}")
+    return form
+
+
+# --------------------------------------------------------------------------------------------
+# 1. housing transfer path
+# --------------------------------------------------------------------------------------------
+def housing_response_analog(
+    freqs_hz, resonance_hz: float, damping_ratio: float, form: HousingForm = "transmissibility"
+) -> np.ndarray:
+    """Continuous-time complex frequency response of one base-excited SDOF housing mode.
+
+    With r = f / f_n and ζ the damping ratio (base acceleration in, acceleration out):
+
+    * ``"transmissibility"`` (absolute acceleration of the mass; default):
+      ``H = (1 + 2jζr) / (1 - r² + 2jζr)``; ``H(0) = 1``, ``|H(f_n)| = sqrt(1 + 4ζ²) / (2ζ)``,
+      rolls off as ``2ζ/r`` far above resonance.
+    * ``"relative"`` (acceleration of the mass relative to the base):
+      ``H = r² / (1 - r² + 2jζr)``; ``H(0) = 0``, ``|H(f_n)| = 1 / (2ζ)``, tends to -1 far above.
+
+    Reference: Rao, *Mechanical Vibrations*, 6th ed., §3.6 (base excitation).
+    """
+    r = np.asarray(freqs_hz, dtype=float) / float(resonance_hz)
+    den = 1.0 - r**2 + 2j * damping_ratio * r
+    if _check_form(form) == "transmissibility":
+        return (1.0 + 2j * damping_ratio * r) / den
+    return r**2 / den
+
+
+def housing_mode_sos(
+    fs_hz: float, resonance_hz: float, damping_ratio: float, form: HousingForm = "transmissibility"
+) -> np.ndarray:
+    """Digital second-order section (shape (1, 6)) of one housing mode at sample rate ``fs_hz``.
+
+    Discretisation: bilinear (Tustin) transform with the natural frequency prewarped,
+    ω_w = 2·fs·tan(π·f_n/fs). Why bilinear rather than impulse invariance:
+
+    * impulse invariance aliases the response -- the transmissibility numerator has a
+      zero-order term so its impulse response has a step, and the digital gain error near
+      resonance grows with f_n/fs; the relative form (improper, H(∞) = -1) cannot be
+      impulse-invariant at all;
+    * the bilinear map sends the whole jω axis onto the unit circle with no aliasing and keeps
+      stability; prewarping makes the digital response at f_n *exactly* the analogue one, so
+      the resonance frequency and peak height are exact at any input rate. Away from f_n the
+      digital response is the analogue one evaluated at r_w = tan(πf/fs) / tan(πf_n/fs)
+      (a frequency warp that is < 1 % for f < fs/10).
+    """
+    fs = _positive_finite("fs_hz", fs_hz)
+    fn = _positive_finite("resonance_hz", resonance_hz)
+    if fn >= fs / 2.0:
+        raise ValueError(f"resonance_hz must be below fs/2 = {fs / 2.0:g} Hz, got {resonance_hz!r}")
+    z = float(damping_ratio)
+    if not (0.0 < z < 1.0):
+        raise ValueError(f"damping_ratio must lie in (0, 1), got {damping_ratio!r}")
+    wn = 2.0 * fs * math.tan(math.pi * fn / fs)  # prewarped natural frequency, rad/s
+    a = [1.0, 2.0 * z * wn, wn * wn]
+    if _check_form(form) == "transmissibility":
+        b = [0.0, 2.0 * z * wn, wn * wn]
+    else:
+        b = [-1.0, 0.0, 0.0]  # -s² / (s² + 2ζω s + ω²): at s = jω this is r² / (1 - r² + 2jζr)
+    bd, ad = _sig.bilinear(b, a, fs=fs)
+    return np.concatenate([bd, ad])[np.newaxis, :] / ad[0]
+
+
+def housing_transfer(
+    accel_m_s2,
+    fs_hz: float,
+    resonances_hz,
+    damping_ratios,
+    gains=None,
+    *,
+    form: HousingForm = "transmissibility",
+    axis: int = -1,
+) -> np.ndarray:
+    """Pass a bearing acceleration through the housing transfer path (sum of SDOF modes).
+
+    ``y = Σ_i gains[i] · H_i(x)`` with each ``H_i`` a base-excited SDOF mode
+    (see :func:`housing_response_analog` for the two ``form`` s and their closed forms),
+    discretised at ``fs_hz`` by :func:`housing_mode_sos`. The filter is causal (a physical path)
+    and starts from rest.
+
+    Parameters
+    ----------
+    accel_m_s2 : array, acceleration in m/s² sampled at ``fs_hz`` (filtered along ``axis``).
+    resonances_hz : one or more natural frequencies, each in (0, fs_hz/2).
+    damping_ratios : one per resonance (or a single value for all), each in (0, 1).
+    gains : one per resonance; default ``1/n_modes`` each, so that for the default
+        transmissibility form the low-frequency (rigid-body) gain is 1.
+    """
+    x = np.asarray(accel_m_s2, dtype=float)
+    fs, fn, zeta, g = _check_modes(fs_hz, resonances_hz, damping_ratios, gains)
+    _check_form(form)
+    y = np.zeros_like(x)
+    for f_i, z_i, g_i in zip(fn, zeta, g):
+        if g_i == 0.0:
+            continue
+        y += g_i * _sig.sosfilt(housing_mode_sos(fs, f_i, z_i, form), x, axis=axis)
+    return y
+
+
+# --------------------------------------------------------------------------------------------
+# 2. anti-alias + decimation
+# --------------------------------------------------------------------------------------------
+def decimation_factor(fs_in_hz: float, fs_out_hz: float) -> int:
+    """Integer ratio ``fs_in_hz / fs_out_hz``; ValueError if it is not an integer >= 1."""
+    fs_in = _positive_finite("fs_in_hz", fs_in_hz)
+    fs_out = _positive_finite("fs_out_hz", fs_out_hz)
+    ratio = fs_in / fs_out
+    q = int(round(ratio))
+    if q < 1 or abs(ratio - q) > 1e-9 * max(ratio, 1.0):
+        raise ValueError(
+            f"fs_out_hz must divide fs_in_hz by an integer factor, got fs_in_hz={fs_in_hz!r}, "
+            f"fs_out_hz={fs_out_hz!r} (ratio {ratio:g})"
+        )
+    return q
+
+
+@lru_cache(maxsize=32)
+def _antialias_fir_cached(q: int) -> np.ndarray:
+    nyq_frac_width = 2.0 * (STOPBAND_EDGE_FRAC - PASSBAND_EDGE_FRAC) / q  # of the input Nyquist
+    numtaps, beta = _sig.kaiserord(ANTIALIAS_ATTEN_DB, nyq_frac_width)
+    numtaps |= 1  # odd length: type-I linear phase, integer group delay (exact zero phase)
+    cutoff = (PASSBAND_EDGE_FRAC + STOPBAND_EDGE_FRAC) / q  # fraction of input Nyquist
+    h = _sig.firwin(numtaps, cutoff, window=("kaiser", beta), scale=True)
+    h.setflags(write=False)
+    return h
+
+
+def antialias_fir(decimation: int) -> np.ndarray:
+    """Linear-phase Kaiser FIR used by :func:`decimate_to_rate` for an integer factor.
+
+    DC gain 1; passband to ``0.4·fs_out`` (ripple < 0.003 dB), stopband from ``0.5·fs_out``
+    (≥ 75 dB design attenuation). Odd length, so the group delay is an integer number of input
+    samples and is removed exactly. Returns a read-only array.
+    """
+    q = int(decimation)
+    if q != decimation or q < 1:
+        raise ValueError(f"decimation must be an integer >= 1, got {decimation!r}")
+    return _antialias_fir_cached(q)
+
+
+def decimate_to_rate(x, fs_in_hz: float, fs_out_hz: float, *, axis: int = -1) -> np.ndarray:
+    """Anti-alias filter and decimate ``x`` from ``fs_in_hz`` to ``fs_out_hz`` (integer ratio).
+
+    Uses :func:`scipy.signal.resample_poly` with the :func:`antialias_fir` filter; resample_poly
+    compensates the FIR's group delay, so the result is zero phase: output sample ``n`` is
+    aligned with input sample ``q·n`` (time ``n / fs_out_hz``). A tone below ``0.4·fs_out_hz``
+    passes within 0.01 dB; anything above ``fs_out_hz / 2`` is attenuated by ≥ 60 dB before it
+    can alias. Output length is ``ceil(n_in / q)``. The first and last ~``len(fir) / 2`` input
+    samples see zero padding (edge transient). ``fs_in_hz == fs_out_hz`` returns a copy.
+    """
+    q = decimation_factor(fs_in_hz, fs_out_hz)
+    x = np.asarray(x, dtype=float)
+    if q == 1:
+        return x.copy()
+    return _sig.resample_poly(x, 1, q, axis=axis, window=antialias_fir(q))
+
+
+# --------------------------------------------------------------------------------------------
+# 3. noise
+# --------------------------------------------------------------------------------------------
+def add_white_noise(x, snr_db: float | None, rng=None) -> np.ndarray:
+    """Add zero-mean Gaussian white noise with ``sigma = rms(x) · 10**(-snr_db / 20)``.
+
+    ``rms(x)`` is taken over the whole array (mean power, DC included). ``snr_db`` None or +inf
+    returns a copy of ``x`` without drawing from ``rng``. ``rng`` is a numpy Generator, an int
+    seed, or None (fresh OS entropy -- not reproducible).
+    """
+    x = np.asarray(x, dtype=float)
+    if snr_db is None or (isinstance(snr_db, (int, float, np.floating)) and snr_db == math.inf):
+        return x.copy()
+    snr = float(snr_db)
+    if not math.isfinite(snr):
+        raise ValueError(f"snr_db must be finite, +inf or None, got {snr_db!r}")
+    gen = _as_rng(rng)
+    rms = math.sqrt(float(np.mean(np.square(x)))) if x.size else 0.0
+    sigma = rms * 10.0 ** (-snr / 20.0)
+    return x + gen.normal(0.0, 1.0, size=x.shape) * sigma
+
+
+# --------------------------------------------------------------------------------------------
+# 4. tach channel
+# --------------------------------------------------------------------------------------------
+def tach_edges(pinion_angle_rad, phase_rad: float = 0.0) -> np.ndarray:
+    """Sample indices of the once-per-revolution rising edges.
+
+    An edge is at sample ``n`` when the angle reaches a new revolution boundary
+    ``phase_rad + 2πk`` there: ``θ[n-1] < phase + 2πk <= θ[n]``. Sample 0 carries an edge only
+    if ``θ[0]`` lies exactly on a boundary. The angle must be non-decreasing (forward rotation)
+    and finite.
+    """
+    theta = np.asarray(pinion_angle_rad, dtype=float)
+    if theta.ndim != 1 or theta.size == 0:
+        raise ValueError(f"pinion_angle_rad must be a non-empty 1-D array, got shape {theta.shape}")
+    if not np.all(np.isfinite(theta)):
+        raise ValueError("pinion_angle_rad must be finite")
+    d = np.diff(theta)
+    if np.any(d < 0.0):
+        i = int(np.argmax(d < 0.0))
+        raise ValueError(
+            f"pinion_angle_rad must be non-decreasing, got a decrease of {d[i]!r} rad at sample {i + 1}"
+        )
+    rev = np.floor((theta - float(phase_rad)) / (2.0 * math.pi))
+    # Samples where a boundary is reached; a sample can only cross one boundary cleanly.
+    jumps = np.diff(rev)
+    if np.any(jumps > 1):
+        raise ValueError(
+            "pinion_angle_rad advances more than one revolution between samples; sample rate too low"
+        )
+    edges = np.flatnonzero(jumps > 0) + 1
+    u0 = (theta[0] - float(phase_rad)) / (2.0 * math.pi)
+    if u0 == math.floor(u0):
+        edges = np.concatenate([[0], edges])
+    return edges.astype(np.int64)
+
+
+def tach_pulses(
+    pinion_angle_rad,
+    fs_hz: float,
+    pulse_width_s: float = 5e-4,
+    *,
+    high_v: float = 5.0,
+    low_v: float = 0.0,
+    phase_rad: float = 0.0,
+) -> np.ndarray:
+    """Once-per-revolution TTL-like tach channel (volts) from the nominal pinion angle.
+
+    ``pinion_angle_rad`` is the nominal (rigid-body) angle ∫ω dt sampled at ``fs_hz`` (the
+    output rate). Each rising edge (see :func:`tach_edges`) starts a pulse at ``high_v`` lasting
+    ``max(1, round(pulse_width_s · fs_hz))`` samples; elsewhere the channel is ``low_v``.
+    ValueError if a pulse would not end before the next edge (pulse too wide for the speed),
+    since merged pulses would lose edges.
+    """
+    fs = _positive_finite("fs_hz", fs_hz)
+    width = _positive_finite("pulse_width_s", pulse_width_s)
+    edges = tach_edges(pinion_angle_rad, phase_rad)
+    n = np.asarray(pinion_angle_rad).size
+    w = max(1, int(round(width * fs)))
+    if edges.size > 1 and int(np.min(np.diff(edges))) <= w:
+        raise ValueError(
+            f"pulse_width_s={pulse_width_s!r} ({w} samples) is not shorter than the shortest "
+            f"revolution ({int(np.min(np.diff(edges)))} samples)"
+        )
+    out = np.full(n, float(low_v))
+    for e in edges:
+        out[e : e + w] = float(high_v)
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# 5. the chain
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SensorModel:
+    """Accelerometer measurement chain: housing transfer → anti-alias/decimate → white noise.
+
+    Fields
+    ------
+    resonances_hz : housing natural frequencies (Hz), typically 2-6 kHz.
+    damping_ratios : one per resonance (or a single value for all), typically 0.02-0.05.
+    gains : one per resonance; None → ``1/n_modes`` each (unit low-frequency gain).
+    fs_out_hz : rig sample rate; must divide the input rate by an integer.
+    snr_db : signal-to-noise ratio of the added white noise; None or inf → no noise.
+    seed : used by :meth:`apply` when no ``rng`` is passed (None → fresh entropy).
+    form : ``"transmissibility"`` (absolute acceleration, default) or ``"relative"``.
+
+    A resonance above the OUTPUT Nyquist is allowed: the anti-alias filter removes what lies
+    above ``fs_out/2``, as it would on a real rig.
+    """
+
+    resonances_hz: Sequence[float] = (3500.0,)
+    damping_ratios: Sequence[float] = (0.03,)
+    gains: Sequence[float] | None = None
+    fs_out_hz: float = 10_000.0
+    snr_db: float | None = 30.0
+    seed: int | None = None
+    form: HousingForm = "transmissibility"
+    _modes: tuple = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        fn = _as_1d_floats("resonances_hz", self.resonances_hz)
+        zeta = _as_1d_floats("damping_ratios", self.damping_ratios)
+        # validate everything except the Nyquist limit, which needs the input rate
+        _, fn, zeta, g = _check_modes(None, fn, zeta, self.gains)
+        object.__setattr__(self, "resonances_hz", fn)
+        object.__setattr__(self, "damping_ratios", zeta)
+        object.__setattr__(self, "gains", None if self.gains is None else g)
+        object.__setattr__(self, "fs_out_hz", _positive_finite("fs_out_hz", self.fs_out_hz))
+        if self.snr_db is not None:
+            s = float(self.snr_db)
+            if math.isnan(s) or s == -math.inf:
+                raise ValueError(f"snr_db must be finite, +inf or None, got {self.snr_db!r}")
+            object.__setattr__(self, "snr_db", s)
+        if self.seed is not None and not isinstance(self.seed, (int, np.integer)):
+            raise ValueError(f"seed must be an int or None, got {self.seed!r}")
+        _check_form(self.form)
+        object.__setattr__(self, "_modes", (fn, zeta, g))
+
+    def validate_input_rate(self, fs_in_hz: float) -> int:
+        """Check ``fs_in_hz`` against the model; returns the decimation factor."""
+        fs_in = _positive_finite("fs_in_hz", fs_in_hz)
+        for f in self.resonances_hz:
+            if f >= fs_in / 2.0:
+                raise ValueError(
+                    f"resonances_hz entry {f!r} is not below the input Nyquist fs_in_hz/2 = {fs_in / 2.0:g} Hz"
+                )
+        return decimation_factor(fs_in, self.fs_out_hz)
+
+    def housing(self, accel_m_s2, fs_in_hz: float) -> np.ndarray:
+        """Step 1 only: housing transfer at the input rate."""
+        self.validate_input_rate(fs_in_hz)
+        fn, zeta, g = self._modes
+        return housing_transfer(accel_m_s2, fs_in_hz, fn, zeta, g, form=self.form)
+
+    def apply(self, accel_m_s2, fs_in_hz: float, rng=None) -> np.ndarray:
+        """Housing transfer at ``fs_in_hz``, decimate to ``fs_out_hz``, add noise (in that order).
+
+        ``rng``: Generator or int seed; None → ``np.random.default_rng(self.seed)``.
+        Returns the recorded signal at ``fs_out_hz`` (length ``ceil(n / q)``).
+        """
+        x = np.asarray(accel_m_s2, dtype=float)
+        if x.ndim != 1 or x.size == 0:
+            raise ValueError(f"accel_m_s2 must be a non-empty 1-D array, got shape {x.shape}")
+        y = self.housing(x, fs_in_hz)
+        y = decimate_to_rate(y, fs_in_hz, self.fs_out_hz)
+        if self.snr_db is None or self.snr_db == math.inf:
+            return y
+        gen = _as_rng(self.seed if rng is None else rng)
+        return add_white_noise(y, self.snr_db, gen)
+
+    def tach(self, pinion_angle_rad, pulse_width_s: float = 5e-4, **kwargs) -> np.ndarray:
+        """Tach channel at ``fs_out_hz`` from the nominal angle sampled at ``fs_out_hz``."""
+        return tach_pulses(pinion_angle_rad, self.fs_out_hz, pulse_width_s, **kwargs)
+
+    @classmethod
+    def randomized(
+        cls,
+        rng,
+        *,
+        n_modes: int = 2,
+        resonance_range_hz: tuple[float, float] = (2000.0, 6000.0),
+        damping_range: tuple[float, float] = (0.02, 0.05),
+        gain_range: tuple[float, float] = (0.5, 1.5),
+        snr_range_db: tuple[float, float] | None = (10.0, 40.0),
+        fs_out_hz: float = 10_000.0,
+        form: HousingForm = "transmissibility",
+    ) -> "SensorModel":
+        """Draw a sensor with uniform random resonances, damping, gains and SNR.
+
+        For domain randomisation: vary what is not the fault. Gains are drawn in
+        ``gain_range`` and normalised to sum to 1 (unit low-frequency gain for the
+        transmissibility form). ``snr_range_db=None`` → no noise. The returned model's
+        ``seed`` is drawn from ``rng`` too, so ``apply`` without an rng is reproducible.
+        """
+        gen = _as_rng(rng)
+        if int(n_modes) != n_modes or n_modes < 1:
+            raise ValueError(f"n_modes must be an integer >= 1, got {n_modes!r}")
+        for name, rr in (("resonance_range_hz", resonance_range_hz), ("damping_range", damping_range),
+                         ("gain_range", gain_range)):
+            if len(rr) != 2 or not (0.0 < rr[0] <= rr[1]):
+                raise ValueError(f"{name} must be (low, high) with 0 < low <= high, got {rr!r}")
+        fn = np.sort(gen.uniform(*resonance_range_hz, size=n_modes))
+        zeta = gen.uniform(*damping_range, size=n_modes)
+        g = gen.uniform(*gain_range, size=n_modes)
+        g = g / g.sum()
+        snr = None if snr_range_db is None else float(gen.uniform(*snr_range_db))
+        seed = int(gen.integers(0, 2**63 - 1))
+        return cls(tuple(fn), tuple(zeta), tuple(g), fs_out_hz, snr, seed, form)
