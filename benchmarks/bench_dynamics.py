@@ -1,0 +1,175 @@
+"""6-DOF dynamics: compiled fixed-step solvers against scipy.integrate.solve_ivp.
+
+    .venv/bin/python benchmarks/bench_dynamics.py [--duration 1.0] [--batch 64]
+
+1 s of signal, ``physical`` preset on ``seed_19_48``, 500 rpm, 11.9 N m, output 20 kHz
+(as in the physics notes Sec. 4). The mesh stiffness is the potential-energy table from
+``gearml.physics.stiffness.mesh_stiffness`` when it is available, else a synthetic
+trapezoid with the ROSS reference min/mean/max (1.608/2.453/2.952e8 N/m) and
+engagement edges one table cell wide.
+
+* Reference: DOP853 at rtol 1e-9 (atol scaled per component).
+* Compared in the same run: solve_ivp RK45 (rtol 1e-6) and LSODA (rtol 1e-6, analytic
+  Jacobian); compiled RK4 at 12.5 and 6.25 us; compiled generalized-alpha (default step).
+* Error: relative L2 of the pinion bearing acceleration y1'' against the reference.
+* Batch throughput: ``--batch`` recordings of ``--duration`` s (300-600 rpm, 5-12 N m,
+  1 % speed fluctuation), all numba threads; dynamics alone, then dynamics plus the
+  sensor chain (``gearml.signals.sensor.SensorModel``: housing, decimation to 10 kHz,
+  noise) when that module is importable.
+
+Numba compile time is excluded: every compiled path is warmed up first. Wall times of
+compiled paths are the best of 3 runs; solve_ivp runs once.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numba
+import numpy as np
+
+from gearml.physics import dynamics as dyn
+from gearml.physics.geometry import gear_pair_preset
+from gearml.physics.speed import SpeedProfile
+from gearml.physics.stiffness import MeshStiffness
+
+OUT_HZ = 20_000.0
+
+
+def synthetic_table(pair, kmin=1.608e8, kmean=2.453e8, kmax=2.952e8, n_per_mesh=256):
+    z = pair.pinion.teeth
+    n = z * n_per_mesh
+    x = (np.arange(n) % n_per_mesh) / n_per_mesh
+    k = np.where(x < (kmean - kmin) / (kmax - kmin), kmax, kmin)
+    return MeshStiffness(np.arange(n) * 2 * np.pi / n, k.astype(float), 2 * np.pi)
+
+
+def get_table(pair):
+    try:
+        from gearml.physics.stiffness import mesh_stiffness
+        return mesh_stiffness(pair), "potential-energy mesh_stiffness(seed_19_48)"
+    except Exception as exc:  # not there yet / failing: fall back, and say so
+        return synthetic_table(pair), f"synthetic trapezoid ({type(exc).__name__})"
+
+
+def rel_err(a, ref):
+    return float(np.linalg.norm(a - ref) / np.linalg.norm(ref))
+
+
+def best_of(fn, n=3):
+    best, out = np.inf, None
+    for _ in range(n):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--duration", type=float, default=1.0)
+    ap.add_argument("--batch", type=int, default=64)
+    ap.add_argument("--rpm", type=float, default=500.0)
+    args = ap.parse_args()
+
+    pair = gear_pair_preset("seed_19_48")
+    table, table_name = get_table(pair)
+    params = dyn.dynamic_preset("physical", pair, table)
+    speed = SpeedProfile.constant(args.rpm, args.duration)
+    torque = 11.9
+    dur = args.duration
+    t_eval = np.arange(int(round(dur * OUT_HZ)) + 1) / OUT_HZ
+    print(f"table: {table_name}; k min/mean/max = {table.stiffness_n_per_m.min():.4g} / "
+          f"{table.mean_n_per_m:.4g} / {table.stiffness_n_per_m.max():.4g} N/m")
+    modes = dyn.modal_analysis(params, pair, table)
+    print("modes (Hz):", np.round(modes.natural_frequency_hz, 1), "damping:",
+          np.round(modes.damping_ratio, 4))
+    print(f"numba threads: {numba.get_num_threads()}; {dur:g} s at {args.rpm:g} rpm, "
+          f"{torque} N m, output {OUT_HZ / 1e3:g} kHz")
+
+    # warm-up (compile or load the numba cache): excluded from all timings
+    for m in dyn.METHODS:
+        dyn.simulate_dynamics(pair, params, table, speed, torque, 0.002, method=m)
+    dyn.simulate_dynamics_batch(pair, params, table, [speed, speed], torque, 0.002,
+                                store_extras=False)
+
+    t0 = time.perf_counter()
+    ref = dyn.solve_reference(pair, params, table, speed, torque, t_eval, "DOP853", rtol=1e-9)
+    t_ref = time.perf_counter() - t0
+    a_ref = ref.pinion_accel_m_s2
+    print(f"reference DOP853 rtol 1e-9: {t_ref:.1f} s; rms y1'' = "
+          f"{np.sqrt(np.mean(a_ref**2)):.4g} m/s^2")
+
+    rows = {}
+    for name, method in (("rk45", "RK45"), ("lsoda", "LSODA")):
+        t0 = time.perf_counter()
+        r = dyn.solve_reference(pair, params, table, speed, torque, t_eval, method, rtol=1e-6)
+        rows[name] = (time.perf_counter() - t0, rel_err(r.pinion_accel_m_s2, a_ref))
+
+    def compiled(method, step):
+        every = int(round(1.0 / (OUT_HZ * step)))
+        return lambda: dyn.simulate_dynamics(pair, params, table, speed, torque, dur,
+                                             step_s=step, method=method, output_every=every)
+
+    for name, method, step in (("rk4_12.5us", "rk4", 1 / 80e3), ("rk4_6.25us", "rk4", 1 / 160e3),
+                               ("galpha", "generalized_alpha",
+                                dyn.DEFAULT_STEP_S["generalized_alpha"])):
+        wall, r = best_of(compiled(method, step))
+        assert np.allclose(r.time_s, t_eval)
+        rows[name] = (wall, rel_err(r.pinion_accel_m_s2, a_ref))
+
+    print(f"\n{'method':<32}{'wall (s)':>10}{'error':>10}{'vs RK45':>10}{'vs LSODA':>10}")
+    labels = {"rk45": "solve_ivp RK45 rtol 1e-6", "lsoda": "solve_ivp LSODA rtol 1e-6 +jac",
+              "rk4_12.5us": "RK4 12.5 us (numba)", "rk4_6.25us": "RK4 6.25 us (numba, default)",
+              "galpha": f"gen-alpha {dyn.DEFAULT_STEP_S['generalized_alpha'] * 1e6:.4g} us "
+                        f"rho {dyn.DEFAULT_RHO_INF}"}
+    for k, (w, e) in rows.items():
+        print(f"{labels[k]:<32}{w:>10.4f}{e:>10.3%}{rows['rk45'][0] / w:>9.0f}x"
+              f"{rows['lsoda'][0] / w:>9.0f}x")
+
+    # batch throughput
+    rng = np.random.default_rng(0)
+    B = args.batch
+    speeds = [SpeedProfile.constant(float(rpm), dur, fluctuation_rel=0.01, seed=i)
+              for i, rpm in enumerate(rng.uniform(300, 600, B))]
+    torques = list(rng.uniform(5, 12, B))
+    tables = [table] * B
+    run_batch = lambda: dyn.simulate_dynamics_batch(pair, params, tables, speeds, torques, dur,
+                                                    store_extras=False)
+    wall_b, out = best_of(run_batch, 2)
+    thr = B * dur / wall_b
+    print(f"\nbatch {B} x {dur:g} s (RK4 6.25 us, {numba.get_num_threads()} threads): dynamics "
+          f"{wall_b:.3f} s -> {thr:.0f} signal-s per wall-s")
+    thr_chain = float("nan")
+    try:
+        from gearml.signals.sensor import SensorModel
+        sensor = SensorModel(resonances_hz=(3500.0,), damping_ratios=(0.03,), snr_db=30.0, seed=0)
+        fs_in = 1.0 / out.step_s
+
+        def chain():
+            o = run_batch()
+            return [sensor.apply(o.pinion_accel_m_s2[b], fs_in) for b in range(B)]
+
+        chain()
+        wall_c, rec = best_of(chain, 2)
+        thr_chain = B * dur / wall_c
+        print(f"dynamics + sensor chain (housing, 160 -> 10 kHz, noise): {wall_c:.3f} s -> "
+              f"{thr_chain:.0f} signal-s per wall-s ({rec[0].size} samples per recording)")
+    except ImportError as exc:
+        print(f"sensor chain not available ({exc}); dynamics alone timed")
+
+    r45, ls = rows["rk45"][0], rows["lsoda"][0]
+    print("\nRESULT "
+          f"ref_dop853_s={t_ref:.2f} rk45_s={r45:.2f} rk45_err={rows['rk45'][1]:.2e} "
+          f"lsoda_s={ls:.2f} lsoda_err={rows['lsoda'][1]:.2e} "
+          f"rk4_12us_s={rows['rk4_12.5us'][0]:.4f} rk4_12us_err={rows['rk4_12.5us'][1]:.2e} "
+          f"rk4_6us_s={rows['rk4_6.25us'][0]:.4f} rk4_6us_err={rows['rk4_6.25us'][1]:.2e} "
+          f"galpha_s={rows['galpha'][0]:.4f} galpha_err={rows['galpha'][1]:.2e} "
+          f"speedup_rk4_vs_rk45={r45 / rows['rk4_6.25us'][0]:.0f} "
+          f"speedup_rk4_vs_lsoda={ls / rows['rk4_6.25us'][0]:.0f} "
+          f"batch_signal_s_per_s={thr:.0f} batch_with_sensor_signal_s_per_s={thr_chain:.0f}")
+
+
+if __name__ == "__main__":
+    main()

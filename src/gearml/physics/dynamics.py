@@ -1,0 +1,1134 @@
+"""Six-degree-of-freedom lateral-torsional dynamics of a spur gear pair.
+
+Model (seed paper Sec. 3, derived here from its Lagrangian, Eqs. 23-26; the printed
+matrices of Eq. 27 have sign and row errors and are *not* used)::
+
+    q = [y1, y2, theta1, theta2, theta_m, theta_L]
+    M q'' + (C_s + c_t P P^T) q' + (K_s + k_t(phi) P P^T) q = F(t)        (Eq. 26)
+    P = [1, -1, R1, -R2, 0, 0]^T          (R = base radii; delta = P^T q, Eq. 24)
+    c_t = mu k_t                                                          (Eq. 22)
+
+``M = diag(m1, m2, J1, J2, Jm, JL)`` (Eq. 23); ``K_s``/``C_s`` hold the bearings on
+y1, y2 and the couplings theta_m - theta1 (kp, cp) and theta2 - theta_L (kg, cg)
+(Eqs. 24-25); ``F = [0, 0, 0, 0, T_m, -T_L]``.
+
+Rigid-body rotation
+-------------------
+``K`` and ``C`` have the rigid-body mode ``r = [0, 0, 1, R1/R2, 1, R1/R2]`` in their
+null space (``P^T r = 0``). We solve the *vibration about the imposed nominal
+rotation*: ``q_total = r phi(t) + q`` where ``phi`` is the nominal pinion angle of a
+:class:`~gearml.physics.speed.SpeedProfile`, and ``phi`` also indexes the mesh
+stiffness ``k_t(phi)``. Substituting (``K r = C r = 0``)::
+
+    M q'' + C q' + K q = F(t) - M r phi''(t)
+
+The load (brake) torque is ``T_L = T R2/R1`` and the motor torque is
+``T_m = T + J_eff phi''`` with ``J_eff = r^T M r`` -- the drive supplies exactly the
+inertial torque that makes the rigid body follow the profile. Then
+``r^T (F - M r phi'') = 0``: the rigid-body mode is not excited, ``r^T M q`` stays
+constant (zero, from the static start) and the deviation ``q`` stays bounded. During
+a ramp the inertial torque enters at the motor, so the shafts carry the extra twist
+that accelerates the load side (a small, physical quasi-static change).
+
+Solvers
+-------
+* ``"rk4"``: compiled (numba) fixed-step classical Runge-Kutta, hand-written for the
+  6-DOF structure (state in registers). The nominal angle, its acceleration and k_t
+  are precomputed at the half steps, block by block (512 steps), so each is evaluated
+  once; batched and run in parallel over the batch (``prange``). Default step 6.25 us
+  (1/160 kHz, an integer divisor of the 10 kHz output period). For the physical preset.
+* ``"generalized_alpha"``: implicit generalized-alpha of Chung & Hulbert (1993), with
+  spectral radius at infinity ``rho_inf`` (0 = asymptotic annihilation, the L-stable
+  member; default 0.5, unconditionally stable and more accurate at a given step;
+  1 = trapezoidal rule), second-order accurate, compiled. Default step 1.5625 us
+  (1/640 kHz). Each
+  step solves the 6x6 system by Sherman-Morrison on the rank-one mesh term. For stiff
+  sets (``seed_table1``: eigenvalues near -1.4e9 1/s, RK4 unstable).
+* :func:`first_order_rhs` / :func:`first_order_jac`: plain numpy, for
+  ``scipy.integrate.solve_ivp`` -- the test reference (:func:`solve_reference`).
+
+The pinion bearing acceleration ``y1''`` (the seed's "Y-displacement", plotted in
+m/s^2) is computed from the equation of motion at each output instant.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import scipy.linalg
+from numba import njit, prange
+
+from .geometry import GearPair, gear_pair_preset
+from .speed import SpeedProfile, profile_fill, profile_workspace
+from .stiffness import MeshStiffness
+
+__all__ = [
+    "DOF_NAMES",
+    "DynamicParams",
+    "DYNAMIC_PRESETS",
+    "dynamic_preset",
+    "mass_matrix",
+    "stiffness_matrix",
+    "damping_matrix",
+    "mesh_vector",
+    "rigid_body_mode",
+    "state_matrix",
+    "static_deflection",
+    "ModalResult",
+    "modal_analysis",
+    "LinearGearModel",
+    "first_order_rhs",
+    "first_order_jac",
+    "DynamicsResult",
+    "DynamicsBatchResult",
+    "simulate_dynamics",
+    "simulate_dynamics_batch",
+    "solve_reference",
+    "DEFAULT_STEP_S",
+    "METHODS",
+]
+
+DOF_NAMES = ("y1", "y2", "theta1", "theta2", "theta_m", "theta_L")
+METHODS = ("rk4", "generalized_alpha")
+#: Default fixed steps (s). Both divide the 10 kHz output period (100 us) exactly.
+DEFAULT_STEP_S = {"rk4": 1.0 / 160_000.0, "generalized_alpha": 1.0 / 640_000.0}
+DEFAULT_RHO_INF = 0.5
+
+#: Mean mesh stiffness of the ``seed_19_48`` pair (ROSS 2.3.0 reference, physics notes).
+DEFAULT_MEAN_STIFFNESS_N_PER_M = 2.45e8
+
+
+def _bad(owner: str, name: str, value, why: str) -> ValueError:
+    label = f"{owner}.{name}" if owner else name
+    return ValueError(f"{label} = {value!r}: {why}")
+
+
+def _is_finite_number(x) -> bool:
+    try:
+        return math.isfinite(float(x))
+    except (TypeError, ValueError):
+        return False
+
+
+# =============================================================================
+# Parameters
+# =============================================================================
+
+
+@dataclass(frozen=True)
+class DynamicParams:
+    """Lumped parameters of the 6-DOF model (SI units; seed Table 1 symbols).
+
+    Radii are not stored: they are the base radii of the :class:`GearPair` used with
+    these parameters (``R1 = pair.pinion.base_radius_m``, ``R2 = pair.wheel...``).
+
+    Fields
+    ------
+    m1_kg, m2_kg : pinion / wheel masses (lateral y DOFs).
+    j1_kg_m2, j2_kg_m2, jm_kg_m2, jl_kg_m2 : polar inertias of pinion, wheel, motor, load.
+    kb1_n_per_m, kb2_n_per_m, cb1_n_s_per_m, cb2_n_s_per_m : bearing stiffness/damping.
+    kp_n_m_per_rad, kg_n_m_per_rad, cp_n_m_s_per_rad, cg_n_m_s_per_rad : motor-pinion and
+        wheel-load coupling stiffness/damping.
+    mesh_damping_s : mu in c_t = mu k_t (Eq. 22), seconds.
+    name, sources : preset name; per-field source/assumption notes (not compared).
+    """
+
+    m1_kg: float
+    m2_kg: float
+    j1_kg_m2: float
+    j2_kg_m2: float
+    jm_kg_m2: float
+    jl_kg_m2: float
+    kb1_n_per_m: float
+    kb2_n_per_m: float
+    cb1_n_s_per_m: float
+    cb2_n_s_per_m: float
+    kp_n_m_per_rad: float
+    kg_n_m_per_rad: float
+    cp_n_m_s_per_rad: float
+    cg_n_m_s_per_rad: float
+    mesh_damping_s: float
+    name: str = ""
+    sources: dict = field(default_factory=dict, compare=False, repr=False)
+
+    _POSITIVE = ("m1_kg", "m2_kg", "j1_kg_m2", "j2_kg_m2", "jm_kg_m2", "jl_kg_m2",
+                 "kb1_n_per_m", "kb2_n_per_m", "kp_n_m_per_rad", "kg_n_m_per_rad")
+    _NONNEGATIVE = ("cb1_n_s_per_m", "cb2_n_s_per_m", "cp_n_m_s_per_rad", "cg_n_m_s_per_rad",
+                    "mesh_damping_s")
+
+    def __post_init__(self) -> None:
+        for f in self._POSITIVE:
+            v = getattr(self, f)
+            if not _is_finite_number(v) or v <= 0:
+                raise _bad("DynamicParams", f, v, "must be a positive finite number")
+        for f in self._NONNEGATIVE:
+            v = getattr(self, f)
+            if not _is_finite_number(v) or v < 0:
+                raise _bad("DynamicParams", f, v, "must be a non-negative finite number")
+
+    def replace(self, **changes) -> "DynamicParams":
+        return replace(self, **changes)
+
+
+def _mean_k(mean_stiffness) -> float:
+    if isinstance(mean_stiffness, MeshStiffness):
+        return float(mean_stiffness.mean_n_per_m)
+    if not _is_finite_number(mean_stiffness) or mean_stiffness <= 0:
+        raise _bad("", "mean_stiffness", mean_stiffness,
+                   "must be a positive mean mesh stiffness (N/m) or a MeshStiffness")
+    return float(mean_stiffness)
+
+
+_SEED_PAIRS = ("seed_19_48", "seed_30_90")
+
+# Motor and load inertias are not given by the seed. ASSUMPTION: chosen so that the
+# two coupling-dominated modes of the physical preset fall at about 0.37 and 0.99 kHz
+# (physics notes, Sec. 1). The order of magnitude is that of a 0.55 kW motor rotor
+# plus jaw-coupling hub (about 2e-3 kg m^2) and of a small magnetic-particle brake
+# rotor plus shaft and coupling (about 1e-2 kg m^2).
+_JM_KG_M2 = 2.4e-3
+_JL_KG_M2 = 1.0e-2
+
+
+def _gear_inertias(pair: GearPair) -> tuple[float, float, float, float, dict]:
+    r1, r2 = pair.pinion.base_radius_m, pair.wheel.base_radius_m
+    if pair.name in _SEED_PAIRS:
+        m1, m2 = 0.96, 2.88
+        src = {
+            "m1_kg": "seed Table 1 (0.96 kg)",
+            "m2_kg": "seed Table 1 (2.88 kg)",
+            "j1_kg_m2": "J1 = m1 R_b1^2 / 2 (solid disc at the base radius; seed gives no J)",
+            "j2_kg_m2": "J2 = m2 R_b2^2 / 2 (solid disc at the base radius; seed gives no J)",
+        }
+        return m1, m2, 0.5 * m1 * r1**2, 0.5 * m2 * r2**2, src
+    src = {f: "geometry disc estimate (steel disc at the pitch circle minus the bore)"
+           for f in ("m1_kg", "m2_kg", "j1_kg_m2", "j2_kg_m2")}
+    return (pair.pinion.disc_mass_kg, pair.wheel.disc_mass_kg,
+            pair.pinion.disc_polar_inertia_kg_m2, pair.wheel.disc_polar_inertia_kg_m2, src)
+
+
+def _physical(pair: GearPair, mean_stiffness) -> DynamicParams:
+    kbar = _mean_k(mean_stiffness)
+    m1, m2, j1, j2, src = _gear_inertias(pair)
+    r1, r2 = pair.pinion.base_radius_m, pair.wheel.base_radius_m
+    jm, jl = _JM_KG_M2, _JL_KG_M2
+    # coupling damping: zeta_c = 5 % of critical for each coupling spring acting between
+    # the motor (load) inertia and the gear pair treated as one rigid body referred to
+    # that shaft (reduced inertia J_a J_b / (J_a + J_b)).
+    zeta_c = 0.05
+    kp = kg = 4.4e4
+    j_pin_side = j1 + j2 * (r1 / r2) ** 2
+    j_whl_side = j2 + j1 * (r2 / r1) ** 2
+    cp = 2 * zeta_c * math.sqrt(kp * jm * j_pin_side / (jm + j_pin_side))
+    cg = 2 * zeta_c * math.sqrt(kg * jl * j_whl_side / (jl + j_whl_side))
+    # mesh damping: zeta_m = 0.07 on the torsional mesh mode, c_t = mu k_t (Eq. 22):
+    # mu = 2 zeta_m sqrt(m_e / kbar), m_e = J1 J2 / (J1 R2^2 + J2 R1^2).
+    zeta_m = 0.07
+    m_e = j1 * j2 / (j1 * r2**2 + j2 * r1**2)
+    mu = 2 * zeta_m * math.sqrt(m_e / kbar)
+    src.update({
+        "jm_kg_m2": f"ASSUMPTION {jm:g}: not in the seed; sets the ~0.37/0.99 kHz coupling modes",
+        "jl_kg_m2": f"ASSUMPTION {jl:g}: not in the seed; sets the ~0.37/0.99 kHz coupling modes",
+        "kb1_n_per_m": "6.56e8 N/m: physics notes Sec. 1 (10x the seed's 6.56e7)",
+        "kb2_n_per_m": "6.56e8 N/m: physics notes Sec. 1",
+        "cb1_n_s_per_m": "1.8e3 N s/m: physics notes Sec. 1 (seed's 1.8e5 is 11x critical)",
+        "cb2_n_s_per_m": "1.8e3 N s/m: physics notes Sec. 1",
+        "kp_n_m_per_rad": "4.4e4 N m/rad: seed Table 1",
+        "kg_n_m_per_rad": "4.4e4 N m/rad: seed Table 1",
+        "cp_n_m_s_per_rad": "5 % of critical on Jm vs the gear pair referred to the pinion",
+        "cg_n_m_s_per_rad": "5 % of critical on JL vs the gear pair referred to the wheel",
+        "mesh_damping_s": (f"mu = 2 zeta_m sqrt(m_e/kbar), zeta_m = 0.07, kbar = {kbar:.4g} N/m "
+                           "(physics notes Sec. 1; seed Eq. 22)"),
+    })
+    return DynamicParams(m1, m2, j1, j2, jm, jl, 6.56e8, 6.56e8, 1.8e3, 1.8e3, kp, kg, cp, cg,
+                         mu, name="physical", sources=src)
+
+
+def _seed_table1(pair: GearPair, mean_stiffness) -> DynamicParams:
+    m1, m2, j1, j2, src = _gear_inertias(pair)
+    src.update({
+        "jm_kg_m2": f"ASSUMPTION {_JM_KG_M2:g} (as in 'physical'); not in the seed",
+        "jl_kg_m2": f"ASSUMPTION {_JL_KG_M2:g} (as in 'physical'); not in the seed",
+        "kb1_n_per_m": "seed Table 1 (6.56e7)", "kb2_n_per_m": "seed Table 1 (6.56e7)",
+        "cb1_n_s_per_m": "seed Table 1 (1.8e5)", "cb2_n_s_per_m": "seed Table 1 (1.8e5)",
+        "kp_n_m_per_rad": "seed Table 1 (4.4e4)", "kg_n_m_per_rad": "seed Table 1 (4.4e4)",
+        "cp_n_m_s_per_rad": "seed Table 1 (5e5)", "cg_n_m_s_per_rad": "seed Table 1 (5e5)",
+        "mesh_damping_s": "seed Sec. 2.2 below Eq. 22 (mu = 1.6858e-5 s)",
+    })
+    return DynamicParams(m1, m2, j1, j2, _JM_KG_M2, _JL_KG_M2, 6.56e7, 6.56e7, 1.8e5, 1.8e5,
+                         4.4e4, 4.4e4, 5e5, 5e5, 1.6858e-5, name="seed_table1", sources=src)
+
+
+DYNAMIC_PRESETS = {"physical": _physical, "seed_table1": _seed_table1}
+
+
+def dynamic_preset(name: str = "physical", pair: GearPair | None = None,
+                   mean_stiffness: float | MeshStiffness = DEFAULT_MEAN_STIFFNESS_N_PER_M
+                   ) -> DynamicParams:
+    """Named parameter set for ``pair`` (default ``gear_pair_preset("seed_19_48")``).
+
+    * ``"physical"`` (default): bearings 6.56e8 N/m, 1.8e3 N s/m; couplings 4.4e4 N m/rad
+      at 5 % of critical; mesh damping ratio 0.07 on the mean stiffness
+      ``mean_stiffness`` (N/m, or taken from a :class:`MeshStiffness`).
+    * ``"seed_table1"``: the seed's Table 1 as printed (bearings 6.56e7 N/m, 1.8e5 N s/m;
+      couplings 4.4e4 N m/rad, 5e5 N m s/rad; mu = 1.6858e-5 s). Very stiff: use
+      ``method="generalized_alpha"``.
+
+    Masses: Table 1 (0.96 / 2.88 kg) and J = m R_b^2 / 2 for the seed pairs, geometry
+    disc estimates for other pairs. ``params.sources`` names the source of each value.
+    """
+    if pair is None:
+        pair = gear_pair_preset("seed_19_48")
+    if not isinstance(pair, GearPair):
+        raise _bad("", "pair", pair, "must be a GearPair")
+    try:
+        make = DYNAMIC_PRESETS[name]
+    except (KeyError, TypeError):
+        raise _bad("", "dynamic preset", name,
+                   f"unknown; choose one of {sorted(DYNAMIC_PRESETS)}") from None
+    return make(pair, mean_stiffness)
+
+
+# =============================================================================
+# Matrices
+# =============================================================================
+
+
+def _radii(pair: GearPair) -> tuple[float, float]:
+    if not isinstance(pair, GearPair):
+        raise _bad("", "pair", pair, "must be a GearPair")
+    return pair.pinion.base_radius_m, pair.wheel.base_radius_m
+
+
+def mesh_vector(pair: GearPair) -> np.ndarray:
+    """P = [1, -1, R1, -R2, 0, 0]: mesh deflection delta = P^T q (Eq. 24, base radii)."""
+    r1, r2 = _radii(pair)
+    return np.array([1.0, -1.0, r1, -r2, 0.0, 0.0])
+
+
+def rigid_body_mode(pair: GearPair) -> np.ndarray:
+    """r = [0, 0, 1, R1/R2, 1, R1/R2]: rigid rotation per radian of pinion (K r = C r = 0)."""
+    r1, r2 = _radii(pair)
+    rho = r1 / r2
+    return np.array([0.0, 0.0, 1.0, rho, 1.0, rho])
+
+
+def mass_matrix(params: DynamicParams) -> np.ndarray:
+    """M = diag(m1, m2, J1, J2, Jm, JL) (kinetic energy, Eq. 23)."""
+    p = params
+    return np.diag([p.m1_kg, p.m2_kg, p.j1_kg_m2, p.j2_kg_m2, p.jm_kg_m2, p.jl_kg_m2])
+
+
+def _structural(k1, k2, kp, kg) -> np.ndarray:
+    a = np.zeros((6, 6))
+    a[0, 0] = k1
+    a[1, 1] = k2
+    a[2, 2] += kp
+    a[4, 4] += kp
+    a[2, 4] -= kp
+    a[4, 2] -= kp
+    a[3, 3] += kg
+    a[5, 5] += kg
+    a[3, 5] -= kg
+    a[5, 3] -= kg
+    return a
+
+
+def stiffness_matrix(params: DynamicParams, pair: GearPair, k_t: float) -> np.ndarray:
+    """K = K_s + k_t P P^T, from the potential energy Eq. 24 (k_t in N/m)."""
+    p = params
+    P = mesh_vector(pair)
+    return (_structural(p.kb1_n_per_m, p.kb2_n_per_m, p.kp_n_m_per_rad, p.kg_n_m_per_rad)
+            + float(k_t) * np.outer(P, P))
+
+
+def damping_matrix(params: DynamicParams, pair: GearPair, k_t: float) -> np.ndarray:
+    """C = C_s + c_t P P^T with c_t = mu k_t (Rayleigh dissipation Eq. 25, Eq. 22)."""
+    p = params
+    P = mesh_vector(pair)
+    return (_structural(p.cb1_n_s_per_m, p.cb2_n_s_per_m, p.cp_n_m_s_per_rad, p.cg_n_m_s_per_rad)
+            + p.mesh_damping_s * float(k_t) * np.outer(P, P))
+
+
+def state_matrix(params: DynamicParams, pair: GearPair, k_t: float, damped: bool = True
+                 ) -> np.ndarray:
+    """First-order state matrix A (12x12) of x = [q, q'] at mesh stiffness k_t."""
+    M = mass_matrix(params)
+    minv = np.diag(1.0 / np.diag(M))
+    K = stiffness_matrix(params, pair, k_t)
+    C = damping_matrix(params, pair, k_t) if damped else np.zeros((6, 6))
+    return np.block([[np.zeros((6, 6)), np.eye(6)], [-minv @ K, -minv @ C]])
+
+
+def _inertial_forcing(params: DynamicParams, pair: GearPair) -> np.ndarray:
+    """g such that the forcing is F_static + g phi'': g = e_m J_eff - M r."""
+    r = rigid_body_mode(pair)
+    M = mass_matrix(params)
+    j_eff = float(r @ M @ r)
+    g = -M @ r
+    g[4] += j_eff
+    return g
+
+
+def _static_load(pair: GearPair, torque_nm: float) -> np.ndarray:
+    """F = [0, 0, 0, 0, T, -T R2/R1]: motor torque T, balancing brake torque."""
+    r1, r2 = _radii(pair)
+    return np.array([0.0, 0.0, 0.0, 0.0, torque_nm, -torque_nm * r2 / r1])
+
+
+def static_deflection(params: DynamicParams, pair: GearPair, k_t: float, torque_nm: float,
+                      accel_rad_s2: float = 0.0) -> np.ndarray:
+    """Static (quasi-static) deviation q under the torque (and a steady acceleration).
+
+    Solves ``K q = F_static + g phi''`` with the normalisation ``r^T M q = 0`` (no
+    rigid-body component; K is singular along r). For ``accel_rad_s2 = 0`` the closed
+    form is: mesh force W = T/R1, delta = W/k_t, y1 = -W/kb1, y2 = W/kb2,
+    theta_m - theta1 = T/kp, theta2 - theta_L = T (R2/R1)/kg.
+    """
+    _check_number("", "torque_nm", torque_nm)
+    _check_number("", "k_t", k_t, positive=True)
+    _check_number("", "accel_rad_s2", accel_rad_s2)
+    K = stiffness_matrix(params, pair, k_t)
+    M = mass_matrix(params)
+    r = rigid_body_mode(pair)
+    f = _static_load(pair, float(torque_nm)) + _inertial_forcing(params, pair) * float(accel_rad_s2)
+    mr = M @ r
+    aug = np.zeros((7, 7))
+    aug[:6, :6] = K
+    aug[:6, 6] = mr
+    aug[6, :6] = mr
+    sol = np.linalg.solve(aug, np.concatenate([f, [0.0]]))
+    return sol[:6]
+
+
+def _check_number(owner, name, value, positive=False, nonnegative=False):
+    if not _is_finite_number(value):
+        raise _bad(owner, name, value, "must be a finite number")
+    if positive and value <= 0:
+        raise _bad(owner, name, value, "must be positive")
+    if nonnegative and value < 0:
+        raise _bad(owner, name, value, "must be non-negative")
+
+
+# =============================================================================
+# Modal analysis
+# =============================================================================
+
+
+@dataclass(frozen=True)
+class ModalResult:
+    """Modes of the flexible system (rigid-body mode removed), sorted by frequency.
+
+    natural_frequency_hz : undamped, from the generalised symmetric eigenproblem K phi = w^2 M phi.
+    mode_shapes : (6, 5) mass-normalised undamped mode shapes.
+    damped_frequency_hz, damping_ratio : |lambda|/2pi and -Re(lambda)/|lambda| of the
+        oscillating eigenvalues of the damped state matrix (NaN where fewer than five
+        modes oscillate, e.g. the overdamped ``seed_table1`` set).
+    """
+
+    natural_frequency_hz: np.ndarray
+    mode_shapes: np.ndarray
+    damped_frequency_hz: np.ndarray
+    damping_ratio: np.ndarray
+    mesh_stiffness_n_per_m: float
+
+
+def modal_analysis(params: DynamicParams, pair: GearPair,
+                   mesh_stiffness: float | MeshStiffness = DEFAULT_MEAN_STIFFNESS_N_PER_M
+                   ) -> ModalResult:
+    """Modes at a fixed mesh stiffness (default: the mean, 2.45e8 N/m, or a table's mean)."""
+    k = _mean_k(mesh_stiffness)
+    M = mass_matrix(params)
+    K = stiffness_matrix(params, pair, k)
+    w2, vec = scipy.linalg.eigh(K, M)
+    order = np.argsort(w2)
+    w2, vec = w2[order][1:], vec[:, order][:, 1:]  # drop the rigid-body mode (w = 0)
+    fn = np.sqrt(np.maximum(w2, 0.0)) / (2 * math.pi)
+    lam = np.linalg.eigvals(state_matrix(params, pair, k, damped=True))
+    osc = lam[lam.imag > 1e-6 * np.abs(lam).max()]
+    osc = osc[np.argsort(np.abs(osc))]
+    fd = np.full(5, np.nan)
+    zeta = np.full(5, np.nan)
+    n = min(5, osc.size)
+    fd[:n] = np.abs(osc[:n]) / (2 * math.pi)
+    zeta[:n] = -osc[:n].real / np.abs(osc[:n])
+    return ModalResult(fn, vec, fd, zeta, k)
+
+
+# =============================================================================
+# Plain numpy reference: first-order form for scipy.integrate.solve_ivp
+# =============================================================================
+
+
+class LinearGearModel:
+    """The deviation equations in first-order form x = [q, q'] (numpy, for solve_ivp).
+
+    ``x' = [q', M^-1 (F_static + g phi''(t) - C(t) q' - K(t) q)]`` with
+    ``K(t) = K_s + k_t(phi(t)) P P^T``, ``C(t) = C_s + mu k_t P P^T``.
+    """
+
+    def __init__(self, pair: GearPair, params: DynamicParams, stiffness: MeshStiffness,
+                 speed: SpeedProfile, torque_nm: float):
+        _validate_common(pair, params, stiffness, speed, torque_nm, "")
+        self.pair, self.params, self.stiffness, self.speed = pair, params, stiffness, speed
+        self.torque_nm = float(torque_nm)
+        self.M = mass_matrix(params)
+        self.minv = 1.0 / np.diag(self.M)
+        self.P = mesh_vector(pair)
+        self.PP = np.outer(self.P, self.P)
+        self.Ks = stiffness_matrix(params, pair, 0.0)
+        self.Cs = damping_matrix(params, pair, 0.0)
+        self.mu = params.mesh_damping_s
+        self.f_static = _static_load(pair, self.torque_nm)
+        self.g = _inertial_forcing(params, pair)
+
+    def k_t(self, t):
+        return self.stiffness.at(self.speed.angle_rad(t))
+
+    def forces(self, t, x):
+        """f - C q' - K q (N, N m) for a state x (12,) or states x (12, n) at times t."""
+        x = np.asarray(x, dtype=float)
+        q, v = x[:6], x[6:]
+        if np.ndim(t) == 0:
+            k = float(self.k_t(t))
+            al = float(self.speed.accel_rad_s2(t))
+            w = k * (self.P @ q + self.mu * (self.P @ v))
+            return self.f_static + self.g * al - self.Ks @ q - self.Cs @ v - self.P * w
+        t = np.asarray(t, dtype=float)
+        k = self.k_t(t)
+        al = self.speed.accel_rad_s2(t)
+        w = k * (self.P @ q + self.mu * (self.P @ v))
+        return (self.f_static[:, None] + np.multiply.outer(self.g, al)
+                - self.Ks @ q - self.Cs @ v - np.multiply.outer(self.P, w))
+
+    def rhs(self, t, x):
+        a = self.forces(t, x) * (self.minv if np.ndim(t) == 0 else self.minv[:, None])
+        return np.concatenate([x[6:], a])
+
+    def jac(self, t, x=None):
+        k = float(self.k_t(t))
+        K = self.Ks + k * self.PP
+        C = self.Cs + self.mu * k * self.PP
+        J = np.zeros((12, 12))
+        J[:6, 6:] = np.eye(6)
+        J[6:, :6] = -self.minv[:, None] * K
+        J[6:, 6:] = -self.minv[:, None] * C
+        return J
+
+    def pinion_accel(self, t, x):
+        """y1'' (m/s^2) from the first equation of motion."""
+        return self.forces(t, x)[0] / self.params.m1_kg
+
+    def initial_state(self) -> np.ndarray:
+        k0 = float(self.k_t(0.0))
+        q0 = static_deflection(self.params, self.pair, k0, self.torque_nm,
+                               float(self.speed.accel_rad_s2(0.0)))
+        return np.concatenate([q0, np.zeros(6)])
+
+
+def first_order_rhs(t, x, model: LinearGearModel):
+    """dx/dt for ``solve_ivp(first_order_rhs, ..., args=(model,))``."""
+    return model.rhs(t, x)
+
+
+def first_order_jac(t, x, model: LinearGearModel):
+    """Jacobian d(dx/dt)/dx (12x12), for implicit solve_ivp methods."""
+    return model.jac(t, x)
+
+
+# =============================================================================
+# Results
+# =============================================================================
+
+
+@dataclass(frozen=True)
+class DynamicsResult:
+    """One simulated recording. ``q``/``qdot`` are the deviation from the nominal
+    rigid-body rotation (``q_total = r phi + q``), DOF order :data:`DOF_NAMES`."""
+
+    time_s: np.ndarray
+    q: np.ndarray
+    qdot: np.ndarray
+    pinion_accel_m_s2: np.ndarray
+    pinion_angle_rad: np.ndarray
+    mesh_stiffness_n_per_m: np.ndarray
+    method: str
+    step_s: float
+    pair: GearPair = field(repr=False, compare=False, default=None)
+
+    @property
+    def mesh_deflection_m(self) -> np.ndarray:
+        """delta = P^T q: dynamic transmission error along the line of action (m)."""
+        return self.q @ mesh_vector(self.pair)
+
+    @property
+    def sample_rate_hz(self) -> float:
+        return 1.0 / float(self.time_s[1] - self.time_s[0])
+
+
+@dataclass(frozen=True)
+class DynamicsBatchResult:
+    """A batch of recordings on one time grid; arrays are (batch, n_time)."""
+
+    time_s: np.ndarray
+    pinion_accel_m_s2: np.ndarray
+    pinion_angle_rad: np.ndarray | None
+    mesh_stiffness_n_per_m: np.ndarray | None
+    mesh_deflection_m: np.ndarray | None
+    method: str
+    step_s: float
+    q: np.ndarray | None = None
+    qdot: np.ndarray | None = None
+
+    @property
+    def batch_size(self) -> int:
+        return self.pinion_accel_m_s2.shape[0]
+
+
+# =============================================================================
+# Compiled kernels
+# =============================================================================
+
+# parameter vector layout (per batch item)
+_M1, _M2, _J1, _J2, _JM, _JL, _K1, _K2, _C1, _C2, _KP, _KG, _CP, _CG, _MU, _R1, _R2 = range(17)
+_T, _TL, _G = 17, 18, 19  # g occupies 19..24
+_NPAR = 25
+_BLOCK = 512  # steps per block of precomputed phi, phi'' and k_t (compiled solvers)
+
+
+def _pack_params(params: DynamicParams, pair: GearPair, torque_nm: float) -> np.ndarray:
+    p = params
+    r1, r2 = _radii(pair)
+    out = np.empty(_NPAR)
+    out[:17] = [p.m1_kg, p.m2_kg, p.j1_kg_m2, p.j2_kg_m2, p.jm_kg_m2, p.jl_kg_m2,
+                p.kb1_n_per_m, p.kb2_n_per_m, p.cb1_n_s_per_m, p.cb2_n_s_per_m,
+                p.kp_n_m_per_rad, p.kg_n_m_per_rad, p.cp_n_m_s_per_rad, p.cg_n_m_s_per_rad,
+                p.mesh_damping_s, r1, r2]
+    out[_T] = torque_nm
+    out[_TL] = torque_nm * r2 / r1
+    out[_G:_G + 6] = _inertial_forcing(params, pair)
+    return out
+
+
+@njit(cache=True, inline="always")
+def _kt(tab, off, n, per, inv_dphi, phi):
+    """Periodic linear interpolation of the stiffness table (as MeshStiffness.at);
+    ``inv_dphi = n / per`` is the inverse table spacing."""
+    x = phi - per * math.floor(phi / per)
+    u = x * inv_dphi
+    i0 = int(u)
+    frac = u - i0
+    if i0 >= n:
+        i0 -= n
+    i1 = i0 + 1
+    if i1 >= n:
+        i1 -= n
+    return tab[off + i0] * (1.0 - frac) + tab[off + i1] * frac
+
+
+@njit(cache=True, inline="always")
+def _forces(p, u, v, k, al, out):
+    """out = F_static + g al - C(k) v - K(k) u (hand-expanded 6-DOF structure)."""
+    r1 = p[_R1]
+    r2 = p[_R2]
+    w = k * ((u[0] - u[1] + r1 * u[2] - r2 * u[3])
+             + p[_MU] * (v[0] - v[1] + r1 * v[2] - r2 * v[3]))
+    tp = p[_KP] * (u[2] - u[4]) + p[_CP] * (v[2] - v[4])
+    tg = p[_KG] * (u[3] - u[5]) + p[_CG] * (v[3] - v[5])
+    out[0] = -p[_K1] * u[0] - p[_C1] * v[0] - w
+    out[1] = -p[_K2] * u[1] - p[_C2] * v[1] + w
+    out[2] = -tp - r1 * w + p[_G + 2] * al
+    out[3] = -tg + r2 * w + p[_G + 3] * al
+    out[4] = tp + p[_T] + p[_G + 4] * al
+    out[5] = tg - p[_TL] + p[_G + 5] * al
+
+
+@njit(cache=True, inline="always", fastmath={"contract"})
+def _acc6(c, k, al, u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5):
+    """Accelerations M^-1 (F_static + g al - C(k) v - K(k) u), hand-expanded.
+
+    ``c`` = (1/m1, 1/m2, 1/J1, 1/J2, 1/Jm, 1/JL, k1, k2, c1, c2, kp, kg, cp, cg, mu, R1, R2,
+    T, TL, g2, g3, g4, g5): all scalars stay in registers.
+    """
+    r1 = c[15]
+    r2 = c[16]
+    w = k * ((u0 - u1 + r1 * u2 - r2 * u3) + c[14] * (v0 - v1 + r1 * v2 - r2 * v3))
+    tp = c[10] * (u2 - u4) + c[12] * (v2 - v4)
+    tg = c[11] * (u3 - u5) + c[13] * (v3 - v5)
+    return ((-c[6] * u0 - c[8] * v0 - w) * c[0],
+            (-c[7] * u1 - c[9] * v1 + w) * c[1],
+            (-tp - r1 * w + c[19] * al) * c[2],
+            (-tg + r2 * w + c[20] * al) * c[3],
+            (tp + c[17] + c[21] * al) * c[4],
+            (tg - c[18] + c[22] * al) * c[5])
+
+
+@njit(cache=True)
+def _fill_kt(tab, off, n, per, phibuf, kbuf, count):
+    inv_dphi = n / per
+    for j in range(count):
+        kbuf[j] = _kt(tab, off, n, per, inv_dphi, phibuf[j])
+
+
+@njit(cache=True, fastmath={"contract"})
+def _rk4_one(p, tab, off, n, per, coef, h, n_steps, every, q0, acc, phis, ks, dfl, qs, vs,
+             extras, state):
+    c = (1.0 / p[0], 1.0 / p[1], 1.0 / p[2], 1.0 / p[3], 1.0 / p[4], 1.0 / p[5],
+         p[_K1], p[_K2], p[_C1], p[_C2], p[_KP], p[_KG], p[_CP], p[_CG], p[_MU], p[_R1], p[_R2],
+         p[_T], p[_TL], p[_G + 2], p[_G + 3], p[_G + 4], p[_G + 5])
+    r1 = p[_R1]
+    r2 = p[_R2]
+    u0, u1, u2, u3, u4, u5 = q0[0], q0[1], q0[2], q0[3], q0[4], q0[5]
+    v0 = v1 = v2 = v3 = v4 = v5 = 0.0
+    nc = int(coef[6])
+    cs = np.empty(nc)
+    sn = np.empty(nc)
+    half = 0.5 * h
+    h6 = h / 6.0
+    wk, sf0, sfe = profile_workspace(coef, half)
+    # phi, phi'' and k_t at the 2*_BLOCK + 1 half steps of a block of steps
+    phib = np.empty(2 * _BLOCK + 1)
+    alb = np.empty(2 * _BLOCK + 1)
+    kb = np.empty(2 * _BLOCK + 1)
+    o = 0
+    next_out = 0
+    for s0 in range(0, n_steps + 1, _BLOCK):
+        nblk = min(_BLOCK, n_steps - s0)  # steps taken in this block
+        cnt = 2 * nblk + 1
+        profile_fill(coef, s0 * h, half, cnt, cs, sn, wk, sf0, sfe, phib, alb)
+        _fill_kt(tab, off, n, per, phib, kb, cnt)
+        for i in range(nblk + 1):
+            step = s0 + i
+            if i == nblk and step != n_steps:
+                break  # the next block starts with this step
+            k_n = kb[2 * i]
+            al_n = alb[2 * i]
+            # stage 1 at t_n; its y1'' is the output at t_n
+            a0, a1, a2, a3, a4, a5 = _acc6(c, k_n, al_n, u0, u1, u2, u3, u4, u5,
+                                           v0, v1, v2, v3, v4, v5)
+            if step == next_out:
+                acc[o] = a0
+                if extras:
+                    phis[o] = phib[2 * i]
+                    ks[o] = k_n
+                    dfl[o] = u0 - u1 + r1 * u2 - r2 * u3
+                if state:
+                    qs[o, 0] = u0
+                    qs[o, 1] = u1
+                    qs[o, 2] = u2
+                    qs[o, 3] = u3
+                    qs[o, 4] = u4
+                    qs[o, 5] = u5
+                    vs[o, 0] = v0
+                    vs[o, 1] = v1
+                    vs[o, 2] = v2
+                    vs[o, 3] = v3
+                    vs[o, 4] = v4
+                    vs[o, 5] = v5
+                o += 1
+                next_out += every
+            if step == n_steps:
+                return
+            k_h = kb[2 * i + 1]
+            al_h = alb[2 * i + 1]
+            k_n1 = kb[2 * i + 2]
+            al_n1 = alb[2 * i + 2]
+            # stage 2 (velocities of stage s are w_s, accelerations b_s)
+            w20 = v0 + half * a0
+            w21 = v1 + half * a1
+            w22 = v2 + half * a2
+            w23 = v3 + half * a3
+            w24 = v4 + half * a4
+            w25 = v5 + half * a5
+            b20, b21, b22, b23, b24, b25 = _acc6(
+                c, k_h, al_h, u0 + half * v0, u1 + half * v1, u2 + half * v2, u3 + half * v3,
+                u4 + half * v4, u5 + half * v5, w20, w21, w22, w23, w24, w25)
+            # stage 3
+            w30 = v0 + half * b20
+            w31 = v1 + half * b21
+            w32 = v2 + half * b22
+            w33 = v3 + half * b23
+            w34 = v4 + half * b24
+            w35 = v5 + half * b25
+            b30, b31, b32, b33, b34, b35 = _acc6(
+                c, k_h, al_h, u0 + half * w20, u1 + half * w21, u2 + half * w22,
+                u3 + half * w23, u4 + half * w24, u5 + half * w25, w30, w31, w32, w33, w34, w35)
+            # stage 4
+            w40 = v0 + h * b30
+            w41 = v1 + h * b31
+            w42 = v2 + h * b32
+            w43 = v3 + h * b33
+            w44 = v4 + h * b34
+            w45 = v5 + h * b35
+            b40, b41, b42, b43, b44, b45 = _acc6(
+                c, k_n1, al_n1, u0 + h * w30, u1 + h * w31, u2 + h * w32, u3 + h * w33,
+                u4 + h * w34, u5 + h * w35, w40, w41, w42, w43, w44, w45)
+            u0 += h6 * (v0 + 2.0 * (w20 + w30) + w40)
+            u1 += h6 * (v1 + 2.0 * (w21 + w31) + w41)
+            u2 += h6 * (v2 + 2.0 * (w22 + w32) + w42)
+            u3 += h6 * (v3 + 2.0 * (w23 + w33) + w43)
+            u4 += h6 * (v4 + 2.0 * (w24 + w34) + w44)
+            u5 += h6 * (v5 + 2.0 * (w25 + w35) + w45)
+            v0 += h6 * (a0 + 2.0 * (b20 + b30) + b40)
+            v1 += h6 * (a1 + 2.0 * (b21 + b31) + b41)
+            v2 += h6 * (a2 + 2.0 * (b22 + b32) + b42)
+            v3 += h6 * (a3 + 2.0 * (b23 + b33) + b43)
+            v4 += h6 * (a4 + 2.0 * (b24 + b34) + b44)
+            v5 += h6 * (a5 + 2.0 * (b25 + b35) + b45)
+
+
+@njit(cache=True, parallel=True)
+def _rk4_batch(par, tabs, offs, lens, pers, coefs, h, n_steps, every, q0s, acc, phis, ks,
+               dfl, qs, vs, extras, state):
+    for b in prange(par.shape[0]):
+        _rk4_one(par[b], tabs, offs[b], lens[b], pers[b], coefs[b], h, n_steps, every, q0s[b],
+                 acc[b], phis[b], ks[b], dfl[b], qs[b], vs[b], extras, state)
+
+
+@njit(cache=True)
+def _galpha_one(p, tab, off, n, per, coef, h, n_steps, every, q0, s0inv, wv, pw, am, af, gam,
+                bet, acc, phis, ks, dfl, qs, vs, extras, state):
+    """Chung-Hulbert generalized-alpha with force (residual) interpolation:
+
+    (1-am) M a1 + am M a0 = (1-af) R(t1, u1, v1) + af R(t0, u0, v0),   R = f - C v - K u
+    u1 = u0 + h v0 + h^2 ((1/2 - bet) a0 + bet a1),   v1 = v0 + h ((1-gam) a0 + gam a1)
+    The 6x6 matrix (1-am) M + (1-af)(gam h C1 + bet h^2 K1) = S0 + s(k1) P P^T is
+    inverted by Sherman-Morrison with S0^-1, w = S0^-1 P and pw = P^T S0^-1 P given.
+    """
+    m = np.empty(6)
+    for i in range(6):
+        m[i] = p[i]
+    r1 = p[_R1]
+    r2 = p[_R2]
+    P = np.array([1.0, -1.0, r1, -r2, 0.0, 0.0])
+    u = q0.copy()
+    v = np.zeros(6)
+    a = np.empty(6)
+    res = np.empty(6)
+    ut = np.empty(6)
+    vt = np.empty(6)
+    rhs = np.empty(6)
+    z = np.empty(6)
+    ft = np.empty(6)
+    nc = int(coef[6])
+    cs = np.empty(nc)
+    sn = np.empty(nc)
+    wk, sf0, sfe = profile_workspace(coef, h)
+    phib = np.empty(_BLOCK + 1)
+    alb = np.empty(_BLOCK + 1)
+    kb = np.empty(_BLOCK + 1)
+    coef_s = (1.0 - af) * (gam * h * p[_MU] + bet * h * h)
+    o = 0
+    next_out = 0
+    for s0 in range(0, n_steps + 1, _BLOCK):
+        nblk = min(_BLOCK, n_steps - s0)
+        profile_fill(coef, s0 * h, h, nblk + 1, cs, sn, wk, sf0, sfe, phib, alb)
+        _fill_kt(tab, off, n, per, phib, kb, nblk + 1)
+        if s0 == 0:
+            _forces(p, u, v, kb[0], alb[0], res)
+            for i in range(6):
+                a[i] = res[i] / m[i]  # consistent initial acceleration
+        for i in range(nblk + 1):
+            step = s0 + i
+            if i == nblk and step != n_steps:
+                break
+            if step == next_out:
+                acc[o] = res[0] / m[0]  # y1'' from the equation of motion at t_n
+                if extras:
+                    phis[o] = phib[i]
+                    ks[o] = kb[i]
+                    dfl[o] = u[0] - u[1] + r1 * u[2] - r2 * u[3]
+                if state:
+                    for jj in range(6):
+                        qs[o, jj] = u[jj]
+                        vs[o, jj] = v[jj]
+                o += 1
+                next_out += every
+            if step == n_steps:
+                return
+            k = kb[i + 1]
+            al = alb[i + 1]
+            for jj in range(6):
+                ut[jj] = u[jj] + h * v[jj] + h * h * (0.5 - bet) * a[jj]
+                vt[jj] = v[jj] + h * (1.0 - gam) * a[jj]
+            _forces(p, ut, vt, k, al, ft)
+            for jj in range(6):
+                rhs[jj] = (1.0 - af) * ft[jj] + af * res[jj] - am * m[jj] * a[jj]
+            # Sherman-Morrison solve of (S0 + s(k) P P^T) a = rhs
+            pz = 0.0
+            for ii in range(6):
+                acc_i = 0.0
+                for jj in range(6):
+                    acc_i += s0inv[ii, jj] * rhs[jj]
+                z[ii] = acc_i
+                pz += P[ii] * acc_i
+            sk = coef_s * k
+            corr = sk * pz / (1.0 + sk * pw)
+            for jj in range(6):
+                a[jj] = z[jj] - corr * wv[jj]
+            for jj in range(6):
+                u[jj] = ut[jj] + bet * h * h * a[jj]
+                v[jj] = vt[jj] + gam * h * a[jj]
+            _forces(p, u, v, k, al, res)
+
+
+@njit(cache=True, parallel=True)
+def _galpha_batch(par, tabs, offs, lens, pers, coefs, h, n_steps, every, q0s, s0invs, wvs, pws,
+                  am, af, gam, bet, acc, phis, ks, dfl, qs, vs, extras, state):
+    for b in prange(par.shape[0]):
+        _galpha_one(par[b], tabs, offs[b], lens[b], pers[b], coefs[b], h, n_steps, every, q0s[b],
+                    s0invs[b], wvs[b], pws[b], am, af, gam, bet, acc[b], phis[b], ks[b], dfl[b],
+                    qs[b], vs[b], extras, state)
+
+
+def generalized_alpha_coefficients(rho_inf: float) -> tuple[float, float, float, float]:
+    """(alpha_m, alpha_f, gamma, beta) of Chung & Hulbert (1993) for rho_inf in [0, 1]."""
+    am = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0)
+    af = rho_inf / (rho_inf + 1.0)
+    gam = 0.5 - am + af
+    bet = 0.25 * (1.0 - am + af) ** 2
+    return am, af, gam, bet
+
+
+# =============================================================================
+# Validation and drivers
+# =============================================================================
+
+
+def _validate_common(pair, params, stiffness, speed, torque_nm, where):
+    if not isinstance(pair, GearPair):
+        raise _bad("", f"pair{where}", pair, "must be a GearPair")
+    if not isinstance(params, DynamicParams):
+        raise _bad("", f"params{where}", params, "must be a DynamicParams (see dynamic_preset)")
+    if not isinstance(stiffness, MeshStiffness):
+        raise _bad("", f"stiffness{where}", stiffness, "must be a MeshStiffness")
+    k = np.asarray(stiffness.stiffness_n_per_m, dtype=float)
+    if k.ndim != 1 or k.size < 2 or not np.all(np.isfinite(k)) or np.any(k <= 0):
+        raise _bad("", f"stiffness{where}.stiffness_n_per_m", f"array{k.shape}",
+                   "must be a 1-D table of >= 2 positive finite values (N/m)")
+    if not _is_finite_number(stiffness.period_rad) or stiffness.period_rad <= 0:
+        raise _bad("", f"stiffness{where}.period_rad", stiffness.period_rad, "must be positive")
+    if not isinstance(speed, SpeedProfile):
+        raise _bad("", f"speed{where}", speed, "must be a SpeedProfile")
+    if not _is_finite_number(torque_nm) or torque_nm < 0:
+        raise _bad("", f"torque_nm{where}", torque_nm,
+                   "must be a finite non-negative pinion torque (N m)")
+
+
+def _rk4_gain(z: np.ndarray) -> np.ndarray:
+    return np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)
+
+
+def _check_rk4_stable(params, pair, kmin, kmax, h, where):
+    worst = 0.0
+    lam_worst = 0j
+    for k in (kmin, 0.5 * (kmin + kmax), kmax):
+        lam = np.linalg.eigvals(state_matrix(params, pair, k))
+        lam = lam[np.abs(lam) > 1e-6 * np.abs(lam).max()]  # drop the rigid-body pair (0)
+        g = _rk4_gain(lam * h)
+        i = int(np.argmax(g))
+        if g[i] > worst:
+            worst, lam_worst = float(g[i]), lam[i]
+    if worst > 1.0 + 1e-9:
+        raise _bad("", "step_s", h,
+                   f"RK4 is unstable for params{where} ({params.name or 'custom'}): eigenvalue "
+                   f"{lam_worst:.3g} 1/s gives |R(lambda h)| = {worst:.3g} > 1. Use "
+                   "method='generalized_alpha' (stiff sets such as 'seed_table1') or a smaller "
+                   "step")
+
+
+def _as_list(x, n, kind):
+    return list(x) if kind else [x] * n
+
+
+def _broadcast(**items):
+    seqs = {k: v for k, v in items.items()
+            if isinstance(v, (list, tuple)) or (isinstance(v, np.ndarray) and v.ndim == 1)}
+    sizes = {k: len(v) for k, v in seqs.items()}
+    if sizes and len(set(sizes.values())) != 1:
+        raise ValueError(f"batch inputs have different lengths: {sizes}")
+    n = next(iter(sizes.values())) if sizes else 1
+    if n < 1:
+        raise ValueError(f"batch size = {n}: need at least one recording")
+    return n, {k: _as_list(v, n, k in seqs) for k, v in items.items()}
+
+
+def _run(pairs, params_l, stiffs, speeds, torques, duration_s, step_s, method, output_every,
+         rho_inf, extras, state):
+    if method not in METHODS:
+        raise _bad("", "method", method, f"unknown; choose one of {list(METHODS)}")
+    if step_s is None:
+        step_s = DEFAULT_STEP_S[method]
+    _check_number("", "step_s", step_s, positive=True)
+    if duration_s is None:
+        duration_s = speeds[0].duration_s
+    _check_number("", "duration_s", duration_s, positive=True)
+    if not isinstance(output_every, (int, np.integer)) or output_every < 1:
+        raise _bad("", "output_every", output_every, "must be an integer >= 1")
+    if not _is_finite_number(rho_inf) or not 0.0 <= rho_inf <= 1.0:
+        raise _bad("", "rho_inf", rho_inf, "must lie in [0, 1]")
+    h = float(step_s)
+    n_steps = int(math.floor(float(duration_s) / h + 1e-9))
+    if n_steps < 1:
+        raise _bad("", "step_s", step_s, f"must not exceed duration_s = {duration_s!r}")
+    if n_steps > 2**31:
+        raise _bad("", "duration_s", duration_s, "too many steps")
+    n_steps -= n_steps % output_every  # end on an output sample
+    if n_steps < 1:
+        raise _bad("", "output_every", output_every, "leaves no step within duration_s")
+    B = len(pairs)
+    for b in range(B):
+        _validate_common(pairs[b], params_l[b], stiffs[b], speeds[b], torques[b],
+                         f"[{b}]" if B > 1 else "")
+
+    # stiffness tables, packed
+    tab_list = [np.ascontiguousarray(s.stiffness_n_per_m, dtype=float) for s in stiffs]
+    lens = np.array([t.size for t in tab_list], dtype=np.int64)
+    offs = np.concatenate([[0], np.cumsum(lens)[:-1]]).astype(np.int64)
+    tabs = np.concatenate(tab_list)
+    pers = np.array([float(s.period_rad) for s in stiffs])
+    # speed profiles, padded
+    cl = [sp.coefficients() for sp in speeds]
+    coefs = np.zeros((B, max(c.size for c in cl)))
+    for b, c in enumerate(cl):
+        coefs[b, :c.size] = c
+    par = np.stack([_pack_params(params_l[b], pairs[b], float(torques[b])) for b in range(B)])
+
+    # stability of RK4 (unique parameter sets only) and initial static deflection
+    q0s = np.empty((B, 6))
+    checked = set()
+    for b in range(B):
+        tab = tab_list[b]
+        if method == "rk4":
+            key = (params_l[b], pairs[b], float(tab.min()), float(tab.max()))
+            if key not in checked:
+                _check_rk4_stable(params_l[b], pairs[b], key[2], key[3], h,
+                                  f"[{b}]" if B > 1 else "")
+                checked.add(key)
+        phi0 = float(speeds[b].angle_rad(0.0))
+        k0 = float(stiffs[b].at(phi0))
+        q0s[b] = static_deflection(params_l[b], pairs[b], k0, float(torques[b]),
+                                   float(speeds[b].accel_rad_s2(0.0)))
+
+    n_out = n_steps // output_every + 1
+    acc = np.empty((B, n_out))
+    phis = np.empty((B, n_out if extras else 0))
+    ks = np.empty((B, n_out if extras else 0))
+    dfl = np.empty((B, n_out if extras else 0))
+    qs = np.empty((B, n_out if state else 0, 6))
+    vs = np.empty((B, n_out if state else 0, 6))
+    if method == "rk4":
+        _rk4_batch(par, tabs, offs, lens, pers, coefs, h, n_steps, int(output_every), q0s, acc,
+                   phis, ks, dfl, qs, vs, bool(extras), bool(state))
+    else:
+        am, af, gam, bet = generalized_alpha_coefficients(float(rho_inf))
+        s0invs = np.empty((B, 6, 6))
+        wvs = np.empty((B, 6))
+        pws = np.empty(B)
+        for b in range(B):
+            M = mass_matrix(params_l[b])
+            Cs = damping_matrix(params_l[b], pairs[b], 0.0)
+            Ks = stiffness_matrix(params_l[b], pairs[b], 0.0)
+            S0 = (1 - am) * M + (1 - af) * (gam * h * Cs + bet * h * h * Ks)
+            P = mesh_vector(pairs[b])
+            s0invs[b] = np.linalg.inv(S0)
+            wvs[b] = s0invs[b] @ P
+            pws[b] = float(P @ wvs[b])
+        _galpha_batch(par, tabs, offs, lens, pers, coefs, h, n_steps, int(output_every), q0s,
+                      s0invs, wvs, pws, am, af, gam, bet, acc, phis, ks, dfl, qs, vs,
+                      bool(extras), bool(state))
+    time_s = np.arange(n_out) * (h * output_every)
+    return time_s, acc, phis, ks, dfl, qs, vs, h
+
+
+def simulate_dynamics(pair: GearPair, params: DynamicParams, stiffness: MeshStiffness,
+                      speed: SpeedProfile, torque_nm: float, duration_s: float | None = None,
+                      step_s: float | None = None, method: str = "rk4", output_every: int = 1,
+                      rho_inf: float = DEFAULT_RHO_INF) -> DynamicsResult:
+    """Simulate one recording of the 6-DOF model about the nominal rotation ``speed``.
+
+    Parameters
+    ----------
+    pair, params : gear pair (base radii) and lumped parameters (:func:`dynamic_preset`).
+    stiffness : mesh stiffness table, indexed by the nominal pinion angle.
+    speed : nominal pinion speed profile.
+    torque_nm : pinion (motor) torque T >= 0; the brake holds T R2/R1.
+    duration_s : simulated time (default ``speed.duration_s``); the grid is
+        ``k * step_s * output_every`` and ends at or just before ``duration_s``.
+    step_s : fixed step (default :data:`DEFAULT_STEP_S` for the method).
+    method : ``"rk4"`` (explicit, fast) or ``"generalized_alpha"`` (implicit, stiff sets).
+    output_every : keep every n-th step (plain subsampling, no anti-alias filtering).
+    rho_inf : generalized-alpha spectral radius at infinity, in [0, 1].
+
+    The start is the static deflection at k_t(phi(0)), zero deviation velocity.
+    """
+    n, lists = _broadcast(pair=pair, params=params, stiffness=stiffness, speed=speed,
+                          torque_nm=torque_nm)
+    if n != 1:
+        raise _bad("", "batch size", n, "simulate_dynamics runs one recording; use "
+                   "simulate_dynamics_batch for lists")
+    t, acc, phis, ks, _, qs, vs, h = _run(lists["pair"], lists["params"], lists["stiffness"],
+                                          lists["speed"], lists["torque_nm"], duration_s, step_s,
+                                          method, output_every, rho_inf, True, True)
+    return DynamicsResult(t, qs[0], vs[0], acc[0], phis[0], ks[0], method, h, pair=pair)
+
+
+def simulate_dynamics_batch(pair, params, stiffness, speed, torque_nm,
+                            duration_s: float | None = None, step_s: float | None = None,
+                            method: str = "rk4", output_every: int = 1,
+                            rho_inf: float = DEFAULT_RHO_INF, store_extras: bool = True,
+                            store_state: bool = False) -> DynamicsBatchResult:
+    """Simulate many recordings with one step and time grid, in parallel (numba prange).
+
+    Each of ``pair``, ``params``, ``stiffness``, ``speed``, ``torque_nm`` is a single
+    value (shared) or a list with one entry per recording. ``store_extras`` keeps the
+    nominal angle, k_t and the mesh deflection (batch, n); ``store_state`` also keeps q
+    and q' (batch, n, 6). Other arguments as :func:`simulate_dynamics`.
+    """
+    n, lists = _broadcast(pair=pair, params=params, stiffness=stiffness, speed=speed,
+                          torque_nm=torque_nm)
+    t, acc, phis, ks, dfl, qs, vs, h = _run(lists["pair"], lists["params"], lists["stiffness"],
+                                            lists["speed"], lists["torque_nm"], duration_s,
+                                            step_s, method, output_every, rho_inf,
+                                            bool(store_extras), bool(store_state))
+    ex = bool(store_extras)
+    return DynamicsBatchResult(t, acc, phis if ex else None, ks if ex else None,
+                               dfl if ex else None, method, h,
+                               qs if store_state else None, vs if store_state else None)
+
+
+def solve_reference(pair: GearPair, params: DynamicParams, stiffness: MeshStiffness,
+                    speed: SpeedProfile, torque_nm: float, t_eval: np.ndarray,
+                    method: str = "DOP853", rtol: float = 1e-9, atol: float | None = None
+                    ) -> DynamicsResult:
+    """Tight ``scipy.integrate.solve_ivp`` solution of the same equations (test reference).
+
+    ``atol`` defaults to ``rtol`` times a per-component scale (static deflection and
+    the highest natural frequency times it). Implicit methods get the analytic Jacobian.
+    """
+    from scipy.integrate import solve_ivp
+
+    model = LinearGearModel(pair, params, stiffness, speed, torque_nm)
+    x0 = model.initial_state()
+    t_eval = np.asarray(t_eval, dtype=float)
+    if atol is None:
+        kbar = float(stiffness.mean_n_per_m)
+        wmax = 2 * math.pi * np.nanmax(modal_analysis(params, pair, kbar).natural_frequency_hz)
+        ref = static_deflection(params, pair, kbar, max(float(torque_nm), 1.0))
+        scale_q = np.maximum(np.abs(ref), 1e-3 * np.max(np.abs(ref[:2])))
+        scale_q[2:] = np.maximum(scale_q[2:], 1e-3 * np.max(np.abs(ref[2:])))
+        atol = rtol * np.concatenate([scale_q, wmax * scale_q])
+    kw = {}
+    if method in ("Radau", "BDF", "LSODA"):
+        kw["jac"] = first_order_jac
+    sol = solve_ivp(first_order_rhs, (float(t_eval[0]), float(t_eval[-1])), x0, method=method,
+                    t_eval=t_eval, rtol=rtol, atol=atol, args=(model,), **kw)
+    if not sol.success:
+        raise RuntimeError(f"solve_ivp({method}) failed: {sol.message}")
+    x = sol.y
+    acc = model.pinion_accel(sol.t, x)
+    return DynamicsResult(sol.t, x[:6].T.copy(), x[6:].T.copy(), acc,
+                          np.asarray(speed.angle_rad(sol.t)), np.asarray(model.k_t(sol.t)),
+                          f"solve_ivp:{method}", float("nan"), pair=pair)
