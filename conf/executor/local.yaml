@@ -1,0 +1,3 @@
+# Local worker processes; n_jobs: -1 = all cores.
+kind: local
+n_jobs: -1

@@ -1,0 +1,1 @@
+preset: seed_30_90

@@ -1,0 +1,1 @@
+preset: spectraquest_32_80

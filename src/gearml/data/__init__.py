@@ -1,0 +1,1 @@
+"""Data: dataset design, on-disk datasets, and (later) readers for recordings."""

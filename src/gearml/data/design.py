@@ -1,0 +1,321 @@
+"""Dataset design: expand a generate config into one labelled spec per recording.
+
+A spec is a plain JSON-able dict: everything needed to simulate the recording (pit
+layout, operating point, nuisance parameters, seed) and every label a model or a user
+may want. Each recording draws its random choices from its own
+``SeedSequence([seed, index])``, so a spec depends only on the config and its position
+in the design, never on how the work is split over processes.
+
+The config is validated here, before any simulation, and every error names the config
+key and the offending value.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+from typing import Any
+
+import numpy as np
+
+from ..physics.dynamics import DYNAMIC_PRESETS, METHODS
+from ..physics.faults import BrokenTooth, Pit, PittedTooth, random_pitted_tooth
+from ..physics.geometry import GEAR_PAIR_PRESETS, GearPair, gear_pair_preset
+from ..physics.speed import SpeedProfile
+from ..signals.sensor import SensorModel
+
+__all__ = ["ConfigError", "build_design", "spec_faults", "spec_speed", "spec_sensor",
+           "validate_config"]
+
+
+class ConfigError(ValueError):
+    """A generate config that cannot be run; the message names the key and value."""
+
+
+def _fail(key: str, value, why: str):
+    raise ConfigError(f"{key} = {value!r}: {why}")
+
+
+def _num(key, value, lo=None, hi=None, allow_equal_lo=True):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        _fail(key, value, "must be a finite number")
+    if lo is not None and (value < lo or (value == lo and not allow_equal_lo)):
+        _fail(key, value, f"must be {'>=' if allow_equal_lo else '>'} {lo}")
+    if hi is not None and value > hi:
+        _fail(key, value, f"must be <= {hi}")
+    return float(value)
+
+
+def _range(key, value, lo=None, hi=None):
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        _fail(key, value, "must be a [low, high] pair")
+    a, b = (_num(key, v, lo, hi) for v in value)
+    if a > b:
+        _fail(key, value, "is in the wrong order: low must not exceed high")
+    return a, b
+
+
+def _list(key, value, nonempty=True):
+    if not isinstance(value, (list, tuple)):
+        _fail(key, value, "must be a list")
+    if nonempty and not value:
+        _fail(key, value, "is empty: the design would have no recordings")
+    return list(value)
+
+
+def validate_config(cfg: dict) -> GearPair:
+    """Check a resolved generate config (plain dict); return its gear pair."""
+    gear = cfg.get("gear", {}) or {}
+    name = gear.get("preset")
+    if name not in GEAR_PAIR_PRESETS:
+        _fail("gear.preset", name, f"unknown; choose one of {sorted(GEAR_PAIR_PRESETS)}")
+    pair = gear_pair_preset(name)
+
+    dyn = cfg.get("dynamics", {}) or {}
+    if dyn.get("preset") not in DYNAMIC_PRESETS:
+        _fail("dynamics.preset", dyn.get("preset"), f"unknown; choose one of {sorted(DYNAMIC_PRESETS)}")
+    if dyn.get("method") not in METHODS:
+        _fail("dynamics.method", dyn.get("method"), f"unknown; choose one of {list(METHODS)}")
+    if dyn.get("step_s") is not None:
+        _num("dynamics.step_s", dyn["step_s"], 0, allow_equal_lo=False)
+
+    faults = cfg.get("faults", {}) or {}
+    grades = _list("faults.grades", faults.get("grades"), nonempty=False)
+    seen = set()
+    for i, g in enumerate(grades):
+        key = f"faults.grades[{i}]"
+        if not isinstance(g, dict) or not {"name", "grade", "area_fraction"} <= set(g):
+            _fail(key, g, "must be a mapping with name, grade and area_fraction")
+        if g["name"] in seen:
+            _fail(f"{key}.name", g["name"], "is used by two grades")
+        seen.add(g["name"])
+        lo, hi = _range(f"{key}.area_fraction", g["area_fraction"], 0.0, 0.5)
+        if (lo == 0.0) != (hi == 0.0):
+            _fail(f"{key}.area_fraction", g["area_fraction"],
+                  "must be [0, 0] (healthy) or strictly positive")
+    r_lo, r_hi = _range("faults.pit_radius_m", faults.get("pit_radius_m"), 0.0)
+    if r_lo <= 0:
+        _fail("faults.pit_radius_m", faults.get("pit_radius_m"), "radii must be positive")
+    jitter = _num("faults.pit_radius_jitter", faults.get("pit_radius_jitter", 0.0), 0.0, 0.9)
+    d_lo, _ = _range("faults.pit_depth_m", faults.get("pit_depth_m"), 0.0)
+    if d_lo <= 0:
+        _fail("faults.pit_depth_m", faults.get("pit_depth_m"), "depths must be positive")
+    # a pit of the largest radius must fit on the active flank of this pair
+    from ..physics.faults import active_flank_x_range_m
+    x0, x1 = active_flank_x_range_m(pair)
+    span = min(x1 - x0, pair.pinion.face_width_m)
+    if any(float(g["area_fraction"][1]) > 0 for g in grades) and 2 * r_hi * (1 + jitter) > span:
+        _fail("faults.pit_radius_m", faults.get("pit_radius_m"),
+              f"pits up to {r_hi * (1 + jitter):.4g} m radius do not fit on the {name} pinion's "
+              f"active flank ({x1 - x0:.4g} m high, {pair.pinion.face_width_m:.4g} m wide)")
+    tooth = faults.get("tooth", "random")
+    if tooth != "random" and not (isinstance(tooth, int) and 0 <= tooth < pair.pinion.teeth):
+        _fail("faults.tooth", tooth, f"must be 'random' or a pinion tooth 0..{pair.pinion.teeth - 1}")
+    broken = faults.get("broken_tooth", {}) or {}
+    if broken.get("enabled"):
+        if broken.get("gear") not in ("pinion", "wheel", "random"):
+            _fail("faults.broken_tooth.gear", broken.get("gear"), "must be pinion, wheel or random")
+        lo, hi = _range("faults.broken_tooth.remaining_width_fraction",
+                        broken.get("remaining_width_fraction"), 0.0)
+        if hi >= 1.0:
+            _fail("faults.broken_tooth.remaining_width_fraction",
+                  broken.get("remaining_width_fraction"), "must stay below 1")
+    if not grades and not broken.get("enabled"):
+        _fail("faults.grades", grades, "is empty and no broken tooth is enabled: nothing to generate")
+
+    op = cfg.get("operating", {}) or {}
+    for v in _list("operating.speeds_rpm", op.get("speeds_rpm")):
+        _num("operating.speeds_rpm[]", v, 0, allow_equal_lo=False)
+    for v in _list("operating.torques_nm", op.get("torques_nm")):
+        _num("operating.torques_nm[]", v, 0)
+    for v in _list("operating.profiles", op.get("profiles")):
+        if v not in ("constant", "ramp"):
+            _fail("operating.profiles[]", v, "must be constant or ramp")
+    _num("operating.ramp_span", op.get("ramp_span", 0.5), 0.0, 1.5)
+    _range("operating.speed_fluctuation_rel", op.get("speed_fluctuation_rel", [0.0, 0.0]), 0.0, 0.1)
+    ia = op.get("initial_angle", "random")
+    if ia != "random":
+        _num("operating.initial_angle", ia)
+
+    sen = cfg.get("sensor", {}) or {}
+    fs = _num("sensor.fs_hz", sen.get("fs_hz"), 0, allow_equal_lo=False)
+    step = dyn.get("step_s") or 1.0 / 160_000.0
+    if abs(1.0 / (step * fs) - round(1.0 / (step * fs))) > 1e-9:
+        _fail("sensor.fs_hz", fs, f"must divide the integrator rate 1/step_s = {1 / step:g} Hz")
+    _num("sensor.duration_s", sen.get("duration_s"), 0, allow_equal_lo=False)
+    snrs = sen.get("snr_db")
+    snrs = [None] if snrs is None else _list("sensor.snr_db", snrs)
+    for v in snrs:
+        if v is not None:
+            _num("sensor.snr_db[]", v, -40.0, 200.0)
+    hous = sen.get("housing", {}) or {}
+    n_modes = hous.get("n_modes", 1)
+    if not isinstance(n_modes, int) or n_modes < 1:
+        _fail("sensor.housing.n_modes", n_modes, "must be an integer >= 1")
+    f_lo, f_hi = _range("sensor.housing.resonance_range_hz", hous.get("resonance_range_hz"), 0.0)
+    if f_lo <= 0 or f_hi >= 0.5 / step:
+        _fail("sensor.housing.resonance_range_hz", hous.get("resonance_range_hz"),
+              f"must lie in (0, {0.5 / step:g}) Hz (below the integrator Nyquist)")
+    _range("sensor.housing.damping_range", hous.get("damping_range"), 0.001, 0.5)
+    _range("sensor.housing.gain_range", hous.get("gain_range"), 0.0)
+
+    design = cfg.get("design", "grid")
+    if design not in ("grid", "random"):
+        _fail("design", design, "must be grid or random")
+    if design == "grid":
+        reps = cfg.get("replicates", 1)
+        if not isinstance(reps, int) or reps < 1:
+            _fail("replicates", reps, "must be an integer >= 1")
+    else:
+        n = cfg.get("n_recordings")
+        if not isinstance(n, int) or n < 1:
+            _fail("n_recordings", n, "must be an integer >= 1 for design=random")
+    seed = cfg.get("seed", 0)
+    if not isinstance(seed, int) or seed < 0:
+        _fail("seed", seed, "must be an integer >= 0")
+    ss = cfg.get("shard_size", 16)
+    if not isinstance(ss, int) or ss < 1:
+        _fail("shard_size", ss, "must be an integer >= 1")
+    return pair
+
+
+def _classes(faults: dict) -> list[dict]:
+    """Fault classes in design order: the pitting grades, then the broken tooth."""
+    classes = [{"fault_type": "healthy" if float(g["area_fraction"][1]) == 0 else "pitting",
+                "grade": int(g["grade"]), "grade_name": str(g["name"]),
+                "area_fraction": [float(v) for v in g["area_fraction"]]}
+               for g in faults.get("grades", [])]
+    broken = faults.get("broken_tooth", {}) or {}
+    if broken.get("enabled"):
+        classes.append({"fault_type": "broken_tooth", "grade": -1, "grade_name": "broken_tooth",
+                        "area_fraction": [0.0, 0.0]})
+    return classes
+
+
+def _cells(cfg: dict) -> list[dict]:
+    faults, op, sen = cfg["faults"], cfg["operating"], cfg["sensor"]
+    snrs = sen.get("snr_db")
+    snrs = [None] if snrs is None else list(snrs)
+    factors = itertools.product(_classes(faults), op["profiles"], op["speeds_rpm"],
+                                op["torques_nm"], snrs)
+    return [{"cls": c, "profile": p, "speed_rpm": float(s), "torque_nm": float(t),
+             "snr_db": None if n is None else float(n)} for c, p, s, t, n in factors]
+
+
+def _recording_id(spec: dict) -> str:
+    blob = json.dumps({k: v for k, v in spec.items() if k not in ("index", "recording_id")},
+                      sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _spec(cfg: dict, pair: GearPair, index: int, cell: dict, replicate: int) -> dict:
+    rng = np.random.default_rng(np.random.SeedSequence([int(cfg["seed"]), index]))
+    faults, op, sen = cfg["faults"], cfg["operating"], cfg["sensor"]
+    cls = cell["cls"]
+    spec: dict[str, Any] = {
+        "index": index, "replicate": replicate,
+        "fault_type": cls["fault_type"], "grade": cls["grade"], "grade_name": cls["grade_name"],
+        "gear_pair": pair.name, "dynamics": cfg["dynamics"]["preset"],
+    }
+    tooth_cfg = faults.get("tooth", "random")
+    tooth = int(rng.integers(pair.pinion.teeth)) if tooth_cfg == "random" else int(tooth_cfg)
+    pits: list[list[float]] = []
+    target = 0.0
+    if cls["fault_type"] == "pitting":
+        target = float(rng.uniform(*cls["area_fraction"]))
+        radius = float(rng.uniform(*faults["pit_radius_m"]))
+        depth = float(rng.uniform(*faults["pit_depth_m"]))
+        layout = random_pitted_tooth(pair, target, radius, depth,
+                                     seed=int(rng.integers(2**31)), tooth=tooth,
+                                     radius_jitter=float(faults.get("pit_radius_jitter", 0.0)))
+        pits = [[p.radius_m, p.depth_m, p.center_radius_m, p.center_z_m] for p in layout.pits]
+    broken_gear, remaining = "", 1.0
+    if cls["fault_type"] == "broken_tooth":
+        b = faults["broken_tooth"]
+        broken_gear = b["gear"] if b["gear"] != "random" else str(rng.choice(["pinion", "wheel"]))
+        if broken_gear == "wheel":
+            tooth = int(rng.integers(pair.wheel.teeth))
+        remaining = float(rng.uniform(*b["remaining_width_fraction"]))
+    spec.update({
+        "faulty_tooth": tooth if cls["fault_type"] != "healthy" else -1,
+        "faulty_gear": ("pinion" if cls["fault_type"] == "pitting" else broken_gear),
+        "pitted_area_fraction": target,
+        "n_pits": len(pits),
+        "pit_radius_mean_m": float(np.mean([p[0] for p in pits])) if pits else 0.0,
+        "pit_depth_m": float(pits[0][1]) if pits else 0.0,
+        "pits": pits,
+        "broken_remaining_width_fraction": remaining,
+    })
+    speed = cell["speed_rpm"]
+    span = float(op.get("ramp_span", 0.5))
+    if cell["profile"] == "ramp":
+        # alternate run-up and run-down across replicates
+        lo, hi = speed * (1 - span / 2), speed * (1 + span / 2)
+        start, end = (lo, hi) if replicate % 2 == 0 else (hi, lo)
+    else:
+        start = end = speed
+    ia = op.get("initial_angle", "random")
+    spec.update({
+        "speed_profile": cell["profile"], "speed_rpm": speed,
+        "start_speed_rpm": float(start), "end_speed_rpm": float(end),
+        "speed_fluctuation_rel": float(rng.uniform(*op.get("speed_fluctuation_rel", [0.0, 0.0]))),
+        "initial_angle_rad": float(rng.uniform(0, 2 * math.pi)) if ia == "random" else float(ia),
+        "torque_nm": cell["torque_nm"],
+    })
+    hous = sen["housing"]
+    n_modes = int(hous.get("n_modes", 1))
+    spec.update({
+        "snr_db": cell["snr_db"],
+        "fs_hz": float(sen["fs_hz"]), "duration_s": float(sen["duration_s"]),
+        "housing_resonances_hz": sorted(float(v) for v in rng.uniform(*hous["resonance_range_hz"], n_modes)),
+        "housing_damping_ratios": [float(v) for v in rng.uniform(*hous["damping_range"], n_modes)],
+        "housing_gains": [float(v) for v in rng.uniform(*hous["gain_range"], n_modes)],
+        "seed": int(rng.integers(2**31)),
+    })
+    spec["recording_id"] = _recording_id(spec)
+    return spec
+
+
+def build_design(cfg: dict) -> tuple[GearPair, list[dict]]:
+    """Validate ``cfg`` (a resolved generate config as a plain dict) and expand it."""
+    pair = validate_config(cfg)
+    cells = _cells(cfg)
+    specs = []
+    if cfg.get("design", "grid") == "grid":
+        reps = int(cfg.get("replicates", 1))
+        for ci, cell in enumerate(cells):
+            for r in range(reps):
+                specs.append(_spec(cfg, pair, len(specs), cell, r))
+    else:
+        pick = np.random.default_rng(np.random.SeedSequence([int(cfg["seed"]), 2**31]))
+        for i in range(int(cfg["n_recordings"])):
+            specs.append(_spec(cfg, pair, i, cells[int(pick.integers(len(cells)))], i))
+    return pair, specs
+
+
+# --- from a spec to simulator inputs -------------------------------------------------------
+
+def spec_faults(spec: dict) -> tuple:
+    if spec["fault_type"] == "pitting":
+        return (PittedTooth(spec["faulty_tooth"], tuple(Pit(*p) for p in spec["pits"])),)
+    if spec["fault_type"] == "broken_tooth":
+        return (BrokenTooth(spec["faulty_tooth"], spec["faulty_gear"],
+                            spec["broken_remaining_width_fraction"]),)
+    return ()
+
+
+def spec_speed(spec: dict) -> SpeedProfile:
+    kind = spec["speed_profile"]
+    return SpeedProfile(kind=kind, start_rpm=spec["start_speed_rpm"],
+                        end_rpm=spec["end_speed_rpm"] if kind == "ramp" else None,
+                        duration_s=spec["duration_s"], initial_angle_rad=spec["initial_angle_rad"],
+                        fluctuation_rel=spec["speed_fluctuation_rel"], seed=spec["seed"])
+
+
+def spec_sensor(spec: dict) -> SensorModel:
+    return SensorModel(resonances_hz=tuple(spec["housing_resonances_hz"]),
+                       damping_ratios=tuple(spec["housing_damping_ratios"]),
+                       gains=tuple(spec["housing_gains"]), fs_out_hz=spec["fs_hz"],
+                       snr_db=spec["snr_db"])

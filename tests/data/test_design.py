@@ -1,0 +1,72 @@
+"""Design expansion and config validation (before any simulation)."""
+
+import pytest
+
+from gearml.data.design import ConfigError, build_design, spec_faults
+from gearml.physics.faults import pitted_area_fraction
+from gearml.physics.geometry import gear_pair_preset
+
+
+def test_default_config_is_the_demo_grid(compose):
+    cfg = compose("generate")
+    pair, specs = build_design(cfg)
+    # 5 grades x 3 speeds x 3 torques x 1 SNR x 4 seeds, 2 s at 10 kHz
+    assert len(specs) == 5 * 3 * 3 * 4 == 180
+    assert {s["duration_s"] for s in specs} == {2.0} and {s["fs_hz"] for s in specs} == {10_000.0}
+    assert len({s["recording_id"] for s in specs}) == 180
+    assert {s["speed_rpm"] for s in specs} == {100.0, 300.0, 500.0}
+    assert {s["torque_nm"] for s in specs} == {5.0, 8.0, 11.9}
+
+
+def test_labels_match_the_pit_layout_and_grade_ranges(compose):
+    cfg = compose("generate")
+    pair, specs = build_design(cfg)
+    ranges = {g["name"]: g["area_fraction"] for g in cfg["faults"]["grades"]}
+    for s in specs:
+        lo, hi = ranges[s["grade_name"]]
+        assert lo <= s["pitted_area_fraction"] <= hi
+        faults = spec_faults(s)
+        if s["fault_type"] == "pitting":
+            assert pitted_area_fraction(pair, faults[0].pits) == pytest.approx(s["pitted_area_fraction"])
+            assert 0 <= s["faulty_tooth"] < 19 and s["n_pits"] == len(faults[0].pits)
+        else:
+            assert faults == () and s["faulty_tooth"] == -1
+
+
+def test_design_is_deterministic_and_seeded(compose):
+    a = build_design(compose("generate"))[1]
+    b = build_design(compose("generate"))[1]
+    c = build_design(compose("generate", ["seed=1"]))[1]
+    assert a == b
+    assert [s["recording_id"] for s in a] != [s["recording_id"] for s in c]
+
+
+def test_random_design_and_broken_tooth(compose):
+    cfg = compose("generate", ["design=random", "n_recordings=12", "faults=broken_tooth"])
+    _, specs = build_design(cfg)
+    assert len(specs) == 12
+    assert {s["fault_type"] for s in specs} <= {"healthy", "broken_tooth"}
+
+
+@pytest.mark.parametrize("overrides, match", [
+    (["gear.preset=nope"], "gear.preset = 'nope'"),
+    (["dynamics.preset=fast"], "dynamics.preset = 'fast'"),
+    (["operating.speeds_rpm=[]"], "operating.speeds_rpm = \\[\\]: is empty"),
+    (["operating.torques_nm=[-5.0]"], "operating.torques_nm\\[\\] = -5.0"),
+    (["sensor.housing.resonance_range_hz=[6000,2000]"], "resonance_range_hz = \\[6000, 2000\\]: is in the wrong order"),
+    (["sensor.snr_db=[20,-100]"], "sensor.snr_db\\[\\] = -100"),
+    (["faults.pit_radius_m=[0.001,0.004]"], "faults.pit_radius_m = \\[0.001, 0.004\\]: pits up to"),
+    (["faults.grades.1.area_fraction=[0.08,0.03]"], "faults.grades\\[1\\].area_fraction"),
+    (["replicates=0"], "replicates = 0"),
+    (["design=random"], "n_recordings = None"),
+    (["sensor.fs_hz=12345"], "sensor.fs_hz = 12345"),
+])
+def test_invalid_configs_fail_naming_key_and_value(compose, overrides, match):
+    with pytest.raises(ConfigError, match=match):
+        build_design(compose("generate", overrides))
+
+
+def test_every_preset_config_group_composes(compose):
+    for gear in ("seed_19_48", "seed_30_90", "spectraquest_32_80"):
+        pair, specs = build_design(compose("generate", [f"gear={gear}", "experiment=ci"]))
+        assert pair.name == gear and len(specs) == 4
