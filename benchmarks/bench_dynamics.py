@@ -4,9 +4,7 @@
 
 1 s of signal, ``physical`` preset on ``seed_19_48``, 500 rpm, 11.9 N m, output 20 kHz
 (as in the physics notes Sec. 4). The mesh stiffness is the potential-energy table from
-``gearml.physics.stiffness.mesh_stiffness`` when it is available, else a synthetic
-trapezoid with the ROSS reference min/mean/max (1.608/2.453/2.952e8 N/m) and
-engagement edges one table cell wide.
+``gearml.physics.stiffness.mesh_stiffness``.
 
 * Reference: DOP853 at rtol 1e-9 (atol scaled per component).
 * Compared in the same run: solve_ivp RK45 (rtol 1e-6) and LSODA (rtol 1e-6, analytic
@@ -32,25 +30,13 @@ import numpy as np
 from gearml.physics import dynamics as dyn
 from gearml.physics.geometry import gear_pair_preset
 from gearml.physics.speed import SpeedProfile
-from gearml.physics.stiffness import MeshStiffness
+from gearml.physics.stiffness import mesh_stiffness
 
 OUT_HZ = 20_000.0
 
 
-def synthetic_table(pair, kmin=1.608e8, kmean=2.453e8, kmax=2.952e8, n_per_mesh=256):
-    z = pair.pinion.teeth
-    n = z * n_per_mesh
-    x = (np.arange(n) % n_per_mesh) / n_per_mesh
-    k = np.where(x < (kmean - kmin) / (kmax - kmin), kmax, kmin)
-    return MeshStiffness(np.arange(n) * 2 * np.pi / n, k.astype(float), 2 * np.pi)
-
-
 def get_table(pair):
-    try:
-        from gearml.physics.stiffness import mesh_stiffness
-        return mesh_stiffness(pair), "potential-energy mesh_stiffness(seed_19_48)"
-    except Exception as exc:  # not there yet / failing: fall back, and say so
-        return synthetic_table(pair), f"synthetic trapezoid ({type(exc).__name__})"
+    return mesh_stiffness(pair), "potential-energy mesh_stiffness(seed_19_48)"
 
 
 def rel_err(a, ref):
@@ -137,7 +123,7 @@ def main() -> None:
     tables = [table] * B
     run_batch = lambda: dyn.simulate_dynamics_batch(pair, params, tables, speeds, torques, dur,
                                                     store_extras=False)
-    wall_b, out = best_of(run_batch, 2)
+    wall_b, out = best_of(run_batch, 3)
     thr = B * dur / wall_b
     print(f"\nbatch {B} x {dur:g} s (RK4 6.25 us, {numba.get_num_threads()} threads): dynamics "
           f"{wall_b:.3f} s -> {thr:.0f} signal-s per wall-s")
@@ -152,7 +138,7 @@ def main() -> None:
             return [sensor.apply(o.pinion_accel_m_s2[b], fs_in) for b in range(B)]
 
         chain()
-        wall_c, rec = best_of(chain, 2)
+        wall_c, rec = best_of(chain, 3)
         thr_chain = B * dur / wall_c
         print(f"dynamics + sensor chain (housing, 160 -> 10 kHz, noise): {wall_c:.3f} s -> "
               f"{thr_chain:.0f} signal-s per wall-s ({rec[0].size} samples per recording)")

@@ -70,7 +70,11 @@ def _run_local(tasks, n_jobs: int, progress) -> None:
         return
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
-    ctx = mp.get_context("spawn")  # no fork after numba/OpenMP threads have started
+    # forkserver: workers fork from a clean server that has imported the simulator but
+    # started no numba/OpenMP threads (forking a threaded parent can deadlock), so
+    # they skip the seconds of imports that "spawn" would repeat per worker.
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(["gearml.simulate", "gearml.generate"])
     with ProcessPoolExecutor(max_workers=n_jobs, mp_context=ctx, initializer=_worker_init) as pool:
         futures = {pool.submit(simulate_shard, specs, dyn, path): len(specs) for specs, dyn, path in tasks}
         for fut in as_completed(futures):

@@ -157,8 +157,11 @@ def test_decimate_passband_tone(fs_in, f_tone):
 
 
 @pytest.mark.parametrize("fs_in", [80_000.0, 160_000.0])
-@pytest.mark.parametrize("f_tone", [5000.0, 5030.0, 5600.0, 7300.0, 12_100.0, 33_333.0])
+@pytest.mark.parametrize("f_tone", [5000.0, 5030.0, 5600.0, 7300.0, 12_100.0, 33_333.0, 35_500.0,
+                                    39_900.0, 44_000.0, 75_800.0])
 def test_decimate_stopband_tone(fs_in, f_tone):
+    if f_tone >= fs_in / 2:
+        pytest.skip(f"{f_tone} Hz is above the {fs_in:g} Hz input's Nyquist")
     t = np.arange(int(0.5 * fs_in)) / fs_in
     x = np.sin(2 * np.pi * f_tone * t + 0.7)
     y = decimate_to_rate(x, fs_in, 10_000.0)[200:-200]

@@ -268,7 +268,56 @@ def decimate_to_rate(x, fs_in_hz: float, fs_out_hz: float, *, axis: int = -1) ->
     x = np.asarray(x, dtype=float)
     if q == 1:
         return x.copy()
-    return _sig.resample_poly(x, 1, q, axis=axis, window=antialias_fir(q))
+    for stage_q, taps in _decimation_cascade(q):
+        x = _sig.resample_poly(x, 1, stage_q, axis=axis, window=taps)
+    return x
+
+
+def _stage_factors(q: int) -> list[int]:
+    """Split q into stages of at most 4 (largest first), e.g. 16 -> [4, 4], 8 -> [4, 2]."""
+    primes, n, p = [], q, 2
+    while n > 1:
+        while n % p == 0:
+            primes.append(p)
+            n //= p
+        p += 1
+    stages: list[int] = []
+    for f in sorted(primes, reverse=True):
+        if stages and stages[-1] * f <= 4:
+            stages[-1] *= f
+        else:
+            stages.append(f)
+    return sorted(stages, reverse=True)
+
+
+@lru_cache(maxsize=32)
+def _decimation_cascade(q: int) -> tuple[tuple[int, np.ndarray], ...]:
+    """Multistage anti-alias decimation with the same overall specification as
+    :func:`antialias_fir` (passband 0.4 fs_out, stopband from 0.5 fs_out, 75 dB).
+
+    Every stage but the last only has to stop what would alias into the final band
+    [0, 0.5 fs_out]: at its output rate f_next that is everything from
+    f_next - 0.5 fs_out up, so its transition band is wide and its FIR short; the last
+    stage has the narrow 0.4 -> 0.5 fs_out transition at a rate already reduced.
+    Cost for 160 -> 10 kHz: about a third of the single 749-tap filter.
+    """
+    factors = _stage_factors(q)
+    if len(factors) == 1:
+        return ((q, antialias_fir(q)),)
+    out = []
+    rate = float(q)  # in units of fs_out
+    for i, f in enumerate(factors):
+        nxt = rate / f
+        stop = (nxt - STOPBAND_EDGE_FRAC) if i < len(factors) - 1 else STOPBAND_EDGE_FRAC
+        width = 2.0 * (stop - PASSBAND_EDGE_FRAC) / rate          # of this stage's Nyquist
+        numtaps, beta = _sig.kaiserord(ANTIALIAS_ATTEN_DB, width)
+        numtaps |= 1
+        cutoff = (PASSBAND_EDGE_FRAC + stop) / rate
+        h = _sig.firwin(numtaps, cutoff, window=("kaiser", beta), scale=True)
+        h.setflags(write=False)
+        out.append((f, h))
+        rate = nxt
+    return tuple(out)
 
 
 # --------------------------------------------------------------------------------------------
