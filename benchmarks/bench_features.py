@@ -11,10 +11,10 @@
 * ShortTimeFFT.stft -- for reference, scipy's own batched ``ShortTimeFFT.stft`` (frame loop in
   Python, complex128) on chunks of 16, followed by the same dense resize.
 
-Each is timed best-of-3 in the same process; the images are compared (max |difference| in dB).
+The contenders are timed interleaved, best of ``--reps`` (5) each, in the same process; the images are compared (max |difference| in dB).
 Targets: >= 500 images/s batched and >= 3x the naive loop.
 
-    .venv/bin/python benchmarks/bench_features.py [--n 512] [--workers 2]
+    .venv/bin/python benchmarks/bench_features.py [--n 512] [--workers 2] [--reps 5]
 """
 
 from __future__ import annotations
@@ -118,19 +118,27 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=512)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--reps", type=int, default=5)
     args = ap.parse_args()
     X = recordings(args.n)
     sft, Af, Wt = dense_weights()
     spectrogram_image(X[:32], FS, workers=args.workers)  # warm-up (imports, caches, threads)
     print(f"{args.n} recordings x {N_SAMPLES} samples at {FS:g} Hz -> {N_FREQ}x{N_TIME} dB images; "
           f"cpus={os.cpu_count()}, load={os.getloadavg()[0]:.2f}")
-    t_b, img_b = best_of(lambda: spectrogram_image(X, FS, n_freq=N_FREQ, n_time=N_TIME,
-                                                   dynamic_range_db=DYN_DB, workers=args.workers),
-                           reps=5)
+    batched = lambda w: spectrogram_image(X, FS, n_freq=N_FREQ, n_time=N_TIME,  # noqa: E731
+                                          dynamic_range_db=DYN_DB, workers=w)
+    # interleave the contenders and keep each one's best of `reps`, so that load from other
+    # processes on a shared machine hits both alike
+    t_b = t_n = t_1 = t_o = float("inf")
     with blas_single_thread():
-        t_n, img_n = best_of(lambda: naive(X, Af, Wt))
+        for _ in range(args.reps):
+            dt, img_b = best_of(lambda: batched(args.workers), reps=1)
+            t_b = min(t_b, dt)
+            dt, img_n = best_of(lambda: naive(X, Af, Wt), reps=1)
+            t_n = min(t_n, dt)
+            t_1 = min(t_1, best_of(lambda: batched(1), reps=1)[0])
+            t_o = min(t_o, best_of(lambda: naive_spectrogram_only(X), reps=1)[0])
         t_s, img_s = best_of(lambda: via_shorttimefft(X, sft, Af, Wt), reps=1)
-        t_o, _ = best_of(lambda: naive_spectrogram_only(X))
     diff = float(np.max(np.abs(img_b - img_n)))
     diff_s = float(np.max(np.abs(img_s - img_n)))
     rb, rn, rs, ro = args.n / t_b, args.n / t_n, args.n / t_s, args.n / t_o
@@ -138,14 +146,13 @@ def main() -> None:
     print(f"naive scipy.signal.spectrogram loop (1 thread):   {t_n * 1e3:8.1f} ms  {rn:8.0f} images/s")
     print(f"  of which scipy.signal.spectrogram calls alone:  {t_o * 1e3:8.1f} ms  {ro:8.0f} spectrograms/s")
     print(f"ShortTimeFFT.stft, chunks of 16 (1 thread):       {t_s * 1e3:8.1f} ms  {rs:8.0f} images/s")
-    t_1, _ = best_of(lambda: spectrogram_image(X, FS, n_freq=N_FREQ, n_time=N_TIME,
-                                               dynamic_range_db=DYN_DB, workers=1))
     print(f"batched spectrogram_image (1 thread):             {t_1 * 1e3:8.1f} ms  {args.n / t_1:8.0f} images/s")
-    print(f"speed-up batched / naive: {rb / rn:.2f}x   (targets: >= 500 images/s, >= 3x)")
+    print(f"speed-up batched / naive: {rb / rn:.2f}x   (targets: >= 500 images/s, >= 3x); "
+          f"batched images / bare scipy spectrograms: {rb / ro:.2f}x")
     print(f"max |batched - naive| = {diff:.2e} dB, max |ShortTimeFFT - naive| = {diff_s:.2e} dB")
     print(f"RESULT batched_images_per_s={rb:.0f} naive_images_per_s={rn:.0f} speedup={rb / rn:.2f} "
           f"batched_1thread_images_per_s={args.n / t_1:.0f} naive_spectrogram_only_per_s={ro:.0f} "
-          f"shorttimefft_images_per_s={rs:.0f} load_1min={os.getloadavg()[0]:.2f} max_abs_diff_db={diff:.2e} n={args.n} workers={args.workers}")
+          f"speedup_vs_bare_spectrogram={rb / ro:.2f} shorttimefft_images_per_s={rs:.0f} load_1min={os.getloadavg()[0]:.2f} max_abs_diff_db={diff:.2e} n={args.n} workers={args.workers}")
 
 
 if __name__ == "__main__":
