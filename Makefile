@@ -21,6 +21,7 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(PY) -m gearml.demo
+	$(PY) -m gearml.generate
 
 test: $(STAMP)
 	$(PY) -m pytest

@@ -74,7 +74,7 @@ def _run_local(tasks, n_jobs: int, progress) -> None:
     # started no numba/OpenMP threads (forking a threaded parent can deadlock), so
     # they skip the seconds of imports that "spawn" would repeat per worker.
     ctx = mp.get_context("forkserver")
-    ctx.set_forkserver_preload(["gearml.simulate", "gearml.generate"])
+    ctx.set_forkserver_preload(["gearml.simulate", "gearml.data.design"])
     with ProcessPoolExecutor(max_workers=n_jobs, mp_context=ctx, initializer=_worker_init) as pool:
         futures = {pool.submit(simulate_shard, specs, dyn, path): len(specs) for specs, dyn, path in tasks}
         for fut in as_completed(futures):
