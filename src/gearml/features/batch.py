@@ -1,0 +1,174 @@
+"""Batch features over a whole dataset, computed once and cached.
+
+* :func:`feature_table`: one row per window (or per recording) of scalar features
+  (:func:`gearml.features.scalar.scalar_features`) plus the window's ``recording_id``,
+  ``window`` index and the manifest labels: a Parquet table for gradient boosting.
+* :func:`image_cache`: float32 ``(n_windows, 1, n_freq, n_time)`` spectrogram images in
+  one ``.npy`` (memory-mapped on read) with an index table, for the CNN.
+
+Both are keyed by the dataset's content hash and a hash of the feature config and kept
+under ``<dataset>/features/<key>/``; a second call with the same inputs reads the cache.
+They stream shard by shard (memory bounded by one shard), run shards in parallel
+worker processes, show a progress bar, and write atomically.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..data.dataset import Dataset, atomic_save_npy, atomic_write_json, atomic_write_parquet
+
+__all__ = ["DEFAULT_FEATURES", "feature_key", "feature_table", "image_cache", "window_bounds"]
+
+DEFAULT_FEATURES = {
+    "window_s": None,      # None: the whole recording is one window
+    "hop_s": None,         # None: hop = window (no overlap)
+    "image": {"n_freq": 64, "n_time": 64, "f_min_hz": 0.0, "f_max_hz": None,
+              "window_len": 256, "beta": 5.0, "dynamic_range_db": 80.0},
+}
+LABEL_COLUMNS = ("recording_id", "fault_type", "grade", "grade_name", "pitted_area_fraction",
+                 "speed_rpm", "torque_nm", "snr_db", "replicate", "speed_profile")
+
+
+def _merged(cfg: dict | None) -> dict:
+    out = json.loads(json.dumps(DEFAULT_FEATURES))
+    for k, v in (cfg or {}).items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k].update(v)
+        else:
+            out[k] = v
+    return out
+
+
+def feature_key(dataset: Dataset, cfg: dict, kind: str) -> str:
+    blob = json.dumps({"dataset": dataset.card.get("content_hash"), "kind": kind, "cfg": cfg},
+                      sort_keys=True)
+    return f"{kind}-{hashlib.sha256(blob.encode()).hexdigest()[:16]}"
+
+
+def window_bounds(n_samples: int, fs_hz: float, window_s, hop_s) -> list[tuple[int, int]]:
+    """Sample ranges of the analysis windows of one recording (drop a partial last one)."""
+    if window_s is None:
+        return [(0, n_samples)]
+    w = int(round(window_s * fs_hz))
+    h = int(round((hop_s or window_s) * fs_hz))
+    if w < 256 or w > n_samples:
+        raise ValueError(f"features.window_s = {window_s!r}: gives {w} samples; need 256 <= "
+                         f"window <= recording length ({n_samples} samples)")
+    if h < 1:
+        raise ValueError(f"features.hop_s = {hop_s!r}: must be positive")
+    return [(s, s + w) for s in range(0, n_samples - w + 1, h)]
+
+
+def _teeth(dataset: Dataset) -> tuple[int, int]:
+    from ..physics.geometry import gear_pair_preset
+    pair = gear_pair_preset(dataset.card["gear_pair"]["preset"])
+    return pair.pinion.teeth, pair.wheel.teeth
+
+
+def _scalar_shard(root: str, shard: str, rows: list[dict], cfg: dict, teeth: tuple[int, int],
+                  channels: list[str], fs: float) -> list[dict]:
+    from .scalar import scalar_features
+    arr = np.load(Path(root) / shard, mmap_mode="r")
+    ia, it = channels.index("acceleration_m_s2"), channels.index("tach_v")
+    ir = channels.index("speed_rpm")
+    out = []
+    for row in rows:
+        sig = np.asarray(arr[row["shard_row"]], dtype=float)
+        for w, (a, b) in enumerate(window_bounds(sig.shape[1], fs, cfg["window_s"], cfg["hop_s"])):
+            feats = scalar_features(sig[ia, a:b], fs, teeth=teeth[0], wheel_teeth=teeth[1],
+                                    tach_v=sig[it, a:b], rpm=sig[ir, a:b])
+            out.append({**{k: row[k] for k in LABEL_COLUMNS if k in row}, "window": w, **feats})
+    return out
+
+
+def _image_shard(root: str, shard: str, rows: list[dict], cfg: dict, channels: list[str],
+                 fs: float) -> tuple[np.ndarray, list[dict]]:
+    from .spectral import spectrogram_image
+    arr = np.load(Path(root) / shard, mmap_mode="r")
+    ia = channels.index("acceleration_m_s2")
+    im = cfg["image"]
+    segs, index = [], []
+    for row in rows:
+        x = np.asarray(arr[row["shard_row"], ia], dtype=np.float32)
+        for w, (a, b) in enumerate(window_bounds(x.size, fs, cfg["window_s"], cfg["hop_s"])):
+            segs.append(x[a:b])
+            index.append({**{k: row[k] for k in LABEL_COLUMNS if k in row}, "window": w})
+    images = spectrogram_image(np.stack(segs), fs, f_min_hz=im["f_min_hz"], f_max_hz=im["f_max_hz"],
+                               n_freq=im["n_freq"], n_time=im["n_time"],
+                               window_len=im["window_len"], beta=im["beta"],
+                               dynamic_range_db=im["dynamic_range_db"], workers=1)
+    return images[:, None].astype(np.float32), index
+
+
+def _map_shards(fn, jobs, n_jobs: int, desc: str, progress: bool):
+    from tqdm.auto import tqdm
+    results = [None] * len(jobs)
+    with tqdm(total=len(jobs), desc=desc, unit="shard", disable=not progress) as bar:
+        if n_jobs == 1 or len(jobs) == 1:
+            for i, args in enumerate(jobs):
+                results[i] = fn(*args)
+                bar.update()
+        else:
+            import multiprocessing as mp
+            from concurrent.futures import ProcessPoolExecutor
+            ctx = mp.get_context("forkserver")
+            with ProcessPoolExecutor(max_workers=n_jobs, mp_context=ctx) as pool:
+                futs = {pool.submit(fn, *args): i for i, args in enumerate(jobs)}
+                from concurrent.futures import as_completed
+                for fut in as_completed(futs):
+                    results[futs[fut]] = fut.result()
+                    bar.update()
+    return results
+
+
+def _jobs(dataset: Dataset):
+    for shard, rows in dataset.manifest.groupby("shard", sort=True):
+        yield shard, rows.sort_values("shard_row").to_dict("records")
+
+
+def _n_jobs(n_jobs):
+    return (os.cpu_count() or 1) if (n_jobs is None or n_jobs <= 0) else int(n_jobs)
+
+
+def feature_table(dataset: Dataset, cfg: dict | None = None, n_jobs: int | None = -1,
+                  progress: bool = True) -> pd.DataFrame:
+    """Scalar features per window (cached under ``<dataset>/features/``)."""
+    cfg = _merged(cfg)
+    key = feature_key(dataset, {k: cfg[k] for k in ("window_s", "hop_s")}, "scalar")
+    path = dataset.root / "features" / key / "scalar.parquet"
+    if path.is_file():
+        return pd.read_parquet(path)
+    teeth, channels, fs = _teeth(dataset), list(dataset.channels), dataset.fs_hz
+    jobs = [(str(dataset.root), shard, rows, cfg, teeth, channels, fs) for shard, rows in _jobs(dataset)]
+    parts = _map_shards(_scalar_shard, jobs, _n_jobs(n_jobs), "scalar features", progress)
+    table = pd.DataFrame([r for part in parts for r in part])
+    atomic_write_parquet(path, table)
+    atomic_write_json(path.with_name("feature_config.json"), {"kind": "scalar", "config": cfg})
+    return table
+
+
+def image_cache(dataset: Dataset, cfg: dict | None = None, n_jobs: int | None = -1,
+                progress: bool = True) -> tuple[np.ndarray, pd.DataFrame]:
+    """Spectrogram images (memory-mapped float32) and their index table, cached."""
+    cfg = _merged(cfg)
+    key = feature_key(dataset, {k: cfg[k] for k in ("window_s", "hop_s", "image")}, "image")
+    folder = dataset.root / "features" / key
+    img_path, idx_path = folder / "images.npy", folder / "index.parquet"
+    if img_path.is_file() and idx_path.is_file():
+        return np.load(img_path, mmap_mode="r"), pd.read_parquet(idx_path)
+    channels, fs = list(dataset.channels), dataset.fs_hz
+    jobs = [(str(dataset.root), shard, rows, cfg, channels, fs) for shard, rows in _jobs(dataset)]
+    parts = _map_shards(_image_shard, jobs, _n_jobs(n_jobs), "spectrogram images", progress)
+    images = np.concatenate([p[0] for p in parts])
+    index = pd.DataFrame([r for p in parts for r in p[1]])
+    atomic_save_npy(img_path, images)
+    atomic_write_parquet(idx_path, index)
+    atomic_write_json(folder / "feature_config.json", {"kind": "image", "config": cfg})
+    return np.load(img_path, mmap_mode="r"), index

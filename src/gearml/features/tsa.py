@@ -1,0 +1,490 @@
+r"""Time-synchronous averaging and gear condition metrics.
+
+Definitions
+-----------
+The time-synchronous average (TSA) of a shaft is the vibration resampled to
+``samples_per_rev`` equally spaced shaft angles per revolution and averaged over ``M`` whole
+revolutions (McFadden 1987; MATLAB ``tsa``). Components locked to that shaft (its orders, in
+particular the mesh orders ``m·Z`` of a gear with Z teeth on it) are kept; everything else,
+including white noise, falls by a factor ``M`` in power.
+
+On a TSA of N samples, DFT bin k is shaft order k. With ``Z = teeth`` and, following the
+standard definitions (Stewart 1977; Zakrajsek, Townsend & Decker 1993, NASA TM-105950;
+Lebold et al. 2000; MATLAB ``tsaregular``/``tsaresidual``/``tsadifference``):
+
+* **regular** ``g`` -- the shaft orders ``1 .. n_shaft_harmonics`` and the mesh harmonics
+  ``m·Z`` (``m = 1 ..``, up to ``n_mesh_harmonics`` or the Nyquist order N/2);
+* **residual** ``r = TSA - mean - g`` (TSA without shaft orders and mesh harmonics);
+* **difference** ``d = r - (first-order sidebands)``: the residual with the sidebands
+  ``m·Z ± s`` for ``s = 1 .. n_sidebands`` (default 1) also removed.
+
+The mean (order 0) is removed from all three. The components are removed exactly by zeroing
+their DFT bins (they are integer orders of the TSA).
+
+Metrics (:func:`gear_condition_metrics`; MATLAB ``gearConditionMetrics``); ``x̄`` is the mean,
+sums run over the N samples of one TSA:
+
+* FM0 = PP(TSA) / Σ_m P_m -- peak-to-peak of the TSA over the sum of the mesh-harmonic
+  amplitudes (Stewart 1977). A pure mesh tone gives 2.
+* FM4 = N Σ (d - d̄)⁴ / [Σ (d - d̄)²]² -- normalised kurtosis of the difference signal
+  (Stewart 1977); 3 for Gaussian d, larger for a localised fault on one or two teeth.
+* M6A = N² Σ (d - d̄)⁶ / [Σ (d - d̄)²]³, M8A = N³ Σ (d - d̄)⁸ / [Σ (d - d̄)²]⁴ -- sixth and
+  eighth normalised moments of d (Martin 1989); 15 and 105 for Gaussian d.
+* NA4 = N Σ_i (r_i - r̄)⁴ / [ (1/M_run) Σ_{j=1}^{M_run} Σ_i (r_ij - r̄_j)² ]² -- the fourth
+  moment of the current residual over the squared *run-ensemble mean* variance of the residuals
+  recorded so far in the run, j = 1..M_run (Zakrajsek et al. 1993); equivalently
+  ``mean((r - r̄)⁴) / v̄²`` with v̄ the mean of the per-recording variances. The ensemble
+  variance grows as damage grows, so NA4 keeps
+  rising with the damage instead of dropping back to 3. **Single-recording case**: without a
+  reference the run consists of this recording alone (M_run = 1) and NA4 equals the kurtosis of
+  the residual (3 for Gaussian). Pass ``reference_residual_variance`` (e.g. the mean residual
+  variance of the healthy recordings of a run, or of all earlier recordings: Decker 2002,
+  NASA/TM-2002-211492, "NA4*" uses the healthy baseline) to get the run-normalised value.
+* NB4 -- as NA4 but on the envelope ``E = |analytic(b)|`` of the TSA band-passed around the
+  first mesh harmonic (orders ``Z ± nb4_half_band`` , default ± Z/2, mesh order included):
+  ``NB4 = m4(E) / (mean run variance of E)²`` (Zakrajsek et al. 1993). Same single-recording rule.
+* ER = RMS(d) / RMS(g) -- energy ratio (Swansson 1980): difference energy over regular energy.
+* SER = Σ_{s=1}^{n_ser} (A_{Z-s} + A_{Z+s}) / A_Z -- sideband energy ratio of the first mesh
+  harmonic (Hanna et al. 2011), amplitudes from the TSA spectrum, default 6 sidebands a side.
+* Mesh-harmonic amplitudes ``A_{mZ}``, sideband amplitudes ``A_{mZ±s}`` and the sideband level
+  ``20 log10(Σ_s (A_{mZ-s} + A_{mZ+s}) / A_{mZ})`` dB for ``s = 1 .. n_sidebands``.
+* Basic statistics of the TSA (mean removed): RMS, peak-to-peak, crest factor (max |x| / RMS),
+  kurtosis (Pearson, 3 for Gaussian), skewness.
+
+Amplitudes are peak amplitudes in the signal's units: ``A_k = 2 |X_k| / N`` (a sine of
+amplitude A at order k reads A).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal, NamedTuple
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from gearml.features.spectral import (
+    _as_signal,
+    _choice,
+    _interp_at,
+    _lowpass,
+    _positive_finite,
+    _positive_int,
+    shaft_angle_from_rpm,
+)
+from gearml.features.tach import tach_edge_times
+
+__all__ = [
+    "TSAResult",
+    "TSASignals",
+    "envelope_spectrum",
+    "fm4",
+    "gear_condition_metrics",
+    "m6a",
+    "m8a",
+    "na4",
+    "rev_times_from_rpm",
+    "time_synchronous_average",
+    "tsa_signals",
+]
+
+
+# --------------------------------------------------------------------------------------------
+# TSA
+# --------------------------------------------------------------------------------------------
+class TSAResult(NamedTuple):
+    """Output of :func:`time_synchronous_average`."""
+
+    tsa: np.ndarray  #: (samples_per_rev,) the average over n_averages revolutions
+    angle_rad: np.ndarray  #: (samples_per_rev,) shaft angle of each TSA sample, from 0
+    n_averages: int  #: number of whole revolutions averaged (M)
+    samples_per_rev: int
+    rev_start_times_s: np.ndarray  #: (M + 1,) time at which each averaged revolution starts/ends
+    revolutions: np.ndarray  #: (M, samples_per_rev) the resampled revolutions themselves
+
+
+def rev_times_from_rpm(rpm, fs_hz: float, n: int | None = None, *, phase_rad: float = 0.0) -> np.ndarray:
+    """Times (s) at which the shaft angle ∫ rpm dt reaches ``phase_rad + 2πk`` (k = 0, 1, ...).
+
+    For a nominal speed channel without a tach. The angle is :func:`shaft_angle_from_rpm`
+    (θ = 0 at t = 0), crossing times are linearly interpolated between samples.
+    """
+    fs = _positive_finite("fs_hz", fs_hz)
+    theta = shaft_angle_from_rpm(rpm, fs, n)
+    ph = float(phase_rad) % (2 * math.pi)
+    k = np.arange(math.ceil((theta[0] - ph) / (2 * math.pi)), math.floor((theta[-1] - ph) / (2 * math.pi)) + 1)
+    marks = ph + 2 * math.pi * k
+    return np.interp(marks, theta, np.arange(theta.size) / fs)
+
+
+def time_synchronous_average(
+    x,
+    fs_hz: float,
+    *,
+    rev_times_s=None,
+    tach_v=None,
+    pulses_per_rev: int = 1,
+    samples_per_rev: int | None = None,
+    shaft_ratio: float = 1.0,
+    n_revs: int | None = None,
+    angle_interp: Literal["spline", "linear"] = "spline",
+    threshold_v: float | None = None,
+    antialias: bool = True,
+) -> TSAResult:
+    """Time-synchronous average of ``x`` over whole revolutions of a chosen shaft.
+
+    The reference shaft is the one carrying the tach: give either ``rev_times_s`` (times of
+    successive once-per-revolution marks, >= 2, increasing) or ``tach_v`` (a pulse channel
+    sampled with ``x``; rising edges found by :func:`gearml.features.tach.tach_edge_times`,
+    ``pulses_per_rev`` per revolution). The reference angle between marks is interpolated
+    (``angle_interp="spline"``: a cubic spline of mark time against mark angle, exact at the
+    marks and smooth across them, so a speed ramp needs no per-revolution constant-speed
+    assumption; ``"linear"``: constant speed within each mark interval, as MATLAB ``tsa``).
+
+    The averaged shaft turns at ``shaft_ratio`` times the reference speed (1: the tach shaft;
+    e.g. ``Z_pinion / Z_wheel`` for the wheel when the tach is on the pinion). Its revolutions
+    start at the first mark (angle 0 there); ``M = floor(shaft_ratio · revolutions spanned by
+    the marks)`` whole revolutions are used (``n_revs`` caps M). Each is resampled to
+    ``samples_per_rev`` points (default: the smallest even number with no loss of sample rate
+    at the slowest revolution) by a cubic interpolating spline of ``x``, and the M revolutions
+    are averaged. If the angular sample rate falls below ``fs_hz``, ``x`` is first low-pass
+    filtered at 0.45 of the lowest angular rate (``antialias=True``).
+    """
+    fs = _positive_finite("fs_hz", fs_hz)
+    xx = _as_signal("x", x, min_len=4)
+    ratio = _positive_finite("shaft_ratio", shaft_ratio)
+    _choice("angle_interp", angle_interp, ("spline", "linear"))
+    ppr = _positive_int("pulses_per_rev", pulses_per_rev)
+    if (rev_times_s is None) == (tach_v is None):
+        raise ValueError("give exactly one of rev_times_s or tach_v")
+    if tach_v is not None:
+        tv = _as_signal("tach_v", tach_v)
+        if tv.size != xx.size:
+            raise ValueError(f"tach_v must have one sample per sample of x ({xx.size}), got {tv.size}")
+        marks = tach_edge_times(tv, fs, threshold_v=threshold_v)
+        mark_angle = 2 * math.pi * np.arange(marks.size) / ppr
+        what = "tach_v rising edges"
+    else:
+        marks = np.asarray(rev_times_s, dtype=float)
+        if marks.ndim != 1:
+            raise ValueError(f"rev_times_s must be 1-D, got shape {marks.shape}")
+        mark_angle = 2 * math.pi * np.arange(marks.size, dtype=float)
+        what = "rev_times_s entries"
+    if marks.size < 2:
+        raise ValueError(f"need at least 2 {what} to define a revolution, got {marks.size}")
+    if not np.all(np.isfinite(marks)) or np.any(np.diff(marks) <= 0):
+        raise ValueError(f"{what} must be finite and strictly increasing")
+    t_end = (xx.size - 1) / fs
+    if marks[0] < 0 or marks[-1] > t_end:
+        raise ValueError(
+            f"{what} must lie within the recording [0, {t_end:g}] s, got [{marks[0]:g}, {marks[-1]:g}] s"
+        )
+    ref_revs = mark_angle[-1] / (2 * math.pi)
+    M = int(math.floor(ratio * ref_revs * (1 + 1e-12)))
+    if n_revs is not None:
+        M = min(M, _positive_int("n_revs", n_revs))
+    if M < 1:
+        raise ValueError(
+            f"the marks span {ref_revs:.3g} reference revolutions = {ratio * ref_revs:.3g} revolutions "
+            f"of the averaged shaft (shaft_ratio={shaft_ratio!r}); at least 1 whole revolution is needed"
+        )
+    # time as a function of reference angle
+    if angle_interp == "spline" and marks.size >= 3:
+        t_of = CubicSpline(mark_angle, marks, bc_type="not-a-knot", extrapolate=False)
+    else:
+        t_of = lambda a: np.interp(a, mark_angle, marks)  # noqa: E731
+    a_max = mark_angle[-1]
+    rev_edges_t = np.asarray(t_of(np.minimum(2 * math.pi * np.arange(M + 1) / ratio, a_max)), dtype=float)
+    if np.any(np.diff(rev_edges_t) <= 0):
+        raise ValueError("the interpolated shaft angle is not monotonic; use angle_interp='linear'")
+    t_rev_max = float(np.max(np.diff(rev_edges_t)))
+    spr = 2 * math.ceil(fs * t_rev_max / 2.0 - 1e-6) if samples_per_rev is None else _positive_int("samples_per_rev", samples_per_rev, 4)
+    phi = 2 * math.pi * np.arange(M * spr) / spr  # averaged-shaft angle
+    t_s = np.asarray(t_of(np.minimum(phi / ratio, a_max)), dtype=float)
+    ang_rate_min = spr / t_rev_max
+    if antialias and ang_rate_min < fs * (1 - 1e-9):
+        xx = _lowpass(xx, fs, 0.45 * ang_rate_min)
+    revs = _interp_at(xx, t_s * fs).reshape(M, spr)
+    angle = 2 * math.pi * np.arange(spr) / spr
+    return TSAResult(revs.mean(axis=0), angle, M, spr, rev_edges_t, revs)
+
+
+# --------------------------------------------------------------------------------------------
+# regular / residual / difference
+# --------------------------------------------------------------------------------------------
+class TSASignals(NamedTuple):
+    """Output of :func:`tsa_signals` (all mean-free, same length as the TSA)."""
+
+    regular: np.ndarray
+    residual: np.ndarray
+    difference: np.ndarray
+    sidebands: np.ndarray  #: the removed first-order sidebands (residual - difference)
+
+
+def _orders(n, teeth, n_shaft_harmonics, n_mesh_harmonics, n_sidebands):
+    nyq = n // 2
+    shaft = set(range(1, min(n_shaft_harmonics, nyq) + 1))
+    m_max = nyq // teeth if n_mesh_harmonics is None else min(n_mesh_harmonics, nyq // teeth)
+    mesh = {m * teeth for m in range(1, m_max + 1)}
+    side = set()
+    for c in mesh:
+        for s in range(1, n_sidebands + 1):
+            for o in (c - s, c + s):
+                if 0 < o <= nyq:
+                    side.add(o)
+    side -= shaft | mesh
+    return sorted(shaft), sorted(mesh), sorted(side)
+
+
+def _check_tsa(tsa, teeth):
+    y = _as_signal("tsa", tsa, min_len=8)
+    z = _positive_int("teeth", teeth, 1)
+    if 2 * z > y.size:
+        raise ValueError(
+            f"teeth={teeth!r}: the mesh order exceeds the Nyquist order {y.size // 2} of a {y.size}-sample TSA"
+        )
+    return y, z
+
+
+def _band(X, orders, n):
+    Y = np.zeros_like(X)
+    if orders:
+        o = np.asarray(orders)
+        Y[o] = X[o]
+    return np.fft.irfft(Y, n)
+
+
+def tsa_signals(
+    tsa,
+    teeth: int,
+    *,
+    n_shaft_harmonics: int = 3,
+    n_mesh_harmonics: int | None = None,
+    n_sidebands: int = 1,
+) -> TSASignals:
+    """Regular, residual and difference signals of a TSA (see the module docstring).
+
+    ``teeth`` is the number of teeth Z of the gear on the averaged shaft (mesh order Z).
+    Shaft orders ``1..n_shaft_harmonics`` (default 3) and mesh orders ``m·Z`` (all below the
+    Nyquist order, or the first ``n_mesh_harmonics``) form the regular signal; sidebands
+    ``m·Z ± 1..n_sidebands`` are removed in addition for the difference signal.
+    """
+    y, z = _check_tsa(tsa, teeth)
+    nsh = _positive_int("n_shaft_harmonics", n_shaft_harmonics, 0)
+    nmh = None if n_mesh_harmonics is None else _positive_int("n_mesh_harmonics", n_mesh_harmonics)
+    nsb = _positive_int("n_sidebands", n_sidebands, 0)
+    n = y.size
+    X = np.fft.rfft(y - y.mean())
+    shaft, mesh, side = _orders(n, z, nsh, nmh, nsb)
+    regular = _band(X, shaft + mesh, n)
+    sidebands = _band(X, side, n)
+    residual = (y - y.mean()) - regular
+    return TSASignals(regular, residual, residual - sidebands, sidebands)
+
+
+# --------------------------------------------------------------------------------------------
+# metrics
+# --------------------------------------------------------------------------------------------
+def _central_moment(x, p):
+    d = x - x.mean()
+    return float(np.mean(d**p))
+
+
+def _norm_moment(x, p, name):
+    x = _as_signal(name, x, min_len=2)
+    m2 = _central_moment(x, 2)
+    if m2 <= 0:
+        return float("nan")
+    return _central_moment(x, p) / m2 ** (p / 2)
+
+
+def fm4(difference) -> float:
+    """FM4 = N Σ(d - d̄)⁴ / [Σ(d - d̄)²]² of the difference signal (Stewart 1977); 3 for Gaussian."""
+    return _norm_moment(difference, 4, "difference")
+
+
+def m6a(difference) -> float:
+    """M6A = N² Σ(d - d̄)⁶ / [Σ(d - d̄)²]³ (Martin 1989); 15 for Gaussian."""
+    return _norm_moment(difference, 6, "difference")
+
+
+def m8a(difference) -> float:
+    """M8A = N³ Σ(d - d̄)⁸ / [Σ(d - d̄)²]⁴ (Martin 1989); 105 for Gaussian."""
+    return _norm_moment(difference, 8, "difference")
+
+
+def na4(residual, reference_variance: float | None = None) -> float:
+    """NA4 = m4(r) / σ̄²_run², with ``m4 = mean((r - r̄)⁴)`` (Zakrajsek et al. 1993).
+
+    ``reference_variance`` is the run-ensemble mean variance of the residual,
+    ``(1/M) Σ_j mean((r_j - r̄_j)²)`` over the recordings of the run so far (or a healthy
+    baseline, Decker 2002's NA4*). None: single recording, the run is this residual alone and
+    NA4 is its kurtosis. Also used for NB4 with the envelope in place of the residual.
+    """
+    r = _as_signal("residual", residual, min_len=2)
+    var = _central_moment(r, 2) if reference_variance is None else _positive_finite("reference_variance", reference_variance)
+    if var <= 0:
+        return float("nan")
+    return _central_moment(r, 4) / var**2
+
+
+def _amp(X, n, k):
+    a = 2.0 * np.abs(X[k]) / n
+    if k == 0 or (n % 2 == 0 and k == n // 2):
+        a /= 2.0
+    return float(a)
+
+
+def _envelope_band(X, n, lo, hi):
+    """|analytic signal| of the orders lo..hi of a real signal with rfft X."""
+    A = np.zeros(n, dtype=complex)
+    ks = np.arange(max(lo, 1), min(hi, (n - 1) // 2) + 1)
+    A[ks] = 2.0 * X[ks]
+    return np.abs(np.fft.ifft(A))
+
+
+def _stats(x, prefix=""):
+    d = x - x.mean()
+    rms = float(np.sqrt(np.mean(d**2)))
+    m2 = float(np.mean(d**2))
+    out = {
+        f"{prefix}rms": rms,
+        f"{prefix}peak_to_peak": float(d.max() - d.min()),
+        f"{prefix}crest_factor": float(np.max(np.abs(d)) / rms) if rms > 0 else float("nan"),
+        f"{prefix}kurtosis": float(np.mean(d**4) / m2**2) if m2 > 0 else float("nan"),
+        f"{prefix}skewness": float(np.mean(d**3) / m2**1.5) if m2 > 0 else float("nan"),
+    }
+    return out
+
+
+def gear_condition_metrics(
+    tsa,
+    teeth: int,
+    *,
+    n_shaft_harmonics: int = 3,
+    n_mesh_harmonics: int | None = None,
+    n_sidebands: int = 1,
+    n_ser_sidebands: int = 6,
+    nb4_half_band: int | None = None,
+    n_report_harmonics: int = 3,
+    reference_residual_variance: float | None = None,
+    reference_envelope_variance: float | None = None,
+) -> dict[str, float]:
+    """Gear condition metrics of one TSA (cf. MATLAB ``gearConditionMetrics``), as a flat dict.
+
+    See the module docstring for every definition and reference. Keys:
+    ``fm0, fm4, m6a, m8a, na4, nb4, energy_ratio, ser``; ``rms, peak_to_peak, crest_factor,
+    kurtosis, skewness`` (of the TSA); ``residual_rms, difference_rms, regular_rms,
+    residual_variance, envelope_variance`` (to build run references for NA4/NB4); and for
+    ``m = 1 .. n_report_harmonics`` (mesh harmonics below Nyquist; NaN beyond):
+    ``mesh{m}_amplitude``, ``mesh{m}_sb_minus{s}``, ``mesh{m}_sb_plus{s}`` (s = 1..n_sidebands)
+    and ``mesh{m}_sideband_level_db``.
+
+    ``teeth``: teeth on the averaged shaft's gear. Sidebands ``m·Z ± s`` that fall on another
+    listed order (shaft harmonic, mesh harmonic) are still reported by amplitude.
+    """
+    y, z = _check_tsa(tsa, teeth)
+    n = y.size
+    nyq = n // 2
+    nsb = _positive_int("n_sidebands", n_sidebands, 0)
+    nser = _positive_int("n_ser_sidebands", n_ser_sidebands, 1)
+    nrep = _positive_int("n_report_harmonics", n_report_harmonics, 0)
+    half = max(1, z // 2) if nb4_half_band is None else _positive_int("nb4_half_band", nb4_half_band)
+    sig = tsa_signals(y, z, n_shaft_harmonics=n_shaft_harmonics, n_mesh_harmonics=n_mesh_harmonics,
+                      n_sidebands=nsb)
+    X = np.fft.rfft(y - y.mean())
+    _, mesh, _ = _orders(n, z, 0, None if n_mesh_harmonics is None else int(n_mesh_harmonics), 0)
+    mesh_amps = [_amp(X, n, k) for k in mesh]
+    out: dict[str, float] = {}
+    out.update(_stats(y))
+    pp = out["peak_to_peak"]
+    out["fm0"] = pp / sum(mesh_amps) if sum(mesh_amps) > 0 else float("nan")
+    out["fm4"] = fm4(sig.difference)
+    out["m6a"] = m6a(sig.difference)
+    out["m8a"] = m8a(sig.difference)
+    out["na4"] = na4(sig.residual, reference_residual_variance)
+    env = _envelope_band(X, n, z - half, z + half)
+    out["nb4"] = na4(env, reference_envelope_variance)
+    rms_reg = float(np.sqrt(np.mean(sig.regular**2)))
+    rms_dif = float(np.sqrt(np.mean(sig.difference**2)))
+    out["energy_ratio"] = rms_dif / rms_reg if rms_reg > 0 else float("nan")
+    a_z = _amp(X, n, z)
+    sb = sum(_amp(X, n, z + s) + _amp(X, n, z - s) for s in range(1, nser + 1) if z + s <= nyq and z - s >= 1)
+    out["ser"] = sb / a_z if a_z > 0 else float("nan")
+    out["regular_rms"] = rms_reg
+    out["residual_rms"] = float(np.sqrt(np.mean(sig.residual**2)))
+    out["difference_rms"] = rms_dif
+    out["residual_variance"] = _central_moment(sig.residual, 2)
+    out["envelope_variance"] = _central_moment(env, 2)
+    for m in range(1, nrep + 1):
+        c = m * z
+        ok = c <= nyq
+        a_c = _amp(X, n, c) if ok else float("nan")
+        out[f"mesh{m}_amplitude"] = a_c
+        tot = 0.0
+        for s in range(1, nsb + 1):
+            lo = _amp(X, n, c - s) if ok else float("nan")
+            hi = _amp(X, n, c + s) if ok and c + s <= nyq else float("nan")
+            out[f"mesh{m}_sb_minus{s}"] = lo
+            out[f"mesh{m}_sb_plus{s}"] = hi
+            tot += (lo if math.isfinite(lo) else 0.0) + (hi if math.isfinite(hi) else 0.0)
+        if ok and a_c > 0 and tot > 0:
+            out[f"mesh{m}_sideband_level_db"] = 20.0 * math.log10(tot / a_c)
+        else:
+            out[f"mesh{m}_sideband_level_db"] = float("nan")
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# envelope spectrum
+# --------------------------------------------------------------------------------------------
+def _envelope_band_hz(xx, fs, band_hz):
+    """Envelope |analytic| of xx after an ideal (FFT-mask) band-pass to band_hz (None: all but DC)."""
+    n = xx.size
+    f = np.fft.rfftfreq(n, 1.0 / fs)
+    if band_hz is None:
+        lo, hi = 0.0, fs / 2.0
+    else:
+        try:
+            lo, hi = (float(b) for b in band_hz)
+        except (TypeError, ValueError):
+            raise ValueError(f"band_hz must be a pair (low, high) in Hz, got {band_hz!r}") from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo < hi <= fs / 2.0):
+            raise ValueError(f"band_hz must satisfy 0 <= low < high <= fs_hz/2 = {fs / 2:g}, got {band_hz!r}")
+    X = np.fft.rfft(xx)
+    A = np.zeros(n, dtype=complex)
+    ks = np.flatnonzero((f >= lo) & (f <= hi) & (f > 0))
+    if n % 2 == 0:
+        ks = ks[ks < n // 2]  # the Nyquist bin has no analytic counterpart
+    A[ks] = 2.0 * X[ks]
+    return np.abs(np.fft.ifft(A))
+
+
+def envelope_spectrum(
+    x,
+    fs_hz: float,
+    band_hz: tuple[float, float] | None = None,
+    *,
+    remove_mean: bool = True,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Envelope spectrum ``(freqs_hz, amplitude)`` (cf. MATLAB ``envspectrum``).
+
+    The signal is band-pass filtered to ``band_hz = (low, high)`` (default: the whole band
+    except DC) by zeroing FFT bins outside the band -- an ideal zero-phase filter -- and its
+    envelope is the magnitude of the analytic signal built from the retained positive
+    frequencies. The envelope's mean is removed (``remove_mean``) and its single-sided
+    amplitude spectrum is ``2 |FFT| / N`` (DC not doubled). For ``(1 + m cos 2π f_a t) cos 2π
+    f_c t`` with the band containing ``f_c ± f_a`` the spectrum reads m at ``f_a``.
+    """
+    xx = _as_signal("x", x, min_len=8)
+    fs = _positive_finite("fs_hz", fs_hz)
+    n = xx.size
+    f = np.fft.rfftfreq(n, 1.0 / fs)
+    env = _envelope_band_hz(xx, fs, band_hz)
+    if remove_mean:
+        env = env - env.mean()
+    E = np.abs(np.fft.rfft(env)) * 2.0 / n
+    E[0] /= 2.0
+    if n % 2 == 0:
+        E[-1] /= 2.0
+    return f, E
