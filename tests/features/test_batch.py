@@ -1,0 +1,65 @@
+"""Batch features over a generated dataset: windows, cache reuse, labels kept."""
+
+import numpy as np
+import pytest
+
+from gearml.data.dataset import open_dataset
+from gearml.features.batch import feature_table, image_cache, window_bounds
+from gearml.generate import generate
+
+
+@pytest.fixture(scope="module")
+def ci_dataset(tmp_path_factory):
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+    from pathlib import Path
+    CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+    root = tmp_path_factory.mktemp("feat")
+    with initialize_config_dir(version_base="1.3", config_dir=str(CONF_DIR)):
+        cfg = OmegaConf.to_container(compose("generate", ["experiment=ci", f"data_root={root}",
+                                                          "sensor.duration_s=1.0"]), resolve=True)
+    generate(cfg, show_progress=False)
+    return open_dataset(root / "datasets" / "ci")
+
+
+def test_window_bounds():
+    assert window_bounds(10_000, 10_000.0, None, None) == [(0, 10_000)]
+    assert window_bounds(10_000, 10_000.0, 0.4, None) == [(0, 4000), (4000, 8000)]
+    assert window_bounds(10_000, 10_000.0, 0.4, 0.3) == [(0, 4000), (3000, 7000), (6000, 10000)]
+    with pytest.raises(ValueError, match="features.window_s = 2.0"):
+        window_bounds(10_000, 10_000.0, 2.0, None)
+
+
+def test_feature_table_windows_labels_and_cache(ci_dataset):
+    t = feature_table(ci_dataset, {"window_s": 0.5}, n_jobs=1, progress=False)
+    assert len(t) == 2 * len(ci_dataset)                  # two windows per 1 s recording
+    assert set(t.window) == {0, 1}
+    assert t.groupby("recording_id").size().eq(2).all()
+    for col in ("fault_type", "grade", "speed_rpm", "torque_nm", "time_rms", "tsa_fm4"):
+        assert col in t.columns
+    # the labels come from the manifest, row for row
+    m = ci_dataset.manifest.set_index("recording_id")
+    assert (t.grade.to_numpy() == m.loc[t.recording_id, "grade"].to_numpy()).all()
+    # the RMS of each window is that of the stored samples
+    x = np.asarray(ci_dataset.channel(0), float)
+    row = t[(t.recording_id == ci_dataset.manifest.recording_id.iloc[0]) & (t.window == 1)].iloc[0]
+    assert row.time_rms == pytest.approx(np.sqrt(np.mean(x[5000:10000] ** 2)), rel=1e-5)
+    folders = list((ci_dataset.root / "features").iterdir())
+    t2 = feature_table(ci_dataset, {"window_s": 0.5}, n_jobs=1, progress=False)
+    assert t2.equals(t) and list((ci_dataset.root / "features").iterdir()) == folders
+    # another config is another cache entry
+    t3 = feature_table(ci_dataset, {"window_s": 1.0}, n_jobs=1, progress=False)
+    assert len(t3) == len(ci_dataset)
+    assert len(list((ci_dataset.root / "features").iterdir())) == len(folders) + 1
+
+
+def test_image_cache_shape_and_parallel_equals_serial(ci_dataset):
+    cfg = {"window_s": 0.5, "image": {"n_freq": 32, "n_time": 16}}
+    images, index = image_cache(ci_dataset, cfg, n_jobs=1, progress=False)
+    assert images.shape == (2 * len(ci_dataset), 1, 32, 16) and images.dtype == np.float32
+    assert isinstance(images, np.memmap)
+    assert list(index.columns[:2]) == ["recording_id", "fault_type"] and "window" in index
+    import shutil
+    shutil.rmtree(ci_dataset.root / "features")
+    again, _ = image_cache(ci_dataset, cfg, n_jobs=2, progress=False)
+    np.testing.assert_array_equal(np.asarray(again), np.asarray(images))
