@@ -22,6 +22,8 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(PY) -m gearml.demo
 	$(PY) -m gearml.generate
+	$(PY) -m gearml.train model=hgb
+	$(PY) -m gearml.train model=cnn
 
 test: $(STAMP)
 	$(PY) -m pytest

@@ -14,7 +14,6 @@ import os
 import platform
 import shutil
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -27,7 +26,6 @@ from .data.design import ConfigError, build_design, spec_faults, spec_sensor, sp
 
 log = logging.getLogger("gearml.generate")
 
-EXIT_CONFIG_ERROR = 2
 
 
 # --- work ------------------------------------------------------------------------------
@@ -242,25 +240,6 @@ def generate(cfg: dict, show_progress: bool = True) -> dict:
     return card
 
 
-def _hydra_main():
-    import hydra
-    from omegaconf import OmegaConf
-
-    conf_dir = str(Path(__file__).resolve().parents[2] / "conf")
-
-    @hydra.main(version_base="1.3", config_path=conf_dir, config_name="generate")
-    def main(cfg) -> None:
-        from hydra.utils import get_original_cwd
-        plain = OmegaConf.to_container(cfg, resolve=True)
-        plain["_cwd"] = get_original_cwd()
-        try:
-            generate(plain)
-        except ConfigError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            sys.exit(EXIT_CONFIG_ERROR)
-
-    main()
-
-
 if __name__ == "__main__":
-    _hydra_main()
+    from ._app import run_hydra_app
+    run_hydra_app("generate", generate, (ConfigError,))

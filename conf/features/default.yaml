@@ -1,0 +1,11 @@
+# Analysis windows (null: the whole recording); every window keeps its recording's split.
+window_s: 1.0
+hop_s: null
+image:                 # CNN input: Kaiser(256, beta 5) STFT -> fixed-size dB image
+  n_freq: 64
+  n_time: 64
+  f_min_hz: 0.0
+  f_max_hz: null       # null: Nyquist
+  window_len: 256
+  beta: 5.0
+  dynamic_range_db: 80.0

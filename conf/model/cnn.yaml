@@ -1,0 +1,10 @@
+name: cnn
+family: cnn
+channels: [8, 16, 32, 64]
+dropout: 0.2
+lr: 0.002
+weight_decay: 0.0001
+batch_size: 64
+epochs: 40
+patience: 6            # early stopping on the validation loss
+area_weight: 10.0

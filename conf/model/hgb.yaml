@@ -1,0 +1,7 @@
+name: hgb
+family: boosting
+kind: hgb              # sklearn HistGradientBoosting
+n_estimators: 300
+learning_rate: 0.05
+max_depth: null
+max_leaf_nodes: 31

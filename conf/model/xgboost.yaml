@@ -1,0 +1,7 @@
+name: xgboost
+family: boosting
+kind: xgboost          # xgboost-cpu
+n_estimators: 300
+learning_rate: 0.05
+max_depth: 6
+max_leaf_nodes: 31

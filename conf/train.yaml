@@ -1,0 +1,49 @@
+# python -m gearml.train [overrides]   -- see `python -m gearml.train --help`
+defaults:
+  - data: demo
+  - features: default
+  - model: hgb
+  - trainer: default
+  - logger: mlflow
+  - _self_
+  - optional experiment: null
+
+seed: 0
+data_root: data
+
+hydra:
+  job:
+    chdir: false
+  run:
+    dir: outputs/train/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: multirun/train/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra:job.num}
+  help:
+    app_name: gearml.train
+    header: |
+      python -m gearml.train [KEY=VALUE ...] [GROUP=OPTION ...] [--multirun]
+
+      Train pitting detection (healthy vs faulty), severity grading (ordinal grades) and
+      pitted-area regression on a generated dataset, with splits by recording: the test
+      split holds whole operating conditions (speed x torque) never seen in training, the
+      validation split held-out seeds. Reports test metrics only, beside a majority-class
+      and an RMS/kurtosis threshold baseline, and logs everything to MLflow (default: the
+      sqlite store <data_root>/mlflow.db; MLFLOW_TRACKING_URI overrides). Models are
+      registered as gearml-detector / gearml-grader with the alias 'candidate'.
+
+      Examples:
+        python -m gearml.train                                  # HistGradientBoosting on the demo
+        python -m gearml.train model=cnn
+        python -m gearml.train --multirun model=hgb,lightgbm,xgboost,cnn
+        python -m gearml.train data=paper_full model=lightgbm
+    footer: |
+      Config groups live in conf/ (data, features, model, trainer, logger, experiment).
+      Promote a model:  python -m gearml.registry promote gearml-detector VERSION
+    template: |
+      ${hydra.help.header}
+      == Config groups ==
+      $APP_CONFIG_GROUPS
+      == Config (defaults) ==
+      $CONFIG
+      ${hydra.help.footer}

@@ -1,0 +1,3 @@
+n_jobs: -1             # feature extraction processes (-1: all cores)
+num_threads: 2         # torch / boosting threads
+progress: true

@@ -1,0 +1,73 @@
+"""Splits that cannot leak: by recording, with held-out operating conditions and seeds.
+
+Windows of one recording always share its split. The test split holds whole operating
+conditions (speed x torque cells) never seen in training; the validation split holds
+the last replicate(s) (different seeds, hence different pit layouts, housing resonances
+and noise) of the training conditions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["SPLITS", "assign_splits", "check_no_leak", "split_by_file"]
+
+SPLITS = ("train", "val", "test")
+
+
+def assign_splits(manifest: pd.DataFrame, test_conditions, val_replicates=None,
+                  val_fraction: float = 0.25) -> pd.Series:
+    """Split label per manifest row.
+
+    Parameters
+    ----------
+    manifest : one row per recording with ``speed_rpm``, ``torque_nm`` and ``replicate``.
+    test_conditions : list of ``[speed_rpm, torque_nm]`` cells that form the test split.
+    val_replicates : replicate indices (seeds) of the training cells used for validation;
+        default: the highest ``ceil(val_fraction * n_replicates)`` replicate indices.
+    """
+    for col in ("speed_rpm", "torque_nm", "replicate"):
+        if col not in manifest.columns:
+            raise ValueError(f"manifest has no column {col!r}: cannot split by condition")
+    cells = {(float(s), float(t)) for s, t in test_conditions}
+    present = set(zip(manifest.speed_rpm.astype(float), manifest.torque_nm.astype(float)))
+    missing = cells - present
+    if missing:
+        raise ValueError(f"data.split.test_conditions = {sorted(missing)}: not in the dataset "
+                         f"(conditions present: {sorted(present)})")
+    is_test = np.array([(float(s), float(t)) in cells
+                        for s, t in zip(manifest.speed_rpm, manifest.torque_nm)])
+    reps = sorted(manifest.replicate.unique())
+    if val_replicates is None:
+        k = max(1, int(np.ceil(val_fraction * len(reps))))
+        val_replicates = reps[-k:]
+    val_replicates = set(int(r) for r in val_replicates)
+    if not val_replicates < set(int(r) for r in reps):
+        raise ValueError(f"data.split.val_replicates = {sorted(val_replicates)}: must be a proper "
+                         f"subset of the replicates {reps}")
+    split = np.where(is_test, "test",
+                     np.where(manifest.replicate.isin(val_replicates), "val", "train"))
+    out = pd.Series(split, index=manifest.index, name="split")
+    for name in SPLITS:
+        if not (out == name).any():
+            raise ValueError(f"split {name!r} is empty: adjust data.split.test_conditions or "
+                             "val_replicates")
+    return out
+
+
+def split_by_file(files: pd.Series, test_files, val_files=()) -> pd.Series:
+    """Split by recording file (real data): every window of a file shares its split."""
+    test_files, val_files = set(test_files), set(val_files)
+    return pd.Series(np.where(files.isin(test_files), "test",
+                              np.where(files.isin(val_files), "val", "train")),
+                     index=files.index, name="split")
+
+
+def check_no_leak(groups: pd.Series, split: pd.Series) -> None:
+    """Raise if any group (recording id, file) appears in more than one split."""
+    per_group = pd.DataFrame({"g": groups.values, "s": split.values}).groupby("g").s.nunique()
+    leaked = per_group[per_group > 1]
+    if len(leaked):
+        raise ValueError(f"{len(leaked)} recordings appear in more than one split, "
+                         f"e.g. {list(leaked.index[:3])}")

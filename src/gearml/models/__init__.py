@@ -1,0 +1,1 @@
+"""Models: trivial baselines, gradient boosting on scalar features, a CNN on images."""

@@ -1,0 +1,62 @@
+"""Evaluation metrics for detection, grading and pitted-area regression.
+
+All functions take plain arrays; per-recording aggregation (mean probability over a
+recording's windows) is done before calling them when windows are used.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from sklearn import metrics as skm
+
+__all__ = ["classification_metrics", "detection_metrics", "grading_metrics",
+           "per_group_accuracy", "regression_metrics", "aggregate_by_recording"]
+
+
+def classification_metrics(y_true, y_pred) -> dict:
+    y_true, y_pred = np.asarray(y_true), np.asarray(y_pred)
+    return {
+        "accuracy": float(skm.accuracy_score(y_true, y_pred)),
+        "balanced_accuracy": float(skm.balanced_accuracy_score(y_true, y_pred)),
+        "macro_f1": float(skm.f1_score(y_true, y_pred, average="macro", zero_division=0)),
+    }
+
+
+def detection_metrics(y_true, p_faulty, threshold: float = 0.5) -> dict:
+    """Binary detection (1 = faulty): threshold metrics plus AUROC of the probability."""
+    y_true = np.asarray(y_true).astype(int)
+    p = np.asarray(p_faulty, dtype=float)
+    out = classification_metrics(y_true, (p >= threshold).astype(int))
+    out["auroc"] = float(skm.roc_auc_score(y_true, p)) if len(np.unique(y_true)) == 2 else float("nan")
+    return out
+
+
+def grading_metrics(y_true, y_pred) -> dict:
+    """Ordinal grades: classification metrics plus mean absolute grade error."""
+    out = classification_metrics(y_true, y_pred)
+    out["grade_mae"] = float(np.mean(np.abs(np.asarray(y_true, float) - np.asarray(y_pred, float))))
+    return out
+
+
+def regression_metrics(y_true, y_pred) -> dict:
+    y_true, y_pred = np.asarray(y_true, float), np.asarray(y_pred, float)
+    return {"area_mae": float(np.mean(np.abs(y_true - y_pred))),
+            "area_rmse": float(np.sqrt(np.mean((y_true - y_pred) ** 2)))}
+
+
+def per_group_accuracy(y_true, y_pred, groups: pd.DataFrame) -> pd.DataFrame:
+    """Accuracy and count per combination of the ``groups`` columns (e.g. speed x torque)."""
+    df = groups.copy()
+    df["correct"] = np.asarray(y_true) == np.asarray(y_pred)
+    return (df.groupby(list(groups.columns), dropna=False).correct
+            .agg(accuracy="mean", n="size").reset_index())
+
+
+def aggregate_by_recording(recording_id, proba: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean class probabilities over each recording's windows: (unique ids, proba)."""
+    rid = pd.Series(np.asarray(recording_id))
+    df = pd.DataFrame(np.asarray(proba, dtype=float))
+    df["rid"] = rid.values
+    g = df.groupby("rid", sort=False).mean()
+    return g.index.to_numpy(), g.to_numpy()

@@ -1,0 +1,65 @@
+"""MLflow conventions: an absolute sqlite store by default, flattened params, registry."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+from pathlib import Path
+
+__all__ = ["default_tracking_uri", "flatten", "git_commit", "setup_mlflow", "register_model",
+           "ui_command"]
+
+
+def default_tracking_uri(data_root, cwd=None) -> str:
+    """``$MLFLOW_TRACKING_URI`` if set, else ``sqlite:///<abs data_root>/mlflow.db``.
+
+    Absolute, so Hydra's per-run folders never scatter databases.
+    """
+    env = os.environ.get("MLFLOW_TRACKING_URI")
+    if env:
+        return env
+    root = Path(data_root)
+    if not root.is_absolute():
+        root = Path(cwd or os.getcwd()) / root
+    root.mkdir(parents=True, exist_ok=True)
+    return f"sqlite:///{root.resolve() / 'mlflow.db'}"
+
+
+def ui_command(uri: str) -> str:
+    return f"mlflow ui --backend-store-uri {uri}"
+
+
+def flatten(cfg: dict, prefix: str = "") -> dict[str, str]:
+    """{"model": {"lr": 1}} -> {"model.lr": "1"} (values as strings, MLflow-sized)."""
+    out: dict[str, str] = {}
+    for k, v in cfg.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(flatten(v, key + "."))
+        else:
+            out[key] = str(v)[:6000]
+    return out
+
+
+def git_commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                              cwd=Path(__file__).resolve().parent, timeout=5).stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def setup_mlflow(uri: str, experiment: str):
+    import mlflow
+    mlflow.set_tracking_uri(uri)
+    mlflow.set_experiment(experiment)
+    return mlflow
+
+
+def register_model(model_uri: str, name: str, alias: str):
+    """Register ``model_uri`` as a new version of ``name`` and point ``alias`` at it."""
+    import mlflow
+    from mlflow import MlflowClient
+    mv = mlflow.register_model(model_uri, name)
+    MlflowClient().set_registered_model_alias(name, alias, mv.version)
+    return mv

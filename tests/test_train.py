@@ -1,0 +1,109 @@
+"""python -m gearml.train on a tiny generated dataset, tracked in a temporary MLflow store."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from gearml.data.dataset import open_dataset
+from gearml.generate import generate
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def root(tmp_path_factory):
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+    root = tmp_path_factory.mktemp("train")
+    with initialize_config_dir(version_base="1.3", config_dir=str(REPO / "conf")):
+        cfg = OmegaConf.to_container(compose("generate", [
+            "experiment=ci", f"data_root={root}", "operating.speeds_rpm=[300.0,500.0]",
+            "replicates=4"]), resolve=True)
+    generate(cfg, show_progress=False)
+    return root
+
+
+def _train_cfg(compose, root, *overrides):
+    cfg = compose("train", ["experiment=train_ci", f"data_root={root}",
+                            f"logger.tracking_uri=sqlite:///{root}/mlflow.db", *overrides])
+    cfg["_cwd"] = str(root)
+    return cfg
+
+
+@pytest.mark.parametrize("model", ["hgb", "lightgbm", "xgboost"])
+def test_boosting_run_is_tracked_registered_and_loadable(compose, root, model):
+    import mlflow
+    from gearml.train import train
+    res = train(_train_cfg(compose, root, f"model={model}"))
+    m = res["metrics"]
+    for key in ("test_detect_balanced_accuracy", "test_detect_auroc", "test_grade_macro_f1",
+                "test_grade_grade_mae", "test_area_area_mae", "test_window_detect_accuracy",
+                "baseline_majority_detect_balanced_accuracy", "baseline_threshold_detect_auroc"):
+        assert key in m and np.isfinite(m[key]) or key.endswith("auroc")
+    assert m["baseline_majority_detect_balanced_accuracy"] == pytest.approx(0.5)
+    client = mlflow.MlflowClient(res["tracking_uri"])
+    run = client.get_run(res["run_id"])
+    assert run.info.run_name == f"{model}|ci|condition-split"
+    assert run.data.tags["dataset.hash"] == open_dataset(root / "datasets/ci").card["content_hash"]
+    assert run.data.params["model.name"] == model and run.data.params["n_test_recordings"] == "8"
+    arts = {a.path for a in client.list_artifacts(res["run_id"], "plots")}
+    assert {"plots/confusion_detect.png", "plots/confusion_grade.png", "plots/roc_detect.png",
+            "plots/accuracy_per_condition_detect.png", "plots/feature_importance.png"} <= arts
+    # test predictions only come from the held-out condition (500 rpm)
+    local = mlflow.artifacts.download_artifacts(run_id=res["run_id"], artifact_path="tables",
+                                                tracking_uri=res["tracking_uri"])
+    preds = pd.read_parquet(Path(local) / "test_predictions.parquet")
+    assert set(preds.speed_rpm) == {500.0} and preds.recording_id.is_unique
+    # registered under the alias and loadable with its signature
+    mlflow.set_tracking_uri(res["tracking_uri"])
+    mv = client.get_model_version_by_alias("gearml-detector", "candidate")
+    assert mv.run_id == res["run_id"]
+    det = mlflow.pyfunc.load_model("models:/gearml-detector@candidate")
+    from gearml.features.batch import feature_table
+    table = feature_table(open_dataset(root / "datasets/ci"), {"window_s": 0.5}, n_jobs=1, progress=False)
+    cols = [c.name for c in det.metadata.get_input_schema().inputs]
+    proba = np.asarray(det.predict(table[cols].head(4)))
+    assert proba.shape == (4, 2) and np.allclose(proba.sum(1), 1)
+
+
+def test_cnn_run_logs_epochs_and_a_pt2_model(compose, root):
+    import mlflow
+    from gearml.train import train
+    res = train(_train_cfg(compose, root, "model=cnn", "model.epochs=3", "model.patience=2",
+                           "features.image.n_freq=32", "features.image.n_time=32"))
+    client = mlflow.MlflowClient(res["tracking_uri"])
+    hist = client.get_metric_history(res["run_id"], "val_loss")
+    assert 2 <= len(hist) <= 3
+    arts = {a.path for a in client.list_artifacts(res["run_id"], "plots")}
+    assert {"plots/learning_curves.png", "plots/example_spectrograms.png"} <= arts
+    mlflow.set_tracking_uri(res["tracking_uri"])
+    grader = mlflow.pyfunc.load_model(f"runs:/{res['run_id']}/grader")
+    x = np.zeros((2, 1, 32, 32), np.float32) + np.random.default_rng(0).standard_normal((2, 1, 32, 32)).astype(np.float32)
+    out = np.asarray(grader.predict(x))
+    assert out.shape == (2, 2) and np.allclose(out.sum(1), 1, atol=1e-5)
+
+
+def test_training_is_reproducible_from_its_config(compose, root):
+    from gearml.train import train
+    a = train(_train_cfg(compose, root, "model=hgb", "logger.register=false"))
+    b = train(_train_cfg(compose, root, "model=hgb", "logger.register=false"))
+    assert a["metrics"] == b["metrics"]
+
+
+def test_bad_split_is_a_config_error(compose, root):
+    from gearml.train import TrainConfigError, train
+    with pytest.raises(TrainConfigError, match="test_conditions"):
+        train(_train_cfg(compose, root, "data.split.test_conditions=[[999.0,8.0]]"))
+
+
+def test_cli_help_tells_the_truth():
+    r = subprocess.run([sys.executable, "-m", "gearml.train", "--help"], capture_output=True,
+                       text=True, cwd=REPO, timeout=120)
+    assert r.returncode == 0
+    assert "model: cnn, hgb, lightgbm, xgboost" in r.stdout
+    assert "mlflow.db" in r.stdout
