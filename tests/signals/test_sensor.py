@@ -210,15 +210,21 @@ def test_tach_constant_speed():
     fs, rpm, n_rev = 10_000.0, 300.0, 15
     f_rot = rpm / 60.0
     t = np.arange(int(n_rev / f_rot * fs)) / fs
-    theta = 2 * np.pi * f_rot * t
+    theta = 2 * np.pi * f_rot * t + 0.3  # boundaries fall between samples
     v = tach_pulses(theta, fs, pulse_width_s=1e-3)
-    assert set(np.unique(v)) == {0.0, 5.0}
-    rising = np.flatnonzero(np.diff(np.concatenate([[0.0], v])) > 2.5)
-    assert rising.size == n_rev
+    assert v.min() == 0.0 and v.max() == 5.0
+    high = v > 2.5
+    rising = np.flatnonzero(np.diff(np.concatenate([[False], high]).astype(int)) == 1)
+    assert rising.size == n_rev - 1 or rising.size == n_rev
     np.testing.assert_allclose(np.diff(rising), fs / f_rot, atol=1)
-    # each pulse is 1 ms = 10 samples wide
-    assert int(np.sum(v > 2.5)) == n_rev * 10
-    np.testing.assert_array_equal(rising, tach_edges(theta))
+    # each pulse is 1 ms = 10 samples wide (at the 2.5 V level)
+    assert abs(int(np.sum(high)) - rising.size * 10) <= rising.size
+    # the 2.5 V crossing, interpolated between samples, is the true boundary crossing
+    lo, hi = rising - 1, rising
+    t_cross = (lo + (2.5 - v[lo]) / (v[hi] - v[lo])) / fs
+    k = np.round((2 * np.pi * f_rot * t_cross + 0.3) / (2 * np.pi))
+    t_true = (2 * np.pi * k - 0.3) / (2 * np.pi * f_rot)
+    np.testing.assert_allclose(t_cross, t_true, atol=1e-9)
 
 
 def test_tach_speed_ramp_matches_closed_form_crossings():
@@ -239,7 +245,9 @@ def test_tach_speed_ramp_matches_closed_form_crossings():
     t_mid = 0.5 * (t_k[1:] + t_k[:-1])
     np.testing.assert_allclose(spacing_s, 1 / (f0 + a * t_mid), rtol=2e-3, atol=1.5 / fs)
     v = tach_pulses(theta, fs, 5e-4, high_v=3.3)
-    assert np.flatnonzero(np.diff(np.concatenate([[0.0], v])) > 1).tolist() == edges.tolist()
+    high = (v > 1.65).astype(int)
+    rising = np.flatnonzero(np.diff(np.concatenate([[0], high])) == 1)
+    assert np.all(np.abs(rising - edges) <= 1)
 
 
 def test_tach_phase_and_errors():

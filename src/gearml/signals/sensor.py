@@ -386,28 +386,45 @@ def tach_pulses(
     high_v: float = 5.0,
     low_v: float = 0.0,
     phase_rad: float = 0.0,
+    rise_time_s: float | None = None,
 ) -> np.ndarray:
     """Once-per-revolution TTL-like tach channel (volts) from the nominal pinion angle.
 
     ``pinion_angle_rad`` is the nominal (rigid-body) angle ∫ω dt sampled at ``fs_hz`` (the
-    output rate). Each rising edge (see :func:`tach_edges`) starts a pulse at ``high_v`` lasting
-    ``max(1, round(pulse_width_s · fs_hz))`` samples; elsewhere the channel is ``low_v``.
-    ValueError if a pulse would not end before the next edge (pulse too wide for the speed),
-    since merged pulses would lose edges.
+    output rate). A pulse of ``high_v`` lasting ``pulse_width_s`` starts where the angle
+    crosses each revolution boundary (the crossing time is interpolated between samples);
+    elsewhere the channel is ``low_v``. Edges are linear ramps of ``rise_time_s`` (default
+    two samples) centred on the crossing, like a real sensor's finite rise time: an ideal
+    0/5 V step sampled at fs would put every edge on the sample grid, and the +-0.5 sample
+    edge jitter that follows smears a time-synchronous average above ~1 kHz. With a ramp of
+    at least two samples, the mid-level crossing interpolated between samples is exact.
+    ValueError if a pulse would not end before the next edge (pulse too wide for the speed).
     """
     fs = _positive_finite("fs_hz", fs_hz)
     width = _positive_finite("pulse_width_s", pulse_width_s)
-    edges = tach_edges(pinion_angle_rad, phase_rad)
-    n = np.asarray(pinion_angle_rad).size
-    w = max(1, int(round(width * fs)))
-    if edges.size > 1 and int(np.min(np.diff(edges))) <= w:
+    rise = 2.0 / fs if rise_time_s is None else _positive_finite("rise_time_s", rise_time_s)
+    theta = np.asarray(pinion_angle_rad, dtype=float)
+    edges = tach_edges(theta, phase_rad)
+    n = theta.size
+    w = width * fs
+    r = rise * fs
+    if edges.size > 1 and float(np.min(np.diff(edges))) <= w + r + 1:
         raise ValueError(
-            f"pulse_width_s={pulse_width_s!r} ({w} samples) is not shorter than the shortest "
+            f"pulse_width_s={pulse_width_s!r} ({w:g} samples) is not shorter than the shortest "
             f"revolution ({int(np.min(np.diff(edges)))} samples)"
         )
     out = np.full(n, float(low_v))
+    two_pi = 2.0 * math.pi
     for e in edges:
-        out[e : e + w] = float(high_v)
+        if e == 0:
+            c = 0.0
+        else:
+            boundary = float(phase_rad) + two_pi * math.floor((theta[e] - float(phase_rad)) / two_pi)
+            c = (e - 1) + (boundary - theta[e - 1]) / (theta[e] - theta[e - 1])
+        i0, i1 = max(int(math.floor(c - r)), 0), min(int(math.ceil(c + w + r)) + 1, n)
+        u = np.arange(i0, i1, dtype=float)
+        level = np.clip((u - c) / r + 0.5, 0.0, 1.0) - np.clip((u - c - w) / r + 0.5, 0.0, 1.0)
+        out[i0:i1] = np.maximum(out[i0:i1], float(low_v) + (float(high_v) - float(low_v)) * level)
     return out
 
 
