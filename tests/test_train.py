@@ -49,6 +49,7 @@ def test_boosting_run_is_tracked_registered_and_loadable(compose, root, model):
     client = mlflow.MlflowClient(res["tracking_uri"])
     run = client.get_run(res["run_id"])
     assert run.info.run_name == f"{model}|ci|condition-split"
+    assert run.info.artifact_uri.startswith((root / "mlartifacts").as_uri())
     assert run.data.tags["dataset.hash"] == open_dataset(root / "datasets/ci").card["content_hash"]
     assert run.data.params["model.name"] == model and run.data.params["n_test_recordings"] == "8"
     arts = {a.path for a in client.list_artifacts(res["run_id"], "plots")}
@@ -107,3 +108,33 @@ def test_cli_help_tells_the_truth():
     assert r.returncode == 0
     assert "model: cnn, hgb, lightgbm, xgboost" in r.stdout
     assert "mlflow.db" in r.stdout
+
+
+def test_evaluate_reproduces_training_test_metrics_and_logs_a_run(compose, root):
+    import mlflow
+    from gearml import registry
+    from gearml.evaluate import EvaluateConfigError, evaluate
+    from gearml.train import train
+    res = train(_train_cfg(compose, root, "model=hgb"))
+    version = res["registered"]["gearml-detector"]
+    import os
+    os.environ["MLFLOW_TRACKING_URI"] = res["tracking_uri"]
+    try:
+        assert registry.main(["promote", "gearml-detector", str(version)]) == 0
+        assert registry.main(["promote", "gearml-detector", "999"]) == 2
+    finally:
+        del os.environ["MLFLOW_TRACKING_URI"]
+    cfg = compose("evaluate", [f"data_root={root}", "data.dataset=" + str(root / "datasets/ci"),
+                               "data.split.test_conditions=[[500.0,8.0]]",
+                               f"logger.tracking_uri={res['tracking_uri']}",
+                               "model_uri=models:/gearml-detector@champion", "trainer.progress=false"])
+    cfg["_cwd"] = str(root)
+    ev = evaluate(cfg)
+    for k in ("balanced_accuracy", "auroc", "accuracy"):
+        assert ev["metrics"][k] == pytest.approx(res["metrics"][f"test_detect_{k}"], nan_ok=True)
+    run = mlflow.MlflowClient(res["tracking_uri"]).get_run(ev["run_id"])
+    assert run.data.tags["model.version"] == str(version)
+    assert "detect_balanced_accuracy" in run.data.metrics
+    cfg["model_uri"] = "models:/no-such-model@champion"
+    with pytest.raises(EvaluateConfigError, match="no-such-model"):
+        evaluate(cfg)

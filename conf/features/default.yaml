@@ -1,5 +1,5 @@
 # Analysis windows (null: the whole recording); every window keeps its recording's split.
-window_s: 1.0
+window_s: null
 hop_s: null
 image:                 # CNN input: Kaiser(256, beta 5) STFT -> fixed-size dB image
   n_freq: 64

@@ -2,3 +2,4 @@ tracking_uri: null     # null: $MLFLOW_TRACKING_URI, else sqlite:///<abs data_ro
 experiment: gearml-pitting
 register: true         # register gearml-detector / gearml-grader versions
 alias: candidate
+eval_experiment: gearml-evaluation

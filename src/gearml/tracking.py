@@ -49,9 +49,20 @@ def git_commit() -> str:
         return "unknown"
 
 
-def setup_mlflow(uri: str, experiment: str):
+def setup_mlflow(uri: str, experiment: str, data_root=None, cwd=None):
+    """Point MLflow at ``uri`` and select ``experiment``, creating it if needed.
+
+    For a sqlite store the experiment's artifacts go to ``<data_root>/mlartifacts``
+    (absolute), not to MLflow's default ``./mlruns`` of whatever the working directory is.
+    """
     import mlflow
     mlflow.set_tracking_uri(uri)
+    client = mlflow.MlflowClient(uri)
+    if client.get_experiment_by_name(experiment) is None and uri.startswith("sqlite:"):
+        root = Path(data_root or Path(uri[len("sqlite:///"):]).parent)
+        if not root.is_absolute():
+            root = Path(cwd or os.getcwd()) / root
+        client.create_experiment(experiment, artifact_location=(root.resolve() / "mlartifacts").as_uri())
     mlflow.set_experiment(experiment)
     return mlflow
 

@@ -252,7 +252,7 @@ def train(cfg: dict) -> dict:
     import mlflow
     from omegaconf import OmegaConf
 
-    from .tracking import default_tracking_uri, flatten, git_commit, register_model, ui_command
+    from .tracking import default_tracking_uri, flatten, git_commit, register_model, setup_mlflow
 
     t0 = time.perf_counter()
     ds_path = _resolve(cfg, cfg["data"]["dataset"])
@@ -280,8 +280,7 @@ def train(cfg: dict) -> dict:
     test_rows = table[table.split == "test"].reset_index(drop=True)
 
     uri = cfg["logger"].get("tracking_uri") or default_tracking_uri(cfg["data_root"], cfg.get("_cwd"))
-    mlflow.set_tracking_uri(uri)
-    mlflow.set_experiment(cfg["logger"]["experiment"])
+    setup_mlflow(uri, cfg["logger"]["experiment"], cfg["data_root"], cfg.get("_cwd"))
     run_name = f"{cfg['model']['name']}|{ds.card.get('name')}|condition-split"
     tags = {"model.family": family, "model.name": cfg["model"]["name"],
             "dataset.name": str(ds.card.get("name")), "dataset.hash": ds.card["content_hash"],
@@ -299,12 +298,17 @@ def train(cfg: dict) -> dict:
         thr_feature = base.pop("baseline_threshold_feature")
         mlflow.set_tag("baseline.threshold_feature", thr_feature)
         with tempfile.TemporaryDirectory() as tmp:
-            fc_path = Path(tmp) / "feature_config.json"
-            fc_path.write_text(json.dumps({"family": family, "features": feats_cfg,
-                                           "grades": grades, "grade_names": grade_names,
-                                           "gear_pair": ds.card["gear_pair"]["preset"],
-                                           "fs_hz": ds.fs_hz}, indent=2))
-            extra = [str(fc_path)]
+            # what a user of the logged model needs to rebuild its inputs from recordings
+            card = {"family": family, "model": cfg["model"]["name"], "features": feats_cfg,
+                    "grades": grades, "grade_names": grade_names,
+                    "gear_pair": ds.card["gear_pair"]["preset"], "fs_hz": ds.fs_hz,
+                    "dataset_hash": ds.card["content_hash"]}
+            extra_for = {}
+            for task in ("detect", "grade"):
+                (Path(tmp) / task).mkdir()
+                fc_path = Path(tmp) / task / "feature_config.json"
+                fc_path.write_text(json.dumps({**card, "task": task}, indent=2))
+                extra_for[task] = [str(fc_path)]
             if family == "boosting":
                 models = fit_boosting(cfg, table, grades)
                 p_det, p_grade, area = predict_boosting(models, test_rows, len(grades))
@@ -318,8 +322,10 @@ def train(cfg: dict) -> dict:
                     imp.to_csv(imp_path, index=False)
                     mlflow.log_artifact(str(imp_path), "tables")
                 X_ex = test_rows[models["columns"]].head(3)
-                det_info = _log_sklearn(mlflow, models["detector"], "detector", X_ex, cfg["model"]["kind"], extra)
-                grd_info = _log_sklearn(mlflow, models["grader"], "grader", X_ex, cfg["model"]["kind"], extra)
+                det_info = _log_sklearn(mlflow, models["detector"], "detector", X_ex, cfg["model"]["kind"],
+                                        extra_for["detect"])
+                grd_info = _log_sklearn(mlflow, models["grader"], "grader", X_ex, cfg["model"]["kind"],
+                                        extra_for["grade"])
             else:
                 from .models.cnn import TaskHead, fit_cnn, predict_cnn
                 from .plots_ml import examples_figure, learning_curve_figure
@@ -354,8 +360,8 @@ def train(cfg: dict) -> dict:
                                                   "test spectrograms: true vs predicted grade"),
                                   "plots/example_spectrograms.png")
                 ex = np.ascontiguousarray(images[sel["test"][:2]], dtype=np.float32)
-                det_info = _log_torch(mlflow, TaskHead(net, "detect"), "detector", ex, extra)
-                grd_info = _log_torch(mlflow, TaskHead(net, "grade"), "grader", ex, extra)
+                det_info = _log_torch(mlflow, TaskHead(net, "detect"), "detector", ex, extra_for["detect"])
+                grd_info = _log_torch(mlflow, TaskHead(net, "grade"), "grader", ex, extra_for["grade"])
         ev = evaluate_predictions(test_rows, p_det, p_grade, area, grades, grade_names)
         metrics = flat_metrics(ev, "test_")
         metrics.update(base)

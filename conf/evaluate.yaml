@@ -1,0 +1,34 @@
+# python -m gearml.evaluate model_uri=... [data=...] [split=test|all]
+defaults:
+  - data: demo
+  - logger: mlflow
+  - _self_
+
+model_uri: models:/gearml-detector@champion   # or models:/NAME/VERSION, runs:/ID/detector, a folder
+split: test            # test: the data config's held-out conditions; all: every recording
+data_root: data
+trainer:
+  n_jobs: -1
+  progress: true
+
+hydra:
+  job:
+    chdir: false
+  run:
+    dir: outputs/evaluate/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  help:
+    app_name: gearml.evaluate
+    header: |
+      python -m gearml.evaluate model_uri=URI [data=GROUP | data.dataset=PATH] [split=test|all]
+
+      Evaluate a logged gearml model (detector or grader) on a generated dataset. Its
+      inputs are rebuilt from the feature config logged with it. Metrics per recording are
+      printed and logged as a run in the experiment logger.eval_experiment
+      (default gearml-evaluation). Exit code 2 for an unknown model or dataset.
+    footer: ""
+    template: |
+      ${hydra.help.header}
+      == Config groups ==
+      $APP_CONFIG_GROUPS
+      == Config (defaults) ==
+      $CONFIG

@@ -1,0 +1,127 @@
+"""``python -m gearml.evaluate``: evaluate any logged model on any dataset, as an MLflow run.
+
+    python -m gearml.evaluate model_uri=models:/gearml-detector@champion data=demo split=all
+
+The model's own ``feature_config.json`` (logged with it) says how to build its inputs, so
+the dataset's features are computed exactly as in training. Metrics are per recording
+(window probabilities averaged), logged to the experiment ``logger.eval_experiment``
+with the model URI, version and dataset hash as tags.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .data.dataset import open_dataset
+from .data.splits import assign_splits
+from .features.batch import feature_table, image_cache
+from .models import metrics as M
+from .modelio import load_model
+
+
+class EvaluateConfigError(ValueError):
+    pass
+
+
+def _rows_and_inputs(model, ds, cfg):
+    feats = model.card["features"]
+    tr = cfg["trainer"]
+    if model.family == "boosting":
+        table = feature_table(ds, feats, n_jobs=tr.get("n_jobs", -1), progress=tr.get("progress", True))
+        return table, table
+    images, index = image_cache(ds, feats, n_jobs=tr.get("n_jobs", -1), progress=tr.get("progress", True))
+    return index, images
+
+
+def evaluate(cfg: dict) -> dict:
+    import mlflow
+
+    from .plots_ml import confusion_figure, roc_figure
+    from .tracking import default_tracking_uri, git_commit, setup_mlflow, ui_command
+
+    uri = cfg["logger"].get("tracking_uri") or default_tracking_uri(cfg["data_root"], cfg.get("_cwd"))
+    mlflow.set_tracking_uri(uri)
+    try:
+        model = load_model(cfg["model_uri"])
+    except ValueError as exc:
+        raise EvaluateConfigError(str(exc)) from None
+    ds_path = Path(cfg["data"]["dataset"])
+    if not ds_path.is_absolute():
+        ds_path = Path(cfg.get("_cwd", ".")) / ds_path
+    try:
+        ds = open_dataset(ds_path)
+    except FileNotFoundError as exc:
+        raise EvaluateConfigError(f"data.dataset = {str(ds_path)!r}: {exc}") from None
+    rows, inputs = _rows_and_inputs(model, ds, cfg)
+    split = cfg.get("split", "test")
+    if split not in ("test", "all"):
+        raise EvaluateConfigError(f"split = {split!r}: must be test or all")
+    keep = np.ones(len(rows), bool)
+    if split == "test":
+        s = assign_splits(ds.manifest, cfg["data"]["split"]["test_conditions"],
+                          cfg["data"]["split"].get("val_replicates"))
+        test_ids = set(ds.manifest.recording_id[s == "test"])
+        keep = rows.recording_id.isin(test_ids).to_numpy()
+    rows = rows[keep].reset_index(drop=True)
+    inputs = inputs[keep].reset_index(drop=True) if isinstance(inputs, pd.DataFrame) else inputs[np.flatnonzero(keep)]
+    proba = model.predict_proba(inputs)
+    ids, agg = M.aggregate_by_recording(rows.recording_id.to_numpy(), proba)
+    rec = rows.drop_duplicates("recording_id").set_index("recording_id").loc[ids].reset_index()
+    grades = model.card["grades"]
+    if model.task == "detect":
+        y = (rec.fault_type != "healthy").to_numpy().astype(int)
+        metrics = M.detection_metrics(y, agg[:, 1])
+        pred = (agg[:, 1] >= 0.5).astype(int)
+        labels = ["healthy", "faulty"]
+    else:
+        gi = {g: i for i, g in enumerate(grades)}
+        y = rec.grade.map(gi)
+        ok = y.notna().to_numpy()
+        if not ok.any():
+            raise EvaluateConfigError("the dataset has none of the model's grades "
+                                      f"{model.card['grade_names']}")
+        y = y[ok].to_numpy().astype(int)
+        agg, rec = agg[ok], rec[ok]
+        pred = agg.argmax(1)
+        metrics = M.grading_metrics(y, pred)
+        labels = model.card["grade_names"]
+    from sklearn.metrics import confusion_matrix
+    cm = confusion_matrix(y, pred, labels=list(range(len(labels))))
+    setup_mlflow(uri, cfg["logger"]["eval_experiment"], cfg["data_root"], cfg.get("_cwd"))
+    tags = {"model.uri": cfg["model_uri"], "model.version": str(model.version),
+            "model.run_id": str(model.run_id), "model.task": model.task,
+            "dataset.hash": ds.card["content_hash"], "dataset.path": str(ds_path.resolve()),
+            "git.commit": git_commit(), "split": split}
+    name = f"eval|{cfg['model_uri']}|{ds.card.get('name')}|{split}"
+    with mlflow.start_run(run_name=name, tags=tags) as run:
+        mlflow.log_params({"model_uri": cfg["model_uri"], "dataset": str(ds_path), "split": split,
+                           "n_recordings": len(rec)})
+        mlflow.log_metrics({f"{model.task}_{k}": float(v) for k, v in metrics.items()})
+        mlflow.log_figure(confusion_figure(cm, labels, f"{model.task}, {split} recordings"),
+                          f"plots/confusion_{model.task}.png")
+        if model.task == "detect" and len(np.unique(y)) == 2:
+            from sklearn.metrics import roc_curve
+            fpr, tpr, _ = roc_curve(y, agg[:, 1])
+            mlflow.log_figure(roc_figure({"model": (fpr, tpr, metrics["auroc"])}), "plots/roc_detect.png")
+        with tempfile.TemporaryDirectory() as tmp:
+            p = Path(tmp) / "predictions.parquet"
+            out = rec.assign(pred=[labels[i] for i in pred])
+            for j in range(agg.shape[1]):
+                out[f"p_{labels[j]}"] = agg[:, j]
+            out.to_parquet(p, index=False)
+            mlflow.log_artifact(str(p), "tables")
+        run_id = run.info.run_id
+    print(f"evaluated {cfg['model_uri']} (v{model.version}, task {model.task}) on {ds_path} "
+          f"[{split}, {len(rec)} recordings]: " + ", ".join(f"{k} {v:.3f}" for k, v in metrics.items()))
+    print(f"MLflow run {run_id} in {cfg['logger']['eval_experiment']!r}: {ui_command(uri)}")
+    return {"run_id": run_id, "metrics": metrics, "n": len(rec)}
+
+
+if __name__ == "__main__":
+    from ._app import run_hydra_app
+    run_hydra_app("evaluate", evaluate, (EvaluateConfigError,))
