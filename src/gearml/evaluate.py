@@ -75,8 +75,9 @@ def evaluate(cfg: dict) -> dict:
     grades = model.card["grades"]
     if model.task == "detect":
         y = (rec.fault_type != "healthy").to_numpy().astype(int)
-        metrics = M.detection_metrics(y, agg[:, 1])
-        pred = (agg[:, 1] >= 0.5).astype(int)
+        thr = float(model.card.get("detect_threshold", 0.5))
+        metrics = M.detection_metrics(y, agg[:, 1], thr)
+        pred = (agg[:, 1] >= thr).astype(int)
         labels = ["healthy", "faulty"]
     else:
         gi = {g: i for i, g in enumerate(grades)}

@@ -56,11 +56,13 @@ def _resolve(cfg: dict, key: str) -> Path:
 # --- evaluation (shared by every family) ----------------------------------------------
 
 def evaluate_predictions(rows: pd.DataFrame, p_faulty: np.ndarray, grade_proba: np.ndarray,
-                         area: np.ndarray, grades: list[int], grade_names: list[str]) -> dict:
-    """Per-recording and per-window test metrics. ``rows``: one per window (labels)."""
+                         area: np.ndarray, grades: list[int], grade_names: list[str],
+                         threshold: float = 0.5) -> dict:
+    """Per-recording and per-window test metrics. ``rows``: one per window (labels).
+    ``threshold`` on P(faulty) is the one chosen on the validation split."""
     y = _labels(rows, grades)
     out: dict = {"window": {}, "recording": {}}
-    out["window"]["detect"] = M.detection_metrics(y["detect"], p_faulty)
+    out["window"]["detect"] = M.detection_metrics(y["detect"], p_faulty, threshold)
     gmask = y["grade"] >= 0
     out["window"]["grade"] = M.grading_metrics(y["grade"][gmask], grade_proba[gmask].argmax(1))
     # per recording: mean probabilities over its windows
@@ -70,20 +72,20 @@ def evaluate_predictions(rows: pd.DataFrame, p_faulty: np.ndarray, grade_proba: 
     rec = rows.drop_duplicates("recording_id").set_index("recording_id").loc[ids].reset_index()
     yr = _labels(rec, grades)
     pr_det, pr_grade, pr_area = agg[:, 0], agg[:, 1:-1], agg[:, -1]
-    out["recording"]["detect"] = M.detection_metrics(yr["detect"], pr_det)
+    out["recording"]["detect"] = M.detection_metrics(yr["detect"], pr_det, threshold)
     gm = yr["grade"] >= 0
     pred_grade = pr_grade.argmax(1)
     out["recording"]["grade"] = M.grading_metrics(yr["grade"][gm], pred_grade[gm])
     out["recording"]["area"] = M.regression_metrics(yr["area"], pr_area)
     from sklearn.metrics import confusion_matrix, roc_curve
-    out["confusion_detect"] = confusion_matrix(yr["detect"], (pr_det >= 0.5).astype(int), labels=[0, 1])
+    out["confusion_detect"] = confusion_matrix(yr["detect"], (pr_det >= threshold).astype(int), labels=[0, 1])
     out["confusion_grade"] = confusion_matrix(yr["grade"][gm], pred_grade[gm], labels=list(range(len(grades))))
     if len(np.unique(yr["detect"])) == 2:
         fpr, tpr, _ = roc_curve(yr["detect"], pr_det)
         out["roc"] = (fpr, tpr, out["recording"]["detect"]["auroc"])
     rec = rec.assign(p_faulty=pr_det, pred_grade=[grades[i] for i in pred_grade],
                      pred_grade_name=[grade_names[i] for i in pred_grade], pred_area=pr_area,
-                     correct_detect=(pr_det >= 0.5).astype(int) == yr["detect"],
+                     correct_detect=(pr_det >= threshold).astype(int) == yr["detect"],
                      correct_grade=np.where(gm, pred_grade == yr["grade"], False))
     out["predictions"] = rec
     out["per_condition"] = (rec.groupby(["speed_rpm", "torque_nm"])
@@ -95,6 +97,21 @@ def evaluate_predictions(rows: pd.DataFrame, p_faulty: np.ndarray, grade_proba: 
                            grade_accuracy=("correct_grade", "mean"), n=("recording_id", "size"))
                       .reset_index())
     return out
+
+
+def choose_threshold(rows: pd.DataFrame, p_faulty: np.ndarray) -> float:
+    """P(faulty) threshold that maximises per-recording balanced accuracy on ``rows``
+    (the validation split: model selection, never the test split)."""
+    y = (rows.fault_type != "healthy").to_numpy().astype(int)
+    ids, agg = M.aggregate_by_recording(rows.recording_id.to_numpy(), p_faulty[:, None])
+    yr = pd.Series(y, index=rows.recording_id.to_numpy()).groupby(level=0).first().loc[ids].to_numpy()
+    if len(np.unique(yr)) < 2:
+        return 0.5
+    cand = np.unique(np.concatenate([agg[:, 0], [0.5]]))
+    best = max(cand, key=lambda t: (M.detection_metrics(yr, agg[:, 0], t)["balanced_accuracy"], -abs(t - 0.5)))
+    # midway to the next candidate, so the cut is not on a validation score
+    above = cand[cand > best]
+    return float(0.5 * (best + above[0])) if above.size and best != 0.5 else float(best)
 
 
 def flat_metrics(ev: dict, prefix: str) -> dict[str, float]:
@@ -303,14 +320,20 @@ def train(cfg: dict) -> dict:
                     "grades": grades, "grade_names": grade_names,
                     "gear_pair": ds.card["gear_pair"]["preset"], "fs_hz": ds.fs_hz,
                     "dataset_hash": ds.card["content_hash"]}
-            extra_for = {}
-            for task in ("detect", "grade"):
-                (Path(tmp) / task).mkdir()
-                fc_path = Path(tmp) / task / "feature_config.json"
-                fc_path.write_text(json.dumps({**card, "task": task}, indent=2))
-                extra_for[task] = [str(fc_path)]
+
+            def model_files(threshold: float) -> dict[str, list[str]]:
+                out = {}
+                for task in ("detect", "grade"):
+                    (Path(tmp) / task).mkdir(exist_ok=True)
+                    fc_path = Path(tmp) / task / "feature_config.json"
+                    fc_path.write_text(json.dumps({**card, "task": task,
+                                                   "detect_threshold": threshold}, indent=2))
+                    out[task] = [str(fc_path)]
+                return out
             if family == "boosting":
                 models = fit_boosting(cfg, table, grades)
+                val_rows = table[table.split == "val"].reset_index(drop=True)
+                threshold = choose_threshold(val_rows, predict_boosting(models, val_rows, len(grades))[0])
                 p_det, p_grade, area = predict_boosting(models, test_rows, len(grades))
                 imp = boosting_importances(models, table[table.split == "val"], grades, int(cfg["seed"]))
                 if imp is not None:
@@ -322,6 +345,7 @@ def train(cfg: dict) -> dict:
                     imp.to_csv(imp_path, index=False)
                     mlflow.log_artifact(str(imp_path), "tables")
                 X_ex = test_rows[models["columns"]].head(3)
+                extra_for = model_files(threshold)
                 det_info = _log_sklearn(mlflow, models["detector"], "detector", X_ex, cfg["model"]["kind"],
                                         extra_for["detect"])
                 grd_info = _log_sklearn(mlflow, models["grader"], "grader", X_ex, cfg["model"]["kind"],
@@ -347,6 +371,9 @@ def train(cfg: dict) -> dict:
                     on_epoch=lambda e, r: mlflow.log_metrics(r, step=e), progress=tr.get("progress", True))
                 mlflow.log_metric("best_epoch", hist.best_epoch)
                 mlflow.log_figure(learning_curve_figure(hist.epochs, hist.best_epoch), "plots/learning_curves.png")
+                val_pred = predict_cnn(net, _Rows(images, sel["val"]))
+                threshold = choose_threshold(index.iloc[sel["val"]].reset_index(drop=True),
+                                             val_pred["p_faulty"])
                 pred = predict_cnn(net, _Rows(images, sel["test"]))
                 p_det, p_grade, area = pred["p_faulty"], pred["grade_proba"], pred["area"]
                 # the test rows of the image index, in the same order as the predictions
@@ -360,10 +387,12 @@ def train(cfg: dict) -> dict:
                                                   "test spectrograms: true vs predicted grade"),
                                   "plots/example_spectrograms.png")
                 ex = np.ascontiguousarray(images[sel["test"][:2]], dtype=np.float32)
+                extra_for = model_files(threshold)
                 det_info = _log_torch(mlflow, TaskHead(net, "detect"), "detector", ex, extra_for["detect"])
                 grd_info = _log_torch(mlflow, TaskHead(net, "grade"), "grader", ex, extra_for["grade"])
-        ev = evaluate_predictions(test_rows, p_det, p_grade, area, grades, grade_names)
+        ev = evaluate_predictions(test_rows, p_det, p_grade, area, grades, grade_names, threshold)
         metrics = flat_metrics(ev, "test_")
+        mlflow.log_param("detect_threshold", round(threshold, 6))
         metrics.update(base)
         mlflow.log_metrics(metrics)
         bthr = ThresholdDetector(("time_rms", "time_kurtosis")).fit(
