@@ -8,6 +8,12 @@ Writes, under ``--out``:
 * ``tvms.png``: mesh stiffness over one pinion revolution, healthy vs pitted (seed Fig. 4);
 * ``time_and_spectrum.png``: acceleration and its spectrum at 100/300/500 rpm, healthy vs
   pitted, mesh harmonics marked (seed Figs. 6-9);
+* ``spectrograms.png``: Kaiser(256, beta 5) STFT, healthy vs pitted at 100/300/500 rpm
+  (seed Figs. 11 and 20);
+* ``rpm_waterfall.png``: RPM-frequency waterfall of a 100 -> 500 rpm run-up, healthy vs
+  pitted (seed Figs. 12 and 19); ``order_map.png``: its RPM-order map;
+* ``tsa.png``: time-synchronous average of the pitted pinion at 300 rpm, with its
+  regular/residual/difference signals;
 * ``summary.csv``: per recording RMS, kurtosis, crest factor and mesh-harmonic amplitudes;
 * ``recordings.npz``: the simulated channels, for a look in a notebook.
 """
@@ -28,7 +34,10 @@ from .physics.faults import random_pitted_tooth
 from .physics.geometry import gear_pair_preset
 from .physics.speed import SpeedProfile
 from .physics.stiffness import mesh_stiffness
+from .features.tsa import time_synchronous_average
 from .plots import amplitude_spectrum, plot_time_and_spectrum, plot_tvms
+from .plots_features import (plot_order_map, plot_rpm_frequency_waterfall, plot_spectrograms,
+                             plot_tsa)
 from .signals.sensor import SensorModel
 from .simulate import SimulationInput, simulate_batch
 
@@ -92,6 +101,22 @@ def run(out_dir: Path, duration_s: float, snr_db: float | None, severity: float,
                            {f"{s:.0f} rpm": pair.mesh_frequency_hz(s) for s in SPEEDS_RPM},
                            time_span_s=min(duration_s, 60.0 / SPEEDS_RPM[0]),
                            max_frequency_hz=5000.0, log_amplitude=True)
+    plot_spectrograms([(f"{c} {sp:.0f} rpm", rec.signals["acceleration_m_s2"], rec.fs_hz, sp)
+                       for (sp, c), rec in zip(labels, recs)], out_dir / "spectrograms.png")
+    ramp = SpeedProfile.ramp(100.0, 500.0, duration_s=4.0)
+    runs = simulate_batch([SimulationInput(pair=pair, speed=ramp, torque_nm=torque_nm, faults=f,
+                                           sensor=sensor, seed=seed, stiffness=k)
+                           for f, k in (((), healthy_k), ((tooth,), pitted_k))], 4.0)
+    plot_rpm_frequency_waterfall([(name, r.signals["acceleration_m_s2"], r.fs_hz, r.signals["speed_rpm"])
+                                  for name, r in zip(("healthy run-up", "pitted run-up"), runs)],
+                                 out_dir / "rpm_waterfall.png")
+    plot_order_map(runs[1].signals["acceleration_m_s2"], runs[1].fs_hz, runs[1].signals["speed_rpm"],
+                   out_dir / "order_map.png", max_order=120, mark_orders=[19, 38, 57])
+    pitted_300 = recs[labels.index((300.0, "pitted"))]
+    tsa = time_synchronous_average(pitted_300.signals["acceleration_m_s2"], pitted_300.fs_hz,
+                                   tach_v=pitted_300.signals["tach_v"])
+    plot_tsa(tsa.tsa, pair.pinion.teeth, out_dir / "tsa.png",
+             title=f"TSA, pitted pinion at 300 rpm ({tsa.n_averages} revolutions)")
     table = pd.DataFrame(rows)
     _atomic_write_csv(table, out_dir / "summary.csv")
     arrays = {f"{c}_{s:.0f}rpm_{ch}": rec.signals[ch]
@@ -124,7 +149,8 @@ def main(argv=None) -> int:
         return 2
     with pd.option_context("display.width", 160, "display.max_columns", 20):
         print(table.round(4).to_string(index=False))
-    print(f"\nwrote {args.out}/tvms.png, time_and_spectrum.png, summary.csv, recordings.npz")
+    print(f"\nwrote {args.out}/: tvms.png, time_and_spectrum.png, spectrograms.png, "
+          "rpm_waterfall.png, order_map.png, tsa.png, summary.csv, recordings.npz")
     return 0
 
 
