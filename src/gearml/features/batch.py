@@ -24,7 +24,8 @@ import pandas as pd
 
 from ..data.dataset import Dataset, atomic_save_npy, atomic_write_json, atomic_write_parquet
 
-__all__ = ["DEFAULT_FEATURES", "feature_key", "feature_table", "image_cache", "window_bounds"]
+__all__ = ["DEFAULT_FEATURES", "feature_key", "feature_table", "image_cache", "recording_images",
+           "recording_scalar_features", "window_bounds"]
 
 DEFAULT_FEATURES = {
     "window_s": None,      # None: the whole recording is one window
@@ -72,39 +73,60 @@ def _teeth(dataset: Dataset) -> tuple[int, int]:
     return pair.pinion.teeth, pair.wheel.teeth
 
 
+def recording_scalar_features(acc, fs_hz: float, cfg: dict, teeth: tuple[int, int], *,
+                              tach_v=None, rpm=None) -> list[dict]:
+    """Scalar features of every analysis window of one recording (``cfg``: window_s, hop_s).
+
+    Speed from ``tach_v`` (revolution marks) and/or ``rpm`` (per sample or a scalar)."""
+    from .scalar import scalar_features
+    acc = np.asarray(acc, dtype=float)
+    out = []
+    for w, (a, b) in enumerate(window_bounds(acc.size, fs_hz, cfg["window_s"], cfg["hop_s"])):
+        rw = rpm[a:b] if isinstance(rpm, np.ndarray) and rpm.ndim == 1 else rpm
+        tw = None if tach_v is None else tach_v[a:b]
+        feats = scalar_features(acc[a:b], fs_hz, teeth=teeth[0], wheel_teeth=teeth[1],
+                                tach_v=tw, rpm=rw)
+        out.append({"window": w, **feats})
+    return out
+
+
+def recording_images(acc, fs_hz: float, cfg: dict) -> np.ndarray:
+    """(n_windows, 1, n_freq, n_time) float32 spectrogram images of one recording."""
+    from .spectral import spectrogram_image
+    acc = np.asarray(acc, dtype=np.float32)
+    segs = [acc[a:b] for a, b in window_bounds(acc.size, fs_hz, cfg["window_s"], cfg["hop_s"])]
+    im = cfg["image"]
+    images = spectrogram_image(np.stack(segs), fs_hz, f_min_hz=im["f_min_hz"], f_max_hz=im["f_max_hz"],
+                               n_freq=im["n_freq"], n_time=im["n_time"],
+                               window_len=im["window_len"], beta=im["beta"],
+                               dynamic_range_db=im["dynamic_range_db"], workers=1)
+    return images[:, None].astype(np.float32)
+
+
 def _scalar_shard(root: str, shard: str, rows: list[dict], cfg: dict, teeth: tuple[int, int],
                   channels: list[str], fs: float) -> list[dict]:
-    from .scalar import scalar_features
     arr = np.load(Path(root) / shard, mmap_mode="r")
     ia, it = channels.index("acceleration_m_s2"), channels.index("tach_v")
     ir = channels.index("speed_rpm")
     out = []
     for row in rows:
         sig = np.asarray(arr[row["shard_row"]], dtype=float)
-        for w, (a, b) in enumerate(window_bounds(sig.shape[1], fs, cfg["window_s"], cfg["hop_s"])):
-            feats = scalar_features(sig[ia, a:b], fs, teeth=teeth[0], wheel_teeth=teeth[1],
-                                    tach_v=sig[it, a:b], rpm=sig[ir, a:b])
-            out.append({**{k: row[k] for k in LABEL_COLUMNS if k in row}, "window": w, **feats})
+        labels = {k: row[k] for k in LABEL_COLUMNS if k in row}
+        for feats in recording_scalar_features(sig[ia], fs, cfg, teeth, tach_v=sig[it], rpm=sig[ir]):
+            out.append({**labels, **feats})
     return out
 
 
 def _image_shard(root: str, shard: str, rows: list[dict], cfg: dict, channels: list[str],
                  fs: float) -> tuple[np.ndarray, list[dict]]:
-    from .spectral import spectrogram_image
     arr = np.load(Path(root) / shard, mmap_mode="r")
     ia = channels.index("acceleration_m_s2")
-    im = cfg["image"]
-    segs, index = [], []
+    images, index = [], []
     for row in rows:
-        x = np.asarray(arr[row["shard_row"], ia], dtype=np.float32)
-        for w, (a, b) in enumerate(window_bounds(x.size, fs, cfg["window_s"], cfg["hop_s"])):
-            segs.append(x[a:b])
-            index.append({**{k: row[k] for k in LABEL_COLUMNS if k in row}, "window": w})
-    images = spectrogram_image(np.stack(segs), fs, f_min_hz=im["f_min_hz"], f_max_hz=im["f_max_hz"],
-                               n_freq=im["n_freq"], n_time=im["n_time"],
-                               window_len=im["window_len"], beta=im["beta"],
-                               dynamic_range_db=im["dynamic_range_db"], workers=1)
-    return images[:, None].astype(np.float32), index
+        im = recording_images(arr[row["shard_row"], ia], fs, cfg)
+        images.append(im)
+        index += [{**{k: row[k] for k in LABEL_COLUMNS if k in row}, "window": w} for w in range(len(im))]
+    return np.concatenate(images), index
 
 
 def _map_shards(fn, jobs, n_jobs: int, desc: str, progress: bool):
