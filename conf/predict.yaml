@@ -1,0 +1,42 @@
+# python -m gearml.predict input=PATH_OR_GLOB [model_uri=...] [grader_uri=...] [output=...]
+input: null                 # a file, a folder (recursive) or a glob
+model_uri: models:/gearml-detector@champion   # also models:/NAME/VERSION, runs:/ID/detector, a folder
+grader_uri: null            # optional, e.g. models:/gearml-grader@champion
+output: predictions.parquet # .parquet or .csv; resumed unless overwrite=true
+overwrite: false
+checkpoint_every: 50        # files between atomic rewrites of the output
+channels:
+  acceleration: 0           # vibration channel: name or index among the numeric channels
+  tach: null                # once-per-revolution tach channel (volts), name or index
+  speed: null               # pinion speed channel (rpm), name or index
+fs_hz: null                 # sampling rate when the file carries none
+fs_policy: strict           # strict: file and fs_hz must agree (0.1 %); file or config: which wins
+resample: false             # resample recordings whose rate differs from the model's training rate
+speed_rpm: null             # nominal pinion speed when there is no tach/speed channel
+manifest: null              # CSV/Parquet sidecar: file, fs_hz, speed_rpm, torque_nm per file
+min_samples: 256
+progress: true
+data_root: data             # where the default MLflow store lives
+tracking_uri: null          # null: $MLFLOW_TRACKING_URI, else sqlite:///<abs data_root>/mlflow.db
+
+hydra:
+  job:
+    chdir: false
+  run:
+    dir: outputs/predict/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  help:
+    app_name: gearml.predict
+    header: |
+      python -m gearml.predict input=PATH_OR_GLOB [model_uri=URI] [grader_uri=URI] [output=FILE]
+
+      Batch inference on recordings (CSV, gzip CSV, WAV, MAT v5, TDMS, NPY/NPZ, Parquet).
+      One row per file: status ok/error with the reason and message (bad files are
+      reported and skipped, never dropped), P(faulty), verdict, grade probabilities, the
+      sampling rate and speed used and where they came from, model URIs and versions.
+      Output written atomically and resumed on re-run (overwrite=true starts afresh).
+      Exit codes: 0 all files processed, 1 some files failed (rows written), 2 usage error.
+    footer: ""
+    template: |
+      ${hydra.help.header}
+      == Config (defaults) ==
+      $CONFIG

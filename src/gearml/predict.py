@@ -1,0 +1,253 @@
+"""``python -m gearml.predict``: batch inference on folders of recordings.
+
+    python -m gearml.predict input=PATH_OR_GLOB model_uri=models:/gearml-detector@champion \\
+        [grader_uri=models:/gearml-grader@champion] output=predictions.parquet
+
+One output row per input file: ``status`` ``ok`` or ``error`` with the reason and message
+(a bad file is reported and skipped, never dropped), P(faulty) and the verdict, grade
+probabilities and the predicted grade when a grader is given, the operating point used
+(sampling rate and its source, speed and its source, windows) and the model URIs and
+versions. The output (Parquet or CSV, by extension) is rewritten atomically after every
+``checkpoint_every`` files, so a killed run loses nothing it had finished; a re-run skips
+files already in the output (same path and content hash) unless ``overwrite=true``.
+
+Exit codes: 0 every file processed; 1 some files failed (their rows are written);
+2 usage error (no input, unknown model, bad config).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+EXIT_SOME_FAILED = 1
+
+
+class PredictConfigError(ValueError):
+    pass
+
+
+class _FileError(Exception):
+    def __init__(self, reason: str, message: str):
+        super().__init__(message)
+        self.reason = reason
+
+
+def _atomic_write_table(df: pd.DataFrame, path: Path) -> None:
+    from .data.dataset import _tmp_in
+    tmp = _tmp_in(path)
+    try:
+        if path.suffix.lower() == ".csv":
+            df.to_csv(tmp, index=False)
+        else:
+            df.to_parquet(tmp, index=False)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def _read_table(path: Path) -> pd.DataFrame:
+    return pd.read_csv(path) if path.suffix.lower() == ".csv" else pd.read_parquet(path)
+
+
+def _manifest(cfg: dict) -> dict[str, dict]:
+    m = cfg.get("manifest")
+    if not m:
+        return {}
+    p = Path(m)
+    if not p.is_file():
+        raise PredictConfigError(f"manifest = {m!r}: no such file")
+    df = _read_table(p)
+    if "file" not in df.columns:
+        raise PredictConfigError(f"manifest = {m!r}: needs a 'file' column (and fs_hz, speed_rpm, torque_nm)")
+    return {Path(str(f)).name: row for f, row in zip(df.file, df.to_dict("records"))}
+
+
+def _channel_specs(cfg: dict) -> list:
+    """Channels to read, in role order: acceleration, then tach and speed when configured."""
+    ch = cfg["channels"]
+    return [ch["acceleration"]] + [ch[k] for k in ("tach", "speed") if ch.get(k) is not None]
+
+
+def _roles(rec, cfg: dict):
+    """(acceleration, tach, speed) arrays; the reader returns channels in request order."""
+    arrays = list(rec.channels.values())
+    ch = cfg["channels"]
+    acc = arrays[0]
+    i = 1
+    tach = speed = None
+    if ch.get("tach") is not None:
+        tach, i = arrays[i], i + 1
+    if ch.get("speed") is not None:
+        speed = arrays[i]
+    return acc, tach, speed
+
+
+def _resample(x: np.ndarray, fs_in: float, fs_out: float) -> np.ndarray:
+    from scipy.signal import resample_poly
+    r = Fraction(fs_out / fs_in).limit_denominator(1000)
+    return resample_poly(x, r.numerator, r.denominator)
+
+
+def predict_file(rec, model, grader, cfg: dict, meta: dict | None) -> dict:
+    """Prediction row for one successfully read recording (raises _FileError)."""
+    from .features.batch import recording_images, recording_scalar_features
+    from .physics.geometry import gear_pair_preset
+    card = model.card
+    acc, tach, speed = _roles(rec, cfg)
+    meta = meta or {}
+    fs, fs_src = rec.fs_hz, rec.metadata.get("fs_source", "file")
+    if meta.get("fs_hz") is not None and not pd.isna(meta.get("fs_hz")):
+        fs, fs_src = float(meta["fs_hz"]), "manifest"
+    if fs is None:
+        if cfg.get("fs_hz") is None:
+            raise _FileError("missing_fs", "no sampling rate in the file, the manifest or fs_hz=")
+        fs, fs_src = float(cfg["fs_hz"]), "config"
+    fs_model = float(card["fs_hz"])
+    resampled = False
+    if abs(fs / fs_model - 1) > 1e-3:
+        if not cfg.get("resample", False):
+            raise _FileError("fs_mismatch", f"sampling rate {fs:g} Hz differs from the model's "
+                                            f"training rate {fs_model:g} Hz; set resample=true to resample")
+        acc = _resample(acc, fs, fs_model)
+        tach = None if tach is None else _resample(tach, fs, fs_model)
+        speed = None if speed is None else _resample(speed, fs, fs_model)
+        fs, resampled = fs_model, True
+    rpm, speed_src = None, None
+    if speed is not None:
+        rpm, speed_src = np.asarray(speed, float), "speed_channel"
+    elif meta.get("speed_rpm") is not None and not pd.isna(meta.get("speed_rpm")):
+        rpm, speed_src = float(meta["speed_rpm"]), "manifest"
+    elif cfg.get("speed_rpm") is not None:
+        rpm, speed_src = float(cfg["speed_rpm"]), "config"
+    if tach is not None:
+        speed_src = "tach" if speed_src is None else speed_src + "+tach"
+    if rpm is None and tach is None:
+        raise _FileError("missing_speed", "no tach or speed channel, manifest speed_rpm or speed_rpm=")
+    feats = card["features"]
+    try:
+        if model.family == "boosting":
+            pair = gear_pair_preset(card["gear_pair"])
+            rows = recording_scalar_features(acc, fs, feats, (pair.pinion.teeth, pair.wheel.teeth),
+                                             tach_v=tach, rpm=rpm)
+            inputs = pd.DataFrame(rows)
+        else:
+            inputs = recording_images(acc, fs, feats)
+    except ValueError as exc:
+        raise _FileError("too_short" if "window" in str(exc) else "features", str(exc)) from None
+    p = model.predict_proba(inputs)[:, 1]
+    thr = float(card.get("detect_threshold", 0.5))
+    rpm_used = float(np.mean(rpm)) if rpm is not None else float("nan")
+    out = {"p_faulty": float(np.mean(p)), "faulty": bool(np.mean(p) >= thr), "threshold": thr,
+           "n_windows": int(len(p)), "fs_hz": fs, "fs_source": fs_src, "resampled": resampled,
+           "speed_rpm": rpm_used, "speed_source": speed_src,
+           "torque_nm": float(meta["torque_nm"]) if meta.get("torque_nm") is not None else float("nan")}
+    if grader is not None:
+        pg = grader.predict_proba(inputs).mean(0)
+        names = grader.card["grade_names"]
+        out.update({f"p_grade_{n}": float(v) for n, v in zip(names, pg)})
+        out["grade"] = names[int(np.argmax(pg))]
+    return out
+
+
+def predict(cfg: dict) -> int:
+    from tqdm.auto import tqdm
+
+    from .data.readers import RecordingReadError, iter_recordings
+    from .modelio import load_model
+    from .tracking import default_tracking_uri
+
+    if not cfg.get("input"):
+        raise PredictConfigError("input = None: give a file, folder or glob (input=PATH)")
+    uri = cfg.get("tracking_uri") or default_tracking_uri(cfg["data_root"], cfg.get("_cwd"))
+    try:
+        model = load_model(cfg["model_uri"], uri)
+        grader = load_model(cfg["grader_uri"], uri) if cfg.get("grader_uri") else None
+    except ValueError as exc:
+        raise PredictConfigError(str(exc)) from None
+    if model.task != "detect":
+        raise PredictConfigError(f"model_uri = {cfg['model_uri']!r}: is a {model.task} model, not a detector")
+    if grader is not None and grader.task != "grade":
+        raise PredictConfigError(f"grader_uri = {cfg['grader_uri']!r}: is a {grader.task} model")
+    cwd = Path(cfg.get("_cwd", "."))
+    out_path = Path(cfg["output"])
+    out_path = out_path if out_path.is_absolute() else cwd / out_path
+    if out_path.suffix.lower() not in (".parquet", ".csv"):
+        raise PredictConfigError(f"output = {cfg['output']!r}: must end in .parquet or .csv")
+    inp = cfg["input"]
+    inp = inp if os.path.isabs(inp) else str(cwd / inp)
+    manifest = _manifest(cfg)
+    done: dict[tuple[str, str], dict] = {}
+    if out_path.is_file() and not cfg.get("overwrite", False):
+        old = _read_table(out_path)
+        done = {(r["file"], r.get("sha256", "")): r for r in old.to_dict("records") if r["status"] == "ok"}
+    try:
+        # a generator: recordings are read one at a time (memory bounded by one file)
+        items = iter_recordings(inp, channels=_channel_specs(cfg), fs_hz=cfg.get("fs_hz"),
+                                fs_policy=cfg.get("fs_policy", "strict"),
+                                min_samples=int(cfg.get("min_samples", 256)))
+    except RecordingReadError as exc:
+        raise PredictConfigError(str(exc)) from None
+    rows, n_since = [], 0
+    base = {"model_uri": cfg["model_uri"], "model_version": model.version,
+            "grader_uri": cfg.get("grader_uri"), "grader_version": grader.version if grader else None}
+    kept = {k: v for k, v in done.items()}
+    t0 = time.perf_counter()
+    bar = tqdm(items, desc="predicting", unit="file", disable=not cfg.get("progress", True))
+    skipped = 0
+    for path, rec in bar:
+        path = str(path)
+        row = {"file": path, **base}
+        if isinstance(rec, RecordingReadError):
+            row.update(status="error", error_reason=rec.reason, error=str(rec), sha256="")
+        else:
+            sha = rec.metadata.get("sha256", "")
+            if (path, sha) in kept:
+                skipped += 1
+                rows.append(kept.pop((path, sha)))
+                continue
+            row["sha256"] = sha
+            if rec.metadata.get("duplicate_name"):
+                row["duplicate_name"] = True
+            try:
+                row.update(status="ok", error_reason="", error="",
+                           **predict_file(rec, model, grader, cfg, manifest.get(Path(path).name)))
+            except _FileError as exc:
+                row.update(status="error", error_reason=exc.reason, error=f"{path}: {exc}")
+        rows.append(row)
+        n_since += 1
+        if n_since >= int(cfg.get("checkpoint_every", 50)):
+            _atomic_write_table(pd.DataFrame(rows + list(kept.values())), out_path)
+            n_since = 0
+    bar.close()
+    table = pd.DataFrame(rows + list(kept.values()))
+    _atomic_write_table(table, out_path)
+    n_ok = int((table.status == "ok").sum())
+    failed = table[table.status == "error"]
+    faulty = int(table.get("faulty", pd.Series(dtype=bool)).fillna(False).astype(bool).sum())
+    print(f"{len(table)} files: {n_ok} ok ({skipped} already done), {len(failed)} failed, "
+          f"{faulty} faulty; {time.perf_counter() - t0:.1f} s -> {out_path}")
+    for reason, n in failed.error_reason.value_counts().items():
+        print(f"  failed: {n} x {reason}")
+    for msg in failed.error.head(10):
+        print(f"    {msg}")
+    return EXIT_SOME_FAILED if len(failed) else 0
+
+
+def _job(cfg: dict) -> None:
+    code = predict(cfg)
+    if code:
+        sys.exit(code)
+
+
+if __name__ == "__main__":
+    from ._app import run_hydra_app
+    run_hydra_app("predict", _job, (PredictConfigError,))

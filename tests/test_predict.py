@@ -1,0 +1,145 @@
+"""python -m gearml.predict on a folder of good and bad recordings."""
+
+import gzip
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from gearml.data.dataset import open_dataset
+from gearml.generate import generate
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+    from gearml.train import train
+    root = tmp_path_factory.mktemp("predict")
+    with initialize_config_dir(version_base="1.3", config_dir=str(REPO / "conf")):
+        gcfg = OmegaConf.to_container(compose("generate", [
+            "experiment=ci", f"data_root={root}", "operating.speeds_rpm=[300.0,500.0]",
+            "replicates=3"]), resolve=True)
+        tcfg = OmegaConf.to_container(compose("train", [
+            "experiment=train_ci", f"data_root={root}",
+            f"logger.tracking_uri=sqlite:///{root}/mlflow.db"]), resolve=True)
+    generate(gcfg, show_progress=False)
+    tcfg["_cwd"] = str(root)
+    res = train(tcfg)
+    ds = open_dataset(root / "datasets" / "ci")
+    folder = root / "recordings"
+    (folder / "sub").mkdir(parents=True)
+    for i in range(3):
+        x = ds.signals(i)
+        pd.DataFrame({"accel": x[0], "tach": x[1]}).to_csv(folder / f"rec{i}.csv", index=False)
+    x = ds.signals(3)
+    np.savez(folder / "rec3.npz", accel=x[0], tach=x[1], fs_hz=10_000.0)
+    # bad files
+    (folder / "empty.csv").write_text("")
+    (folder / "text.csv").write_text("accel,tach\n1.0,0\nabc,0\n" + "0.5,0\n" * 400)
+    bad = np.asarray(x[:2], float).T.copy()
+    bad[100, 0] = np.nan
+    np.save(folder / "nan.npy", bad)  # an NPY keeps the NaN (a CSV would write an empty cell)
+    pd.DataFrame({"accel": np.ones(4000), "tach": x[1][:4000]}).to_csv(folder / "constant.csv", index=False)
+    pd.DataFrame({"accel": x[0][:100], "tach": x[1][:100]}).to_csv(folder / "short.csv", index=False)
+    (folder / "notes.xyz").write_text("hello")
+    raw = (folder / "rec0.csv").read_bytes()
+    (folder / "trunc.csv.gz").write_bytes(gzip.compress(raw)[:-200])
+    shutil.copy(folder / "rec1.csv", folder / "sub" / "rec1.csv")  # duplicate name
+    return root, res, folder
+
+
+def _cfg(root, res, folder, out, **kw):
+    cfg = {"input": str(folder), "model_uri": "models:/gearml-detector@candidate",
+           "grader_uri": "models:/gearml-grader@candidate", "output": str(out), "overwrite": False,
+           "checkpoint_every": 2, "channels": {"acceleration": 0, "tach": 1, "speed": None},
+           "fs_hz": 10_000.0, "fs_policy": "strict", "resample": False, "speed_rpm": None,
+           "manifest": None, "min_samples": 256, "progress": False, "data_root": str(root),
+           "tracking_uri": res["tracking_uri"], "_cwd": str(root)}
+    cfg.update(kw)
+    return cfg
+
+
+def test_every_file_gets_a_row_and_bad_files_a_reason(trained, capsys):
+    from gearml.predict import predict
+    root, res, folder = trained
+    out = root / "pred.parquet"
+    code = predict(_cfg(root, res, folder, out))
+    assert code == 1                                   # some files failed
+    t = pd.read_parquet(out).set_index(pd.read_parquet(out).file.map(lambda p: Path(p).relative_to(folder).as_posix()))
+    assert len(t) == len(list(p for p in folder.rglob("*") if p.is_file()))
+    ok = t[t.status == "ok"]
+    assert set(ok.index) == {"rec0.csv", "rec1.csv", "rec2.csv", "rec3.npz", "sub/rec1.csv"}
+    assert ok.p_faulty.between(0, 1).all() and ok.grade.notna().all()
+    assert (ok.speed_source == "tach").all() and (ok.model_version == "1").all()
+    assert ok.loc["rec3.npz", "fs_source"] != "config"     # the NPZ carries its own rate
+    reasons = t.error_reason.to_dict()
+    assert reasons["empty.csv"] == "empty_file"
+    assert reasons["text.csv"] == "non_numeric" and "abc" in t.loc["text.csv", "error"]
+    assert reasons["nan.npy"] == "non_finite"
+    assert reasons["constant.csv"] == "constant"
+    assert reasons["short.csv"] == "too_short"
+    assert reasons["notes.xyz"] == "unknown_extension"
+    assert reasons["trunc.csv.gz"] == "truncated_gzip"
+    for f, row in t[t.status == "error"].iterrows():
+        assert Path(f).name in row.error
+    said = capsys.readouterr().out
+    assert "7 failed" in said and "faulty" in said
+
+
+def test_rerun_resumes_and_overwrite_recomputes(trained, capsys):
+    from gearml.predict import predict
+    root, res, folder = trained
+    out = root / "pred2.csv"
+    predict(_cfg(root, res, folder, out))
+    first = pd.read_csv(out)
+    capsys.readouterr()
+    predict(_cfg(root, res, folder, out))
+    assert "(5 already done)" in capsys.readouterr().out
+    again = pd.read_csv(out)
+    pd.testing.assert_frame_equal(first.sort_values("file").reset_index(drop=True),
+                                  again.sort_values("file").reset_index(drop=True))
+    predict(_cfg(root, res, folder, out, overwrite=True))
+    assert "(0 already done)" in capsys.readouterr().out
+
+
+def test_rate_and_speed_problems(trained):
+    from gearml.predict import predict
+    root, res, folder = trained
+    one = root / "one"
+    one.mkdir(exist_ok=True)
+    shutil.copy(folder / "rec0.csv", one / "rec0.csv")
+    out = root / "pred3.parquet"
+    # an 8 kHz rate is refused unless resampling is allowed
+    assert predict(_cfg(root, res, one, out, fs_hz=8_000.0, overwrite=True)) == 1
+    assert pd.read_parquet(out).error_reason.iloc[0] == "fs_mismatch"
+    code = predict(_cfg(root, res, one, out, fs_hz=8_000.0, resample=True, overwrite=True))
+    assert code == 0, pd.read_parquet(out).error.iloc[0]
+    assert bool(pd.read_parquet(out).resampled.iloc[0])
+    # no tach: needs a nominal speed
+    no_tach = dict(acceleration=0, tach=None, speed=None)
+    assert predict(_cfg(root, res, one, out, channels=no_tach, overwrite=True)) == 1
+    assert pd.read_parquet(out).error_reason.iloc[0] == "missing_speed"
+    assert predict(_cfg(root, res, one, out, channels=no_tach, speed_rpm=300.0, overwrite=True)) == 0
+    assert pd.read_parquet(out).speed_source.iloc[0] == "config"
+
+
+def test_usage_errors_exit_2(trained, tmp_path):
+    root, res, folder = trained
+    r = subprocess.run([sys.executable, "-m", "gearml.predict", f"input={tmp_path / 'missing'}",
+                        f"tracking_uri={res['tracking_uri']}", "model_uri=models:/gearml-detector@candidate"],
+                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert r.returncode == 2 and "missing" in r.stderr
+    r = subprocess.run([sys.executable, "-m", "gearml.predict", f"input={folder}",
+                        f"tracking_uri={res['tracking_uri']}", "model_uri=models:/nope@champion"],
+                       capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert r.returncode == 2 and "nope" in r.stderr
+    h = subprocess.run([sys.executable, "-m", "gearml.predict", "--help"], capture_output=True,
+                       text=True, cwd=REPO, timeout=120)
+    assert h.returncode == 0 and "Exit codes" in h.stdout
