@@ -27,6 +27,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .data.dataset import atomic_write_parquet
+
 EXIT_SOME_FAILED = 1
 
 
@@ -38,20 +40,6 @@ class _FileError(Exception):
     def __init__(self, reason: str, message: str):
         super().__init__(message)
         self.reason = reason
-
-
-def _atomic_write_table(df: pd.DataFrame, path: Path) -> None:
-    from .data.dataset import _tmp_in
-    tmp = _tmp_in(path)
-    try:
-        if path.suffix.lower() == ".csv":
-            df.to_csv(tmp, index=False)
-        else:
-            df.to_parquet(tmp, index=False)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 def _read_table(path: Path) -> pd.DataFrame:
@@ -225,11 +213,11 @@ def predict(cfg: dict) -> int:
         rows.append(row)
         n_since += 1
         if n_since >= int(cfg.get("checkpoint_every", 50)):
-            _atomic_write_table(pd.DataFrame(rows + list(kept.values())), out_path)
+            atomic_write_parquet(pd.DataFrame(rows + list(kept.values())), out_path)
             n_since = 0
     bar.close()
     table = pd.DataFrame(rows + list(kept.values()))
-    _atomic_write_table(table, out_path)
+    atomic_write_parquet(table, out_path)
     n_ok = int((table.status == "ok").sum())
     failed = table[table.status == "error"]
     faulty = int(table.get("faulty", pd.Series(dtype=bool)).fillna(False).astype(bool).sum())

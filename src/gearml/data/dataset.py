@@ -76,9 +76,13 @@ def atomic_save_npy(path: Path, array: np.ndarray) -> None:
 
 
 def atomic_write_parquet(path: Path, df: pd.DataFrame) -> None:
+    """Write ``df`` to ``path`` atomically: Parquet, or CSV when the name ends in .csv."""
     tmp = _tmp_in(path)
     try:
-        df.to_parquet(tmp, index=False)
+        if Path(path).suffix.lower() == ".csv":
+            df.to_csv(tmp, index=False)
+        else:
+            df.to_parquet(tmp, index=False)
         os.replace(tmp, path)
     finally:
         if tmp.exists():
