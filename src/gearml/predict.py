@@ -213,11 +213,11 @@ def predict(cfg: dict) -> int:
         rows.append(row)
         n_since += 1
         if n_since >= int(cfg.get("checkpoint_every", 50)):
-            atomic_write_parquet(pd.DataFrame(rows + list(kept.values())), out_path)
+            atomic_write_parquet(out_path, pd.DataFrame(rows + list(kept.values())))
             n_since = 0
     bar.close()
     table = pd.DataFrame(rows + list(kept.values()))
-    atomic_write_parquet(table, out_path)
+    atomic_write_parquet(out_path, table)
     n_ok = int((table.status == "ok").sum())
     failed = table[table.status == "error"]
     faulty = int(table.get("faulty", pd.Series(dtype=bool)).fillna(False).astype(bool).sum())
