@@ -138,3 +138,21 @@ def test_evaluate_reproduces_training_test_metrics_and_logs_a_run(compose, root)
     cfg["model_uri"] = "models:/no-such-model@champion"
     with pytest.raises(EvaluateConfigError, match="no-such-model"):
         evaluate(cfg)
+
+
+@pytest.mark.slow
+def test_multirun_sweeps_models_into_one_store(root, tmp_path):
+    import mlflow
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    r = subprocess.run([sys.executable, "-m", "gearml.train", "--multirun", "model=hgb,lightgbm",
+                        "experiment=train_ci", f"data_root={root}", f"logger.tracking_uri={uri}",
+                        "logger.register=false", f"hydra.sweep.dir={tmp_path / 'multirun'}"],
+                       capture_output=True, text=True, cwd=REPO, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    client = mlflow.MlflowClient(uri)
+    exp = client.get_experiment_by_name("gearml-pitting")
+    runs = client.search_runs([exp.experiment_id])
+    assert sorted(x.info.run_name for x in runs) == ["hgb|ci|condition-split", "lightgbm|ci|condition-split"]
+    for x in runs:  # each sweep job logs its own .hydra folder and overrides
+        assert any(a.path == ".hydra" for a in client.list_artifacts(x.info.run_id))
+        assert "model=" in x.data.tags["hydra.overrides"]
