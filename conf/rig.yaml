@@ -13,7 +13,7 @@ data:
 features:
   revs_per_window: 16
   max_order: 120
-experiments: [real_to_real, sim_to_real, sim_to_real_adapted]
+experiments: [real_to_real, sim_to_real, sim_to_real_adapted, few_shot_k1, few_shot_k3]
 models: [hgb, logreg]
 logger:
   experiment: rig-validation

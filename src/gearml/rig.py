@@ -9,6 +9,9 @@ metrics beside the majority-class and RMS/kurtosis-threshold baselines:
    (``generate experiment=rig_sim``), tested on all 14 real recordings.
 3. ``sim_to_real_adapted``: the same, with each domain's features standardised by that
    domain's own (unlabelled) statistics, a feature-level AdaBN/CORAL; shown beside 2.
+4. ``few_shot_k1``, ``few_shot_k3``: simulation plus k real recordings per class (their
+   windows weighted 10x), tested on the other real files, beside the same model without
+   them and the baselines; mean over 5 seeded draws of the k files.
 
 Both use order-domain windows (:mod:`gearml.features.order_domain`): the sampling rate is
 undocumented, so speed comes from the 32x mesh line and everything is per revolution.
@@ -141,6 +144,44 @@ def sim_to_real(sim: pd.DataFrame, real: pd.DataFrame, model: str, seed: int, ad
     return out, p, cols, importances
 
 
+def few_shot(sim: pd.DataFrame, real: pd.DataFrame, model: str, seed: int, k: int,
+             n_draws: int = 5, real_weight: float = 10.0):
+    """Sim + k real recordings per class: fine-tune by adding their windows (weighted
+    ``real_weight`` each) to the simulated training set; test on the remaining real files.
+
+    Repeated over ``n_draws`` seeded draws of the k files; returns the mean metrics of the
+    adapted model, of the same model trained on simulation only (same test files), and of
+    the trivial baselines fitted on the k real files alone.
+    """
+    cols = [c for c in _features(sim) if c in _features(real)]
+    files = real.drop_duplicates("recording")[["recording", "label"]]
+    rng = np.random.default_rng(seed)
+    acc: dict[str, list[float]] = {}
+    base = make_model(model, seed).fit(sim[cols], sim.label)
+    for _ in range(n_draws):
+        pick = [str(f) for lab in (0, 1)
+                for f in rng.choice(files[files.label == lab].recording.to_numpy(), k, replace=False)]
+        tr = real.recording.isin(pick).to_numpy()
+        te = ~tr
+        X = pd.concat([sim[cols], real.loc[tr, cols]])
+        y = np.concatenate([sim.label.to_numpy(), real.label.to_numpy()[tr]])
+        w = np.concatenate([np.ones(len(sim)), np.full(int(tr.sum()), real_weight)])
+        est = make_model(model, seed)
+        if hasattr(est, "steps"):
+            est.fit(X, y, **{f"{est.steps[-1][0]}__sample_weight": w})
+        else:
+            est.fit(X, y, sample_weight=w)
+        test = real[te]
+        m = _metrics(test, est.predict_proba(test[cols])[:, 1], "test_")
+        m.update(_metrics(test, base.predict_proba(test[cols])[:, 1], "unadapted_"))
+        thr = ThresholdDetector(("time_rms", "time_kurtosis")).fit(real[tr], real.label[tr])
+        m.update(_metrics(test, thr.predict_proba(test)[:, 1], "baseline_threshold_"))
+        m.update(_metrics(test, np.full(len(test), 0.5), "baseline_majority_"))
+        for key, v in m.items():
+            acc.setdefault(key, []).append(float(v))
+    return {key: float(np.nanmean(v)) for key, v in acc.items()}
+
+
 def run(cfg: dict) -> dict:
     import mlflow
 
@@ -155,7 +196,7 @@ def run(cfg: dict) -> dict:
     setup_mlflow(uri, cfg["logger"]["experiment"], cfg["data_root"], cfg.get("_cwd"))
     results = {}
     sim = None
-    if any(e.startswith("sim_to_real") for e in cfg["experiments"]):
+    if any(e.startswith(("sim_to_real", "few_shot")) for e in cfg["experiments"]):
         sp = Path(cfg["data"]["sim_dataset"])
         sp = sp if sp.is_absolute() else cwd / sp
         try:
@@ -177,9 +218,21 @@ def run(cfg: dict) -> dict:
                     m, p, cols, imp = sim_to_real(sim, real, model, int(cfg["seed"]),
                                                   adapt=exp.endswith("adapted"))
                     mlflow.log_params({"n_sim_windows": len(sim), "sim_dataset": str(cfg["data"]["sim_dataset"])})
+                elif exp.startswith("few_shot_k"):
+                    k = int(exp[len("few_shot_k"):])
+                    m = few_shot(sim, real, model, int(cfg["seed"]), k)
+                    mlflow.log_params({"k_real_per_class": k, "n_draws": 5, "real_weight": 10.0})
+                    mlflow.log_metrics({kk: float(v) for kk, v in m.items()})
+                    results[f"{exp}|{model}"] = m
+                    print(f"{exp:<13} {model:<7} per recording (mean of 5 draws): balanced acc "
+                          f"{m['test_recording_balanced_accuracy']:.3f}, AUROC {m['test_recording_auroc']:.3f} | "
+                          f"unadapted {m['unadapted_recording_balanced_accuracy']:.3f} / "
+                          f"{m['unadapted_recording_auroc']:.3f} | threshold on the k files "
+                          f"{m['baseline_threshold_recording_balanced_accuracy']:.3f}")
+                    continue
                 else:
-                    raise RigConfigError(f"experiments entry {exp!r}: real_to_real, sim_to_real "
-                                         "or sim_to_real_adapted")
+                    raise RigConfigError(f"experiments entry {exp!r}: real_to_real, sim_to_real, "
+                                         "sim_to_real_adapted or few_shot_k<N>")
                 mlflow.log_metrics({k: float(v) for k, v in m.items()})
                 with tempfile.TemporaryDirectory() as tmp:
                     pr = real[["recording", "label", "load_percent", "window"]].assign(p_faulty=p)
