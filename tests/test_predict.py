@@ -56,7 +56,7 @@ def trained(tmp_path_factory):
 
 
 def _cfg(root, res, folder, out, **kw):
-    cfg = {"input": str(folder), "model_uri": "models:/gearml-detector@candidate",
+    cfg = {"input": folder if isinstance(folder, list) else str(folder), "model_uri": "models:/gearml-detector@candidate",
            "grader_uri": "models:/gearml-grader@candidate", "output": str(out), "overwrite": False,
            "checkpoint_every": 2, "channels": {"acceleration": 0, "tach": 1, "speed": None},
            "fs_hz": 10_000.0, "fs_policy": "strict", "resample": False, "speed_rpm": None,
@@ -143,3 +143,37 @@ def test_usage_errors_exit_2(trained, tmp_path):
     h = subprocess.run([sys.executable, "-m", "gearml.predict", "--help"], capture_output=True,
                        text=True, cwd=REPO, timeout=120)
     assert h.returncode == 0 and "Exit codes" in h.stdout
+
+
+def test_evaluate_on_a_labelled_folder_with_a_manifest(trained):
+    """Users who own graded rig data: a folder of CSV files plus a manifest with a
+    severity column, evaluated with the same feature path as predict."""
+    from sklearn.metrics import balanced_accuracy_score
+    from gearml.evaluate import evaluate
+    from gearml.predict import predict
+    root, res, folder = trained
+    ds = open_dataset(root / "datasets" / "ci")
+    m = ds.manifest.iloc[:4]
+    files = ["rec0.csv", "rec1.csv", "rec2.csv", "rec3.npz"]
+    man = pd.DataFrame({"file": files, "fault_type": m.fault_type.to_numpy(),
+                        "grade": m.grade.to_numpy(), "fs_hz": 10_000.0})
+    man.to_csv(folder / "manifest.csv", index=False)
+    data = {"manifest": str(folder / "manifest.csv"), "channels": {"acceleration": 0, "tach": 1, "speed": None},
+            "fs_hz": None, "speed_rpm": None, "resample": False}
+    base = {"data": data, "split": "all", "data_root": str(root), "_cwd": str(root),
+            "trainer": {"n_jobs": 1, "progress": False},
+            "logger": {"tracking_uri": res["tracking_uri"], "eval_experiment": "gearml-evaluation"}}
+    ev_d = evaluate({**base, "model_uri": "models:/gearml-detector@candidate"})
+    ev_g = evaluate({**base, "model_uri": "models:/gearml-grader@candidate"})
+    assert ev_d["n"] == ev_g["n"] == 4
+    # the same files through predict give the same verdicts
+    out = root / "pred_manifest.parquet"
+    predict(_cfg(root, res, [str(folder / f) for f in files], out, overwrite=True))
+    pr = pd.read_parquet(out)
+    pr["name"] = pr.file.map(lambda p: Path(p).name)
+    pr = pr.set_index("name").loc[files]
+    y = (man.fault_type != "healthy").astype(int).to_numpy()
+    thr = pr.threshold.iloc[0]
+    assert ev_d["metrics"]["balanced_accuracy"] == pytest.approx(
+        balanced_accuracy_score(y, (pr.p_faulty.to_numpy() >= thr).astype(int)))
+    assert set(ev_g["metrics"]) >= {"macro_f1", "grade_mae"}

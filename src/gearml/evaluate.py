@@ -38,6 +38,39 @@ def _rows_and_inputs(model, ds, cfg):
     return index, images
 
 
+def _manifest_rows(model, grader, cfg: dict) -> tuple[pd.DataFrame, np.ndarray]:
+    """Labelled real recordings listed in ``data.manifest``: read each file, build the
+    model's inputs exactly as ``gearml.predict`` does, and return one row per recording
+    (labels from the manifest) with the model's class probabilities."""
+    from .data.readers import RecordingReadError, read_recording
+    from .predict import _FileError, _channel_specs, predict_file
+    d = cfg["data"]
+    mpath = Path(d["manifest"])
+    if not mpath.is_absolute():
+        mpath = Path(cfg.get("_cwd", ".")) / mpath
+    if not mpath.is_file():
+        raise EvaluateConfigError(f"data.manifest = {str(mpath)!r}: no such file")
+    man = pd.read_csv(mpath) if mpath.suffix.lower() == ".csv" else pd.read_parquet(mpath)
+    need = {"file", "fault_type"} | ({"grade"} if model.task == "grade" else set())
+    if not need <= set(man.columns):
+        raise EvaluateConfigError(f"data.manifest = {str(mpath)!r}: needs columns {sorted(need)}, "
+                                  f"has {list(man.columns)}")
+    pcfg = {"channels": d.get("channels", {"acceleration": 0}), "fs_hz": d.get("fs_hz"),
+            "resample": d.get("resample", False), "speed_rpm": d.get("speed_rpm")}
+    rows, probas = [], []
+    for rec_meta in man.to_dict("records"):
+        f = Path(str(rec_meta["file"]))
+        f = f if f.is_absolute() else mpath.parent / f
+        try:
+            rec = read_recording(f, channels=_channel_specs(pcfg), fs_hz=rec_meta.get("fs_hz") or d.get("fs_hz"))
+            row = predict_file(rec, model, None, pcfg, rec_meta)
+        except (RecordingReadError, _FileError) as exc:
+            raise EvaluateConfigError(f"data.manifest entry {str(f)!r}: {exc}") from None
+        probas.append(row.pop("_proba"))
+        rows.append({"recording_id": str(f), **{k: rec_meta[k] for k in man.columns if k != "file"}, **row})
+    return pd.DataFrame(rows), np.stack(probas)
+
+
 def evaluate(cfg: dict) -> dict:
     import mlflow
 
@@ -50,26 +83,31 @@ def evaluate(cfg: dict) -> dict:
         model = load_model(cfg["model_uri"])
     except ValueError as exc:
         raise EvaluateConfigError(str(exc)) from None
-    ds_path = Path(cfg["data"]["dataset"])
-    if not ds_path.is_absolute():
-        ds_path = Path(cfg.get("_cwd", ".")) / ds_path
-    try:
-        ds = open_dataset(ds_path)
-    except FileNotFoundError as exc:
-        raise EvaluateConfigError(f"data.dataset = {str(ds_path)!r}: {exc}") from None
-    rows, inputs = _rows_and_inputs(model, ds, cfg)
     split = cfg.get("split", "test")
     if split not in ("test", "all"):
         raise EvaluateConfigError(f"split = {split!r}: must be test or all")
-    keep = np.ones(len(rows), bool)
-    if split == "test":
-        s = assign_splits(ds.manifest, cfg["data"]["split"]["test_conditions"],
-                          cfg["data"]["split"].get("val_replicates"))
-        test_ids = set(ds.manifest.recording_id[s == "test"])
-        keep = rows.recording_id.isin(test_ids).to_numpy()
-    rows = rows[keep].reset_index(drop=True)
-    inputs = inputs[keep].reset_index(drop=True) if isinstance(inputs, pd.DataFrame) else inputs[np.flatnonzero(keep)]
-    proba = model.predict_proba(inputs)
+    if cfg["data"].get("manifest"):
+        rows, proba = _manifest_rows(model, None, cfg)
+        split, ds_path, ds_name, ds_hash = "all", Path(cfg["data"]["manifest"]), "manifest", "n/a"
+    else:
+        ds_path = Path(cfg["data"]["dataset"])
+        if not ds_path.is_absolute():
+            ds_path = Path(cfg.get("_cwd", ".")) / ds_path
+        try:
+            ds = open_dataset(ds_path)
+        except FileNotFoundError as exc:
+            raise EvaluateConfigError(f"data.dataset = {str(ds_path)!r}: {exc}") from None
+        ds_name, ds_hash = ds.card.get("name"), ds.card["content_hash"]
+        rows, inputs = _rows_and_inputs(model, ds, cfg)
+        keep = np.ones(len(rows), bool)
+        if split == "test":
+            s = assign_splits(ds.manifest, cfg["data"]["split"]["test_conditions"],
+                              cfg["data"]["split"].get("val_replicates"))
+            test_ids = set(ds.manifest.recording_id[s == "test"])
+            keep = rows.recording_id.isin(test_ids).to_numpy()
+        rows = rows[keep].reset_index(drop=True)
+        inputs = inputs[keep].reset_index(drop=True) if isinstance(inputs, pd.DataFrame) else inputs[np.flatnonzero(keep)]
+        proba = model.predict_proba(inputs)
     ids, agg = M.aggregate_by_recording(rows.recording_id.to_numpy(), proba)
     rec = rows.drop_duplicates("recording_id").set_index("recording_id").loc[ids].reset_index()
     grades = model.card["grades"]
@@ -81,7 +119,7 @@ def evaluate(cfg: dict) -> dict:
         labels = ["healthy", "faulty"]
     else:
         gi = {g: i for i, g in enumerate(grades)}
-        y = rec.grade.map(gi)
+        y = rec.grade.astype(int).map(gi)
         ok = y.notna().to_numpy()
         if not ok.any():
             raise EvaluateConfigError("the dataset has none of the model's grades "
@@ -96,9 +134,9 @@ def evaluate(cfg: dict) -> dict:
     setup_mlflow(uri, cfg["logger"]["eval_experiment"], cfg["data_root"], cfg.get("_cwd"))
     tags = {"model.uri": cfg["model_uri"], "model.version": str(model.version),
             "model.run_id": str(model.run_id), "model.task": model.task,
-            "dataset.hash": ds.card["content_hash"], "dataset.path": str(ds_path.resolve()),
+            "dataset.hash": ds_hash, "dataset.path": str(ds_path),
             "git.commit": git_commit(), "split": split}
-    name = f"eval|{cfg['model_uri']}|{ds.card.get('name')}|{split}"
+    name = f"eval|{cfg['model_uri']}|{ds_name}|{split}"
     with mlflow.start_run(run_name=name, tags=tags) as run:
         mlflow.log_params({"model_uri": cfg["model_uri"], "dataset": str(ds_path), "split": split,
                            "n_recordings": len(rec)})

@@ -131,13 +131,15 @@ def predict_file(rec, model, grader, cfg: dict, meta: dict | None) -> dict:
             inputs = recording_images(acc, fs, feats)
     except ValueError as exc:
         raise _FileError("too_short" if "window" in str(exc) else "features", str(exc)) from None
-    p = model.predict_proba(inputs)[:, 1]
+    proba = model.predict_proba(inputs)
+    p = proba[:, 1] if model.task == "detect" else np.zeros(len(proba))
     thr = float(card.get("detect_threshold", 0.5))
     rpm_used = float(np.mean(rpm)) if rpm is not None else float("nan")
     out = {"p_faulty": float(np.mean(p)), "faulty": bool(np.mean(p) >= thr), "threshold": thr,
            "n_windows": int(len(p)), "fs_hz": fs, "fs_source": fs_src, "resampled": resampled,
            "speed_rpm": rpm_used, "speed_source": speed_src,
            "torque_nm": float(meta["torque_nm"]) if meta.get("torque_nm") is not None else float("nan")}
+    out["_proba"] = proba.mean(0)   # mean class probabilities (used by gearml.evaluate)
     if grader is not None:
         pg = grader.predict_proba(inputs).mean(0)
         names = grader.card["grade_names"]
@@ -170,8 +172,9 @@ def predict(cfg: dict) -> int:
     out_path = out_path if out_path.is_absolute() else cwd / out_path
     if out_path.suffix.lower() not in (".parquet", ".csv"):
         raise PredictConfigError(f"output = {cfg['output']!r}: must end in .parquet or .csv")
-    inp = cfg["input"]
-    inp = inp if os.path.isabs(inp) else str(cwd / inp)
+    inp = cfg["input"]  # a path, a glob, or a list of them
+    absolute = lambda q: q if os.path.isabs(str(q)) else str(cwd / str(q))  # noqa: E731
+    inp = [absolute(q) for q in inp] if isinstance(inp, (list, tuple)) else absolute(inp)
     manifest = _manifest(cfg)
     done: dict[tuple[str, str], dict] = {}
     if out_path.is_file() and not cfg.get("overwrite", False):
@@ -206,8 +209,9 @@ def predict(cfg: dict) -> int:
             if rec.metadata.get("duplicate_name"):
                 row["duplicate_name"] = True
             try:
-                row.update(status="ok", error_reason="", error="",
-                           **predict_file(rec, model, grader, cfg, manifest.get(Path(path).name)))
+                res = predict_file(rec, model, grader, cfg, manifest.get(Path(path).name))
+                res.pop("_proba")
+                row.update(status="ok", error_reason="", error="", **res)
             except _FileError as exc:
                 row.update(status="error", error_reason=exc.reason, error=f"{path}: {exc}")
         rows.append(row)

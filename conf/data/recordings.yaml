@@ -1,0 +1,13 @@
+# Labelled recordings you own, listed in a manifest (CSV or Parquet), for
+#   python -m gearml.evaluate model_uri=... data=recordings data.manifest=PATH
+# Manifest columns: file (path, relative to the manifest), fault_type (healthy or a fault
+# name), grade (integer severity, same scale as the model's grades; needed for a grader);
+# optional per file: fs_hz, speed_rpm, torque_nm. Every file is evaluated (split=all).
+manifest: null
+channels:
+  acceleration: 0          # name or index of the vibration channel
+  tach: null               # once-per-revolution tach channel, name or index
+  speed: null              # speed channel (rpm), name or index
+fs_hz: null                # when neither the file nor the manifest gives one
+speed_rpm: null            # nominal speed when there is no tach/speed channel or column
+resample: false
