@@ -15,6 +15,12 @@ resample: false             # resample recordings whose rate differs from the mo
 speed_rpm: null             # nominal pinion speed when there is no tach/speed channel
 manifest: null              # CSV/Parquet sidecar: file, fs_hz, speed_rpm, torque_nm per file
 min_samples: 256
+chunk_files: 8              # files per task
+executor:
+  kind: local               # local worker processes, or dask
+  n_jobs: -1                # local: -1 = all cores
+  address: null             # dask: tcp://scheduler:8786, or null for a LocalCluster
+  n_workers: 2              # dask LocalCluster size
 progress: true
 data_root: data             # where the default MLflow store lives
 tracking_uri: null          # null: $MLFLOW_TRACKING_URI, else sqlite:///<abs data_root>/mlflow.db

@@ -177,3 +177,18 @@ def test_evaluate_on_a_labelled_folder_with_a_manifest(trained):
     assert ev_d["metrics"]["balanced_accuracy"] == pytest.approx(
         balanced_accuracy_score(y, (pr.p_faulty.to_numpy() >= thr).astype(int)))
     assert set(ev_g["metrics"]) >= {"macro_f1", "grade_mae"}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("executor", [{"kind": "local", "n_jobs": 2},
+                                      {"kind": "dask", "address": None, "n_workers": 2}])
+def test_parallel_executors_give_the_same_rows(trained, executor):
+    from gearml.predict import predict
+    root, res, folder = trained
+    serial = root / f"serial_{executor['kind']}.parquet"
+    par = root / f"par_{executor['kind']}.parquet"
+    predict(_cfg(root, res, folder, serial, overwrite=True, chunk_files=3))
+    predict(_cfg(root, res, folder, par, overwrite=True, chunk_files=3, executor=executor))
+    a, b = pd.read_parquet(serial), pd.read_parquet(par)
+    assert list(a.file) == list(b.file)
+    pd.testing.assert_frame_equal(a.drop(columns=["error"]), b.drop(columns=["error"]))

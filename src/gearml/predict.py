@@ -148,19 +148,104 @@ def predict_file(rec, model, grader, cfg: dict, meta: dict | None) -> dict:
     return out
 
 
+_MODELS: dict = {}
+
+
+def _models(cfg: dict):
+    """Detector and grader, loaded once per process (workers keep them between chunks)."""
+    from .modelio import load_model
+    key = (cfg["model_uri"], cfg.get("grader_uri"), cfg["_tracking_uri"])
+    if key not in _MODELS:
+        model = load_model(cfg["model_uri"], cfg["_tracking_uri"])
+        grader = load_model(cfg["grader_uri"], cfg["_tracking_uri"]) if cfg.get("grader_uri") else None
+        _MODELS.clear()
+        _MODELS[key] = (model, grader)
+    return _MODELS[key]
+
+
+def _file_row(path: str, rec, model, grader, cfg: dict) -> dict:
+    from .data.readers import RecordingReadError
+    row = {"file": path, "model_uri": cfg["model_uri"], "model_version": model.version,
+           "grader_uri": cfg.get("grader_uri"), "grader_version": grader.version if grader else None}
+    if isinstance(rec, RecordingReadError):
+        row.update(status="error", error_reason=rec.reason, error=str(rec), sha256="")
+        return row
+    row["sha256"] = rec.metadata.get("sha256", "")
+    try:
+        res = predict_file(rec, model, grader, cfg, cfg["_manifest"].get(Path(path).name))
+        res.pop("_proba")
+        row.update(status="ok", error_reason="", error="", **res)
+    except _FileError as exc:
+        row.update(status="error", error_reason=exc.reason, error=f"{path}: {exc}")
+    return row
+
+
+def predict_chunk(paths: list[str], cfg: dict) -> list[dict]:
+    """Rows for a list of files (runs in a worker process or on a Dask worker); files are
+    read one at a time, so memory is bounded by the largest file."""
+    from .data.readers import iter_recordings
+    model, grader = _models(cfg)
+    items = iter_recordings(paths, channels=_channel_specs(cfg), fs_hz=cfg.get("fs_hz"),
+                            fs_policy=cfg.get("fs_policy", "strict"),
+                            min_samples=int(cfg.get("min_samples", 256)))
+    return [_file_row(str(p), rec, model, grader, cfg) for p, rec in items]
+
+
+def _stat(path: str) -> tuple[int, int]:
+    try:
+        st = os.stat(path)
+        return st.st_size, st.st_mtime_ns
+    except OSError:
+        return -1, -1
+
+
+def _run_chunks(chunks, cfg: dict, on_rows) -> None:
+    ex = cfg.get("executor") or {"kind": "local", "n_jobs": 1}
+    kind = ex.get("kind", "local")
+    n = ex.get("n_jobs", 1)
+    n = (os.cpu_count() or 1) if n is None or n <= 0 else int(n)
+    if kind == "local" and (n == 1 or len(chunks) <= 1):
+        for c in chunks:
+            on_rows(predict_chunk(c, cfg))
+    elif kind == "local":
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+        ctx = mp.get_context("forkserver")
+        with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
+            for fut in as_completed([pool.submit(predict_chunk, c, cfg) for c in chunks]):
+                on_rows(fut.result())
+    elif kind == "dask":
+        from dask.distributed import Client, LocalCluster, as_completed
+        cluster = None
+        if ex.get("address"):
+            client = Client(ex["address"])
+        else:
+            cluster = LocalCluster(n_workers=int(ex.get("n_workers", 2)), threads_per_worker=1,
+                                   processes=True, host="127.0.0.1", dashboard_address=None)
+            client = Client(cluster)
+        try:
+            for fut in as_completed([client.submit(predict_chunk, c, cfg, pure=False) for c in chunks]):
+                on_rows(fut.result())
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    else:
+        raise PredictConfigError(f"executor.kind = {kind!r}: must be local or dask")
+
+
 def predict(cfg: dict) -> int:
     from tqdm.auto import tqdm
 
-    from .data.readers import RecordingReadError, iter_recordings
-    from .modelio import load_model
+    from .data.readers import RecordingReadError, _collect
     from .tracking import default_tracking_uri
 
     if not cfg.get("input"):
         raise PredictConfigError("input = None: give a file, folder or glob (input=PATH)")
-    uri = cfg.get("tracking_uri") or default_tracking_uri(cfg["data_root"], cfg.get("_cwd"))
+    cfg = dict(cfg)
+    cfg["_tracking_uri"] = cfg.get("tracking_uri") or default_tracking_uri(cfg["data_root"], cfg.get("_cwd"))
     try:
-        model = load_model(cfg["model_uri"], uri)
-        grader = load_model(cfg["grader_uri"], uri) if cfg.get("grader_uri") else None
+        model, grader = _models(cfg)    # fail fast here, before any file is read
     except ValueError as exc:
         raise PredictConfigError(str(exc)) from None
     if model.task != "detect":
@@ -175,56 +260,55 @@ def predict(cfg: dict) -> int:
     inp = cfg["input"]  # a path, a glob, or a list of them
     absolute = lambda q: q if os.path.isabs(str(q)) else str(cwd / str(q))  # noqa: E731
     inp = [absolute(q) for q in inp] if isinstance(inp, (list, tuple)) else absolute(inp)
-    manifest = _manifest(cfg)
-    done: dict[tuple[str, str], dict] = {}
-    if out_path.is_file() and not cfg.get("overwrite", False):
-        old = _read_table(out_path)
-        done = {(r["file"], r.get("sha256", "")): r for r in old.to_dict("records") if r["status"] == "ok"}
+    cfg["_manifest"] = _manifest(cfg)
     try:
-        # a generator: recordings are read one at a time (memory bounded by one file)
-        items = iter_recordings(inp, channels=_channel_specs(cfg), fs_hz=cfg.get("fs_hz"),
-                                fs_policy=cfg.get("fs_policy", "strict"),
-                                min_samples=int(cfg.get("min_samples", 256)))
+        files, walk_errors = _collect(inp)
     except RecordingReadError as exc:
         raise PredictConfigError(str(exc)) from None
-    rows, n_since = [], 0
-    base = {"model_uri": cfg["model_uri"], "model_version": model.version,
-            "grader_uri": cfg.get("grader_uri"), "grader_version": grader.version if grader else None}
-    kept = {k: v for k, v in done.items()}
+    files = [str(f) for f in files if os.path.realpath(f) != os.path.realpath(out_path)]
+    # resume: a file whose path, size and mtime match an ok row of the previous output
+    done: dict[tuple, dict] = {}
+    if out_path.is_file() and not cfg.get("overwrite", False):
+        old = _read_table(out_path)
+        if "size_bytes" in old.columns:
+            done = {(r["file"], int(r["size_bytes"]), int(r["mtime_ns"])): r
+                    for r in old.to_dict("records") if r["status"] == "ok"}
+    stats = {f: _stat(f) for f in files}
+    rows = [done[(f, *stats[f])] for f in files if (f, *stats[f]) in done]
+    skipped = len(rows)
+    todo = [f for f in files if (f, *stats[f]) not in done]
+    names: dict[str, int] = {}
+    for f in files:
+        names[Path(f).name.casefold()] = names.get(Path(f).name.casefold(), 0) + 1
+    for err in walk_errors:
+        rows.append(_file_row(str(err.path), err, model, grader, cfg))
+    size = max(1, int(cfg.get("chunk_files", 8)))
+    chunks = [todo[i:i + size] for i in range(0, len(todo), size)]
     t0 = time.perf_counter()
-    bar = tqdm(items, desc="predicting", unit="file", disable=not cfg.get("progress", True))
-    skipped = 0
-    for path, rec in bar:
-        path = str(path)
-        row = {"file": path, **base}
-        if isinstance(rec, RecordingReadError):
-            row.update(status="error", error_reason=rec.reason, error=str(rec), sha256="")
-        else:
-            sha = rec.metadata.get("sha256", "")
-            if (path, sha) in kept:
-                skipped += 1
-                rows.append(kept.pop((path, sha)))
-                continue
-            row["sha256"] = sha
-            if rec.metadata.get("duplicate_name"):
-                row["duplicate_name"] = True
-            try:
-                res = predict_file(rec, model, grader, cfg, manifest.get(Path(path).name))
-                res.pop("_proba")
-                row.update(status="ok", error_reason="", error="", **res)
-            except _FileError as exc:
-                row.update(status="error", error_reason=exc.reason, error=f"{path}: {exc}")
-        rows.append(row)
-        n_since += 1
-        if n_since >= int(cfg.get("checkpoint_every", 50)):
-            atomic_write_parquet(out_path, pd.DataFrame(rows + list(kept.values())))
-            n_since = 0
+    bar = tqdm(total=len(todo), desc="predicting", unit="file", disable=not cfg.get("progress", True))
+    pending = [0]
+
+    def on_rows(new: list[dict]) -> None:
+        for r in new:
+            r["size_bytes"], r["mtime_ns"] = stats.get(r["file"], (-1, -1))
+            if names.get(Path(r["file"]).name.casefold(), 0) > 1:
+                r["duplicate_name"] = True
+        rows.extend(new)
+        bar.update(len(new))
+        pending[0] += len(new)
+        if pending[0] >= int(cfg.get("checkpoint_every", 50)):
+            atomic_write_parquet(out_path, pd.DataFrame(rows))
+            pending[0] = 0
+
+    _run_chunks(chunks, cfg, on_rows)
     bar.close()
-    table = pd.DataFrame(rows + list(kept.values()))
+    table = pd.DataFrame(rows)
+    order = {f: i for i, f in enumerate(files)}
+    table = table.sort_values("file", key=lambda c: c.map(lambda f: order.get(f, len(order)))).reset_index(drop=True)
     atomic_write_parquet(out_path, table)
     n_ok = int((table.status == "ok").sum())
     failed = table[table.status == "error"]
-    faulty = int(table.get("faulty", pd.Series(dtype=bool)).fillna(False).astype(bool).sum())
+    faulty = int(table["faulty"].fillna(False).astype(bool).sum()) if "faulty" in table else 0
     print(f"{len(table)} files: {n_ok} ok ({skipped} already done), {len(failed)} failed, "
           f"{faulty} faulty; {time.perf_counter() - t0:.1f} s -> {out_path}")
     for reason, n in failed.error_reason.value_counts().items():
