@@ -16,6 +16,7 @@ speed_rpm: null             # nominal pinion speed when there is no tach/speed c
 manifest: null              # CSV/Parquet sidecar: file, fs_hz, speed_rpm, torque_nm per file
 min_samples: 256
 chunk_files: 8              # files per task
+plots: false                # true: a spectrogram with the verdict per file in <output>_plots/
 executor:
   kind: local               # local worker processes, or dask
   n_jobs: -1                # local: -1 = all cores

@@ -77,6 +77,10 @@ def test_every_file_gets_a_row_and_bad_files_a_reason(trained, capsys):
     ok = t[t.status == "ok"]
     assert set(ok.index) == {"rec0.csv", "rec1.csv", "rec2.csv", "rec3.npz", "sub/rec1.csv"}
     assert ok.p_faulty.between(0, 1).all() and ok.grade.notna().all()
+    # area estimate from the grade probabilities (ci grades: healthy [0, 0], severe [0.18, 0.26])
+    p_sev = ok["p_grade_severe"]
+    np.testing.assert_allclose(ok.pitted_area_fraction, p_sev * 0.22, rtol=1e-9)
+    assert (ok.pitted_area_fraction_std >= 0).all()
     assert (ok.speed_source == "tach").all() and (ok.model_version == "1").all()
     assert ok.loc["rec3.npz", "fs_source"] != "config"     # the NPZ carries its own rate
     reasons = t.error_reason.to_dict()
@@ -192,3 +196,13 @@ def test_parallel_executors_give_the_same_rows(trained, executor):
     a, b = pd.read_parquet(serial), pd.read_parquet(par)
     assert list(a.file) == list(b.file)
     pd.testing.assert_frame_equal(a.drop(columns=["error"]), b.drop(columns=["error"]))
+
+
+def test_optional_plot_per_recording(trained):
+    from PIL import Image
+    from gearml.predict import predict
+    root, res, folder = trained
+    out = root / "pred_plots.parquet"
+    assert predict(_cfg(root, res, [str(folder / "rec0.csv")], out, overwrite=True, plots=True)) == 0
+    png = root / "pred_plots_plots" / "rec0.png"
+    assert png.is_file() and Image.open(png).size[0] > 100

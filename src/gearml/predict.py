@@ -134,17 +134,40 @@ def predict_file(rec, model, grader, cfg: dict, meta: dict | None) -> dict:
     proba = model.predict_proba(inputs)
     p = proba[:, 1] if model.task == "detect" else np.zeros(len(proba))
     thr = float(card.get("detect_threshold", 0.5))
-    rpm_used = float(np.mean(rpm)) if rpm is not None else float("nan")
+    if rpm is not None:
+        rpm_used = float(np.mean(rpm))
+    else:  # the operating point reported is the mean speed from the tach
+        from .features.tach import rpm_from_tach
+        try:
+            rpm_used = float(np.mean(rpm_from_tach(tach, fs).rpm))
+        except ValueError:
+            rpm_used = float("nan")
     out = {"p_faulty": float(np.mean(p)), "faulty": bool(np.mean(p) >= thr), "threshold": thr,
            "n_windows": int(len(p)), "fs_hz": fs, "fs_source": fs_src, "resampled": resampled,
            "speed_rpm": rpm_used, "speed_source": speed_src,
            "torque_nm": float(meta["torque_nm"]) if meta.get("torque_nm") is not None else float("nan")}
     out["_proba"] = proba.mean(0)   # mean class probabilities (used by gearml.evaluate)
+    if cfg.get("plots") and cfg.get("_plot_dir"):
+        from .plots_features import plot_spectrograms
+        verdict = (f"{'FAULTY' if out['faulty'] else 'healthy'} (P(faulty) {out['p_faulty']:.2f}"
+                   + (f", grade {out.get('grade')}" if grader is not None else "") + ")")
+        Path(cfg["_plot_dir"]).mkdir(parents=True, exist_ok=True)
+        plot_spectrograms([(f"{Path(rec.path).name}: {verdict}", np.asarray(acc, float), fs,
+                            rpm_used if np.isfinite(rpm_used) else 1.0)],
+                          Path(cfg["_plot_dir"]) / f"{Path(rec.path).stem}.png", ncols=1)
     if grader is not None:
         pg = grader.predict_proba(inputs).mean(0)
         names = grader.card["grade_names"]
         out.update({f"p_grade_{n}": float(v) for n, v in zip(names, pg)})
         out["grade"] = names[int(np.argmax(pg))]
+        ranges = grader.card.get("grade_area_fraction")
+        if ranges:
+            mid = np.array([np.mean(r) for r in ranges])
+            mean = float(np.sum(pg * mid))
+            # mixture of uniform grade ranges: variance = within-range + between-grade
+            var = float(np.sum(pg * ((np.array([r[1] - r[0] for r in ranges]) ** 2) / 12 + mid**2)) - mean**2)
+            out["pitted_area_fraction"] = mean
+            out["pitted_area_fraction_std"] = float(np.sqrt(max(var, 0.0)))
     return out
 
 
@@ -261,6 +284,7 @@ def predict(cfg: dict) -> int:
     absolute = lambda q: q if os.path.isabs(str(q)) else str(cwd / str(q))  # noqa: E731
     inp = [absolute(q) for q in inp] if isinstance(inp, (list, tuple)) else absolute(inp)
     cfg["_manifest"] = _manifest(cfg)
+    cfg["_plot_dir"] = str(out_path.with_name(out_path.stem + "_plots"))
     try:
         files, walk_errors = _collect(inp)
     except RecordingReadError as exc:

@@ -316,8 +316,13 @@ def train(cfg: dict) -> dict:
         mlflow.set_tag("baseline.threshold_feature", thr_feature)
         with tempfile.TemporaryDirectory() as tmp:
             # what a user of the logged model needs to rebuild its inputs from recordings
+            ranges = {int(g["grade"]): [float(v) for v in g["area_fraction"]]
+                      for g in ds.card["config"]["faults"]["grades"]}
             card = {"family": family, "model": cfg["model"]["name"], "features": feats_cfg,
                     "grades": grades, "grade_names": grade_names,
+                    # pitted-area range of each grade, for an area estimate from the grade
+                    # probabilities (its spread is the model's uncertainty)
+                    "grade_area_fraction": [ranges.get(g, [float("nan")] * 2) for g in grades],
                     "gear_pair": ds.card["gear_pair"]["preset"], "fs_hz": ds.fs_hz,
                     "dataset_hash": ds.card["content_hash"]}
 
