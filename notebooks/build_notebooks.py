@@ -1,0 +1,201 @@
+"""Write the tutorial notebooks (outputs stripped) from the cell sources below.
+
+    .venv/bin/python notebooks/build_notebooks.py
+
+The notebooks use the public API only. ``GEARML_NB_SMALL=1`` (set by the test that
+executes them in CI) shrinks every dataset and training run.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import nbformat as nbf
+
+HERE = Path(__file__).resolve().parent
+
+SETUP = '''import os, tempfile
+from pathlib import Path
+import numpy as np, pandas as pd
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+from IPython.display import Image, display
+SMALL = os.environ.get("GEARML_NB_SMALL") == "1"
+WORK = Path(os.environ.get("GEARML_NB_WORK", tempfile.mkdtemp(prefix="gearml-nb-")))
+WORK.mkdir(parents=True, exist_ok=True)
+print("outputs in", WORK)'''
+
+NOTEBOOKS = {
+    "01_physics.ipynb": [
+        ("md", "# 01 Physics: geometry, mesh stiffness, dynamic response\n\n"
+               "The seed paper's pair (Z 19/48, m 3.2 mm), healthy and with 25 % of one pinion "
+               "tooth's active flank pitted. Everything here is `gearml.physics` and `gearml.simulate`."),
+        ("code", SETUP),
+        ("code", '''from gearml.physics.geometry import gear_pair_preset
+from gearml.physics.faults import random_pitted_tooth, pitted_area_fraction
+from gearml.physics.stiffness import mesh_stiffness
+pair = gear_pair_preset("seed_19_48")
+print(pair.source)
+print(f"base radii {pair.pinion.base_radius_m*1e3:.2f} / {pair.wheel.base_radius_m*1e3:.2f} mm, "
+      f"contact ratio {pair.contact_ratio:.3f}")
+tooth = random_pitted_tooth(pair, severity=0.25, radius_m=0.8e-3, depth_m=0.4e-3, seed=0)
+print(f"{len(tooth.pits)} pits, {pitted_area_fraction(pair, tooth.pits):.0%} of the active flank")'''),
+        ("md", "## TVMS healthy vs pitted (seed Fig. 4 analogue)"),
+        ("code", '''from gearml.plots import plot_tvms
+k0, k1 = mesh_stiffness(pair), mesh_stiffness(pair, [tooth])
+display(Image(filename=str(plot_tvms(k0.pinion_angle_rad, {"healthy": k0.stiffness_n_per_m,
+        "pitted tooth 0": k1.stiffness_n_per_m}, WORK / "tvms.png", mesh_period_rad=pair.mesh_period_rad))))
+print(f"mean k_t: healthy {k0.mean_n_per_m:.4g}, pitted {k1.mean_n_per_m:.4g} N/m; "
+      f"largest local loss {np.max(1 - k1.stiffness_n_per_m / k0.stiffness_n_per_m):.1%}")'''),
+        ("md", "## Dynamic response and spectra at 100/300/500 rpm (seed Figs. 6-9 analogue)"),
+        ("code", '''from gearml.simulate import simulate_recording
+from gearml.plots import plot_time_and_spectrum
+dur = 1.0 if SMALL else 2.0
+recs = []
+for rpm in (100, 300, 500):
+    for cond, faults in (("healthy", []), ("pitted", [tooth])):
+        r = simulate_recording(pair, faults, speed_rpm=rpm, torque_nm=11.9, duration_s=dur, snr_db=20, seed=1)
+        recs.append({"label": f"{rpm} rpm", "speed_rpm": rpm, "fs_hz": r.fs_hz,
+                     "signal": r.signals["acceleration_m_s2"], "condition": cond})
+png = plot_time_and_spectrum(recs, WORK / "time_spectrum.png",
+                             {f"{s} rpm": pair.mesh_frequency_hz(s) for s in (100, 300, 500)},
+                             time_span_s=0.5, log_amplitude=True)
+display(Image(filename=str(png)))'''),
+        ("md", "## What the paper's Table 1 does versus the physical preset\n\n"
+               "Table 1 as printed (`seed_table1`) damps the bearings at 11x critical and the couplings "
+               "far beyond; the `physical` preset uses documented values. Modes at the mean stiffness:"),
+        ("code", '''from gearml.physics.dynamics import dynamic_preset, modal_analysis
+for name in ("physical", "seed_table1"):
+    m = modal_analysis(dynamic_preset(name, pair, k0), pair, k0)
+    print(f"{name:12s} undamped modes (Hz): {np.round(m.natural_frequency_hz, 0)}")
+    print(f"{'':12s} oscillating (damped) modes (Hz): {np.round(m.damped_frequency_hz, 0)}, "
+          f"damping ratios {np.round(m.damping_ratio, 3)}")'''),
+    ],
+    "02_features.ipynb": [
+        ("md", "# 02 Features: STFT, RPM-frequency and order maps, TSA and gear metrics\n\n"
+               "`gearml.features` on simulated healthy and pitted recordings."),
+        ("code", SETUP),
+        ("code", '''from gearml.physics.geometry import gear_pair_preset
+from gearml.physics.faults import random_pitted_tooth
+from gearml.physics.speed import SpeedProfile
+from gearml.simulate import simulate_recording
+pair = gear_pair_preset("seed_19_48")
+tooth = random_pitted_tooth(pair, 0.3, 0.8e-3, 0.4e-3, seed=0)
+dur = 2.0 if SMALL else 8.0
+runs = {c: simulate_recording(pair, f, speed_rpm=300, duration_s=dur, snr_db=20, seed=3)
+        for c, f in (("healthy", []), ("pitted", [tooth]))}'''),
+        ("md", "## Spectrograms (Kaiser 256, beta 5; seed Figs. 11, 20)"),
+        ("code", '''from gearml.plots_features import plot_spectrograms, plot_rpm_frequency_waterfall, plot_order_map, plot_tsa
+png = plot_spectrograms([(c, r.signals["acceleration_m_s2"], r.fs_hz, 300.0) for c, r in runs.items()],
+                        WORK / "spectrograms.png", f_max_hz=5000)
+display(Image(filename=str(png)))'''),
+        ("md", "## A run-up: RPM-frequency waterfall and order map (seed Figs. 12, 19)"),
+        ("code", '''ramp = SpeedProfile.ramp(100, 500, duration_s=4.0)
+up = {c: simulate_recording(pair, f, speed=ramp, duration_s=4.0, snr_db=20, seed=4)
+      for c, f in (("healthy", []), ("pitted", [tooth]))}
+display(Image(filename=str(plot_rpm_frequency_waterfall(
+    [(c, r.signals["acceleration_m_s2"], r.fs_hz, r.signals["speed_rpm"]) for c, r in up.items()],
+    WORK / "waterfall.png"))))
+r = up["pitted"]
+display(Image(filename=str(plot_order_map(r.signals["acceleration_m_s2"], r.fs_hz, r.signals["speed_rpm"],
+                                          WORK / "order_map.png", max_order=120, mark_orders=[19, 38]))))'''),
+        ("md", "## Time-synchronous average and gear condition metrics"),
+        ("code", '''from gearml.features.tsa import time_synchronous_average, gear_condition_metrics
+rows = {}
+for c, r in runs.items():
+    t = time_synchronous_average(r.signals["acceleration_m_s2"], r.fs_hz, tach_v=r.signals["tach_v"])
+    rows[c] = gear_condition_metrics(t.tsa, pair.pinion.teeth)
+    if c == "pitted":
+        display(Image(filename=str(plot_tsa(t.tsa, pair.pinion.teeth, WORK / "tsa.png"))))
+pd.DataFrame(rows).loc[["fm0", "fm4", "na4", "m6a", "energy_ratio", "ser"]]'''),
+    ],
+    "03_train_and_review.ipynb": [
+        ("md", "# 03 Generate, train both model families, review the runs in MLflow\n\n"
+               "A small dataset, HistGradientBoosting and the CNN, a local MLflow store; then the runs "
+               "are read back through the MLflow client and compared."),
+        ("code", SETUP),
+        ("code", '''from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+import gearml, gearml.generate, gearml.train
+CONF = str(Path(gearml.__file__).resolve().parents[2] / "conf")
+def cfg(name, overrides):
+    with initialize_config_dir(version_base="1.3", config_dir=CONF):
+        c = OmegaConf.to_container(compose(name, overrides), resolve=True)
+    c["_cwd"] = str(WORK)
+    return c
+gen = ["experiment=ci", f"data_root={WORK}", "operating.speeds_rpm=[300.0,500.0]",
+       "replicates=3" if SMALL else "replicates=6", "sensor.duration_s=1.0"]
+card = gearml.generate.generate(cfg("generate", gen), show_progress=False)
+card["n_recordings"], card["counts"]'''),
+        ("code", '''uri = f"sqlite:///{WORK}/mlflow.db"
+results = {}
+for model in ("hgb", "cnn"):
+    extra = ["model.epochs=3"] if model == "cnn" else []
+    results[model] = gearml.train.train(cfg("train", ["experiment=train_ci", f"data_root={WORK}",
+        f"model={model}", f"logger.tracking_uri={uri}", "features.window_s=null"] + extra))'''),
+        ("md", "## The runs, read back through the MLflow client"),
+        ("code", '''import mlflow
+client = mlflow.MlflowClient(uri)
+exp = client.get_experiment_by_name("gearml-pitting")
+runs = client.search_runs([exp.experiment_id])
+keys = ["test_detect_balanced_accuracy", "test_detect_auroc", "test_grade_macro_f1",
+        "baseline_majority_detect_balanced_accuracy", "baseline_threshold_detect_auroc"]
+pd.DataFrame({r.info.run_name: {k: r.data.metrics.get(k) for k in keys} for r in runs}).round(3)'''),
+        ("code", '''best = runs[0]
+print([a.path for a in client.list_artifacts(best.info.run_id, "plots")])
+for mv in client.search_model_versions("name='gearml-detector'"):
+    print("gearml-detector", mv.version, mv.aliases, mv.run_id)
+print("review in the UI with:  mlflow ui --backend-store-uri", uri)'''),
+    ],
+    "04_rig_validation.ipynb": [
+        ("md", "# 04 Real rig: SpectraQuest recordings, real -> real and sim -> real\n\n"
+               "Order-domain windows (the sampling rate is undocumented), splits by file. Needs "
+               "`../shared/data/spectraquest-gfd`; see its README for the traps (the sessions differ)."),
+        ("code", SETUP),
+        ("code", '''import gearml
+from gearml.rig import real_windows, leave_load_out, sim_windows, sim_to_real
+REAL = Path(gearml.__file__).resolve().parents[3] / "shared" / "data" / "spectraquest-gfd"
+assert REAL.is_dir(), f"real recordings expected at {REAL}"
+real = real_windows(REAL, "a1", (400.0, 470.0), revs_per_window=16, max_order=120)
+real.groupby(["recording", "label", "load_percent"]).samples_per_rev.first().head(14)'''),
+        ("code", '''m, p, cols = leave_load_out(real, "logreg", seed=0)
+{k: round(v, 3) for k, v in m.items() if k.endswith(("recording_balanced_accuracy", "recording_auroc"))}'''),
+        ("md", "## Sim -> real with a rig-matched simulated dataset\n\n"
+               "A small version of `python -m gearml.generate experiment=rig_sim`."),
+        ("code", '''from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+import gearml.generate
+CONF = str(Path(gearml.__file__).resolve().parents[2] / "conf")
+with initialize_config_dir(version_base="1.3", config_dir=CONF):
+    g = OmegaConf.to_container(compose("generate", ["experiment=rig_sim", f"data_root={WORK}",
+        "replicates=1", "sensor.duration_s=4.0" if SMALL else "sensor.duration_s=8.0",
+        "operating.speeds_rpm=[1800.0]"]), resolve=True)
+gearml.generate.generate(g, show_progress=False)
+sim = sim_windows(WORK / "datasets" / "rig_sim", revs_per_window=16, max_order=120)
+for adapt in (False, True):
+    m, p, cols, imp = sim_to_real(sim, real, "logreg", seed=0, adapt=adapt)
+    print("domain-standardised" if adapt else "as trained", {k: round(v, 3) for k, v in m.items()
+          if k in ("test_recording_balanced_accuracy", "test_recording_auroc")})'''),
+        ("md", "Sim -> real does not work here: the real files separate along a direction opposite "
+               "to the simulated broken-tooth signature (a session effect); see the README."),
+    ],
+}
+
+
+def build() -> list[Path]:
+    out = []
+    for name, cells in NOTEBOOKS.items():
+        nb = nbf.v4.new_notebook()
+        nb.cells = [nbf.v4.new_markdown_cell(src) if kind == "md" else nbf.v4.new_code_cell(src)
+                    for kind, src in cells]
+        nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+        path = HERE / name
+        nbf.write(nb, path)
+        out.append(path)
+    return out
+
+
+if __name__ == "__main__":
+    for p in build():
+        print("wrote", p)
