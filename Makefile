@@ -1,6 +1,7 @@
 # Two commands for a fresh machine (see README.md):
 #   make demo   set up .venv and run the main job on the embedded default
-#   make test   set up .venv and run the whole test suite (what CI runs)
+#   make test   set up .venv and run the whole test suite (what CI runs; the MLflow UI
+#               browser test needs Debian's chromium, which .ci/run installs)
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
