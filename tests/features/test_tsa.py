@@ -201,3 +201,21 @@ def test_envelope_spectrum_of_am_signal():
 def test_invalid_arguments_raise(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def test_tooth_energy_ratio_localises_a_single_tooth_fault():
+    # A TSA of Z = 19 mesh cycles plus a burst confined to one tooth sector: the residual
+    # energy of that sector dominates (ratio >> 1); without the burst all sectors match.
+    from gearml.features.tsa import gear_condition_metrics
+    z, n = 19, 19 * 64
+    a = 2 * np.pi * np.arange(n) / n
+    healthy = np.sin(z * a) + 0.2 * np.sin(2 * z * a)
+    rng = np.random.default_rng(0)
+    noise = 0.01 * rng.standard_normal(n)
+    burst = np.zeros(n)
+    burst[5 * 64 + 10:5 * 64 + 40] = 0.3 * np.sin(np.arange(30) * 2.1)
+    m0 = gear_condition_metrics(healthy + noise, z)
+    m1 = gear_condition_metrics(healthy + noise + burst, z)
+    assert m0["tooth_energy_max_ratio"] < 3.0
+    assert m1["tooth_energy_max_ratio"] > 20 * m0["tooth_energy_max_ratio"]
+    assert m1["tooth_energy_cv"] > 3 * m0["tooth_energy_cv"]

@@ -47,9 +47,13 @@ def _merged(cfg: dict | None) -> dict:
     return out
 
 
+# Bump when the feature code changes, so caches computed by older code are not reused.
+FEATURE_VERSION = 2
+
+
 def feature_key(dataset: Dataset, cfg: dict, kind: str) -> str:
-    blob = json.dumps({"dataset": dataset.card.get("content_hash"), "kind": kind, "cfg": cfg},
-                      sort_keys=True)
+    blob = json.dumps({"dataset": dataset.card.get("content_hash"), "kind": kind, "cfg": cfg,
+                       "version": FEATURE_VERSION}, sort_keys=True)
     return f"{kind}-{hashlib.sha256(blob.encode()).hexdigest()[:16]}"
 
 

@@ -426,6 +426,17 @@ def gear_condition_metrics(
     out["regular_rms"] = rms_reg
     out["residual_rms"] = float(np.sqrt(np.mean(sig.residual**2)))
     out["difference_rms"] = rms_dif
+    # Tooth-localised energy: a fault on one tooth concentrates the residual energy in the
+    # angular sectors of the meshes it takes part in, which a global moment (FM4) dilutes.
+    # Energy of the residual per tooth sector (Z equal sectors), max / median and CV.
+    n_sec = (sig.residual.size // z) * z
+    if n_sec >= z:
+        e = np.sum(sig.residual[:n_sec].reshape(z, -1) ** 2, axis=1)
+        med = float(np.median(e))
+        out["tooth_energy_max_ratio"] = float(e.max() / med) if med > 0 else float("nan")
+        out["tooth_energy_cv"] = float(e.std() / e.mean()) if e.mean() > 0 else float("nan")
+    else:
+        out["tooth_energy_max_ratio"] = out["tooth_energy_cv"] = float("nan")
     out["residual_variance"] = _central_moment(sig.residual, 2)
     out["envelope_variance"] = _central_moment(env, 2)
     for m in range(1, nrep + 1):
