@@ -19,6 +19,7 @@ import hashlib
 import json
 import os
 import tempfile
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -45,17 +46,26 @@ def _tmp_in(path: Path) -> Path:
     return Path(tmp)
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
+@contextmanager
+def _atomic_open(path: Path):
+    """Binary handle on a temp file beside ``path``; renamed onto ``path`` only if the
+    block completes (flushed and fsynced first), removed otherwise."""
+    path = Path(path)
     tmp = _tmp_in(path)
     try:
         with open(tmp, "wb") as f:
-            f.write(data)
+            yield f
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
     finally:
         if tmp.exists():
             tmp.unlink()
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    with _atomic_open(path) as f:
+        f.write(data)
 
 
 def atomic_write_json(path: Path, obj) -> None:
@@ -63,30 +73,17 @@ def atomic_write_json(path: Path, obj) -> None:
 
 
 def atomic_save_npy(path: Path, array: np.ndarray) -> None:
-    tmp = _tmp_in(path)
-    try:
-        with open(tmp, "wb") as f:
-            np.save(f, np.ascontiguousarray(array), allow_pickle=False)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    with _atomic_open(path) as f:
+        np.save(f, np.ascontiguousarray(array), allow_pickle=False)
 
 
 def atomic_write_parquet(path: Path, df: pd.DataFrame) -> None:
     """Write ``df`` to ``path`` atomically: Parquet, or CSV when the name ends in .csv."""
-    tmp = _tmp_in(path)
-    try:
+    with _atomic_open(path) as f:
         if Path(path).suffix.lower() == ".csv":
-            df.to_csv(tmp, index=False)
+            df.to_csv(f, index=False)
         else:
-            df.to_parquet(tmp, index=False)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+            df.to_parquet(f, index=False)
 
 
 def content_hash(root: Path, specs: list[dict], n_shards: int) -> str:
