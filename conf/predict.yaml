@@ -15,6 +15,7 @@ resample: false             # resample recordings whose rate differs from the mo
 speed_rpm: null             # nominal pinion speed when there is no tach/speed channel
 manifest: null              # CSV/Parquet sidecar: file, fs_hz, speed_rpm, torque_nm per file
 min_samples: 256
+large_file_bytes: 268435456 # NPY files above this (256 MiB) are read slice by slice (streamed)
 chunk_files: 8              # files per task
 plots: false                # true: a spectrogram with the verdict per file in <output>_plots/
 executor:

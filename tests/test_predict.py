@@ -206,3 +206,58 @@ def test_optional_plot_per_recording(trained):
     assert predict(_cfg(root, res, [str(folder / "rec0.csv")], out, overwrite=True, plots=True)) == 0
     png = root / "pred_plots_plots" / "rec0.png"
     assert png.is_file() and Image.open(png).size[0] > 100
+
+
+_HWM_WRAPPER = """
+import atexit, runpy, sys
+out = sys.argv.pop(1)
+def dump():
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM"):
+            open(out, "w").write(line.split()[1])
+atexit.register(dump)
+runpy.run_module("gearml.predict", run_name="__main__", alter_sys=True)
+"""
+
+
+def _cli_rss(args, tmp: Path) -> tuple[int, float]:
+    """(exit code, peak resident memory in MiB) of a predict run in a fresh process. The
+    peak is the new program's own VmHWM (ru_maxrss would include the forking parent)."""
+    hwm = tmp / "hwm.txt"
+    r = subprocess.run([sys.executable, "-c", _HWM_WRAPPER, str(hwm), *args], cwd=REPO,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=600)
+    return r.returncode, int(hwm.read_text()) / 1024.0
+
+
+@pytest.mark.slow
+def test_large_npy_is_streamed_with_bounded_memory(trained, compose):
+    from gearml.train import train
+    root, res, folder = trained
+    cfg = compose("train", ["experiment=train_ci", f"data_root={root}", "model=cnn", "model.epochs=2",
+                            f"logger.tracking_uri={res['tracking_uri']}", "logger.register=false"])
+    cfg["_cwd"] = str(root)
+    cnn = train(cfg)
+    x = open_dataset(root / "datasets" / "ci").signals(0)
+    big = root / "big"
+    small = root / "small"
+    for d, reps in ((big, 5000), (small, 120)):   # 25 M samples x 2 channels = 400 MB, and 9.6 MB
+        d.mkdir(exist_ok=True)
+        np.save(d / "rec.npy", np.tile(np.asarray(x[:2], float), reps).T.copy())
+    common = [f"model_uri=runs:/{cnn['run_id']}/detector", f"tracking_uri={res['tracking_uri']}",
+              "channels.acceleration=0", "channels.tach=1", "fs_hz=10000", "executor.n_jobs=1",
+              "progress=false", "overwrite=true"]
+    code_s, rss_small = _cli_rss(common + [f"input={small}", f"output={root / 'small.parquet'}",
+                                           "large_file_bytes=1000000"], root)
+    code_b, rss_big = _cli_rss(common + [f"input={big}", f"output={root / 'big.parquet'}",
+                                         "large_file_bytes=1000000"], root)
+    code_r, rss_read = _cli_rss(common + [f"input={big}", f"output={root / 'read.parquet'}",
+                                          "large_file_bytes=0"], root)
+    assert code_s == code_b == code_r == 0
+    out = pd.read_parquet(root / "big.parquet")
+    assert out.status.iloc[0] == "ok" and out.n_windows.iloc[0] == 5000
+    assert pd.read_parquet(root / "read.parquet").p_faulty.iloc[0] == pytest.approx(out.p_faulty.iloc[0], rel=1e-5)
+    # measured: streamed, a 400 MB file adds ~110-130 MB to the peak RSS (one block of
+    # windows and check buffers); read whole by the ordinary reader it adds ~970 MB
+    print(f"peak RSS MiB: small {rss_small:.0f}, 400 MB streamed {rss_big:.0f}, read whole {rss_read:.0f}")
+    assert rss_big - rss_small < 160, (rss_small, rss_big, rss_read)
+    assert rss_read - rss_small > 600, (rss_small, rss_big, rss_read)

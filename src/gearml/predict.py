@@ -87,7 +87,7 @@ def _resample(x: np.ndarray, fs_in: float, fs_out: float) -> np.ndarray:
 
 def predict_file(rec, model, grader, cfg: dict, meta: dict | None) -> dict:
     """Prediction row for one successfully read recording (raises _FileError)."""
-    from .features.batch import recording_images, recording_scalar_features
+    from .features.batch import recording_scalar_features
     from .physics.geometry import gear_pair_preset
     card = model.card
     acc, tach, speed = _roles(rec, cfg)
@@ -127,19 +127,28 @@ def predict_file(rec, model, grader, cfg: dict, meta: dict | None) -> dict:
             rows = recording_scalar_features(acc, fs, feats, (pair.pinion.teeth, pair.wheel.teeth),
                                              tach_v=tach, rpm=rpm)
             inputs = pd.DataFrame(rows)
+            proba = model.predict_proba(inputs)
+            pg_all = grader.predict_proba(inputs) if grader is not None else None
         else:
-            inputs = recording_images(acc, fs, feats)
+            # block by block: neither the signal nor all its images need to be in memory
+            from .features.batch import iter_recording_images
+            parts, gparts = [], []
+            for block in iter_recording_images(acc, fs, feats):
+                parts.append(model.predict_proba(block))
+                if grader is not None:
+                    gparts.append(grader.predict_proba(block))
+            proba = np.concatenate(parts)
+            pg_all = np.concatenate(gparts) if grader is not None else None
     except ValueError as exc:
         raise _FileError("too_short" if "window" in str(exc) else "features", str(exc)) from None
-    proba = model.predict_proba(inputs)
     p = proba[:, 1] if model.task == "detect" else np.zeros(len(proba))
     thr = float(card.get("detect_threshold", 0.5))
     if rpm is not None:
         rpm_used = float(np.mean(rpm))
     else:  # the operating point reported is the mean speed from the tach
         from .features.tach import rpm_from_tach
-        try:
-            rpm_used = float(np.mean(rpm_from_tach(tach, fs).rpm))
+        try:  # at most the first 1 M samples: enough for a mean speed, bounded memory
+            rpm_used = float(np.mean(rpm_from_tach(np.asarray(tach[:1_000_000], float), fs).rpm))
         except ValueError:
             rpm_used = float("nan")
     out = {"p_faulty": float(np.mean(p)), "faulty": bool(np.mean(p) >= thr), "threshold": thr,
@@ -156,7 +165,7 @@ def predict_file(rec, model, grader, cfg: dict, meta: dict | None) -> dict:
                             rpm_used if np.isfinite(rpm_used) else 1.0)],
                           Path(cfg["_plot_dir"]) / f"{Path(rec.path).stem}.png", ncols=1)
     if grader is not None:
-        pg = grader.predict_proba(inputs).mean(0)
+        pg = pg_all.mean(0)
         names = grader.card["grade_names"]
         out.update({f"p_grade_{n}": float(v) for n, v in zip(names, pg)})
         out["grade"] = names[int(np.argmax(pg))]
@@ -186,10 +195,13 @@ def _models(cfg: dict):
     return _MODELS[key]
 
 
-def _file_row(path: str, rec, model, grader, cfg: dict) -> dict:
+def _file_row(path: str, rec, model, grader, cfg: dict, error: "_FileError | None" = None) -> dict:
     from .data.readers import RecordingReadError
     row = {"file": path, "model_uri": cfg["model_uri"], "model_version": model.version,
            "grader_uri": cfg.get("grader_uri"), "grader_version": grader.version if grader else None}
+    if error is not None:
+        row.update(status="error", error_reason=error.reason, error=str(error), sha256="")
+        return row
     if isinstance(rec, RecordingReadError):
         row.update(status="error", error_reason=rec.reason, error=str(rec), sha256="")
         return row
@@ -203,15 +215,108 @@ def _file_row(path: str, rec, model, grader, cfg: dict) -> dict:
     return row
 
 
+class _MappedRecording:
+    """A large NPY recording whose channels are read slice by slice (nothing is loaded)."""
+
+    def __init__(self, path: str, channels: dict, metadata: dict):
+        self.path, self.channels, self.metadata, self.fs_hz = Path(path), channels, metadata, None
+
+
+class _NpyChannel:
+    """One channel of a 2-D C-order .npy file, read slice by slice with ordinary file reads
+    (a memory map would count every page touched as resident memory)."""
+
+    def __init__(self, path: str, offset: int, shape: tuple, dtype, index: int, along0: bool):
+        self.path, self.offset, self.shape, self.dtype = path, offset, shape, np.dtype(dtype)
+        self.index, self.along0 = index, along0
+
+    def __len__(self) -> int:
+        return self.shape[1] if self.along0 else self.shape[0]
+
+    def __getitem__(self, sl: slice) -> np.ndarray:
+        a, b, _ = sl.indices(len(self))
+        item = self.dtype.itemsize
+        with open(self.path, "rb") as f:
+            if self.along0:   # channel rows are contiguous
+                f.seek(self.offset + (self.index * self.shape[1] + a) * item)
+                return np.fromfile(f, dtype=self.dtype, count=b - a)
+            width = self.shape[1]
+            f.seek(self.offset + a * width * item)
+            rows = np.fromfile(f, dtype=self.dtype, count=(b - a) * width).reshape(-1, width)
+            return rows[:, self.index].copy()
+
+
+def _read_large_npy(path: str, cfg: dict) -> _MappedRecording:
+    """Open an NPY file bigger than ``large_file_bytes`` for reading slice by slice instead
+    of reading it whole; the reader's checks (finite, not constant, long enough) run block
+    by block."""
+    import hashlib
+    try:
+        with open(path, "rb") as f:
+            version = np.lib.format.read_magic(f)
+            shape, fortran, dtype = (np.lib.format.read_array_header_1_0(f) if version == (1, 0)
+                                     else np.lib.format.read_array_header_2_0(f))
+            offset = f.tell()
+    except (ValueError, OSError) as exc:
+        raise _FileError("corrupt", f"{path}: not a readable .npy file ({exc})") from None
+    if len(shape) != 2 or fortran or not np.issubdtype(dtype, np.number) or dtype.hasobject:
+        raise _FileError("bad_shape", f"{path}: need a 2-D numeric C-order array, got shape {shape} "
+                                      f"{dtype}{' (Fortran order)' if fortran else ''}")
+    along0 = shape[0] < shape[1]          # channels along the smaller axis
+    n_ch, n = (shape[0], shape[1]) if along0 else (shape[1], shape[0])
+    chans = {}
+    for spec in _channel_specs(cfg):
+        idx = int(spec[2:]) if isinstance(spec, str) and spec.startswith("ch") else spec
+        if not isinstance(idx, int) or not 0 <= idx < n_ch:
+            raise _FileError("unknown_channel", f"{path}: channel {spec!r} not in this {n_ch}-channel "
+                                                "array (give an index or ch<N>)")
+        chans[f"ch{idx}"] = _NpyChannel(path, offset, shape, dtype, idx, along0)
+    if n < int(cfg.get("min_samples", 256)):
+        raise _FileError("too_short", f"{path}: {n} samples < min_samples={cfg.get('min_samples', 256)}")
+    acc = next(iter(chans.values()))
+    lo, hi, block = np.inf, -np.inf, 1 << 20   # 1 M samples per check block
+    for i in range(0, n, block):
+        x = np.asarray(acc[i:i + block], dtype=float)
+        bad = ~np.isfinite(x)
+        if bad.any():
+            j = i + int(np.argmax(bad))
+            raise _FileError("non_finite", f"{path}: channel {next(iter(chans))!r} has a non-finite "
+                                           f"value {x[j - i]!r} at sample {j}")
+        lo, hi = min(lo, float(x.min())), max(hi, float(x.max()))
+    if lo == hi:
+        raise _FileError("constant", f"{path}: channel {next(iter(chans))!r} is constant ({lo!r})")
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 24), b""):
+            h.update(chunk)
+    return _MappedRecording(path, chans, {"sha256": h.hexdigest(), "fs_source": None,
+                                          "format": "npy (streamed)"})
+
+
 def predict_chunk(paths: list[str], cfg: dict) -> list[dict]:
     """Rows for a list of files (runs in a worker process or on a Dask worker); files are
-    read one at a time, so memory is bounded by the largest file."""
+    read one at a time, so memory is bounded by the largest file -- and NPY files above
+    ``large_file_bytes`` are streamed, window block by window block."""
     from .data.readers import iter_recordings
     model, grader = _models(cfg)
-    items = iter_recordings(paths, channels=_channel_specs(cfg), fs_hz=cfg.get("fs_hz"),
-                            fs_policy=cfg.get("fs_policy", "strict"),
-                            min_samples=int(cfg.get("min_samples", 256)))
-    return [_file_row(str(p), rec, model, grader, cfg) for p, rec in items]
+    limit = int(cfg.get("large_file_bytes") or 0)
+    big = [p for p in paths if limit and p.lower().endswith(".npy") and _stat(p)[0] > limit]
+    rows = []
+    for p in big:
+        try:
+            rec = _read_large_npy(p, cfg)
+        except _FileError as exc:
+            row = _file_row(p, None, model, grader, cfg, error=exc)
+        else:
+            row = _file_row(p, rec, model, grader, cfg)
+        rows.append(row)
+    rest = [p for p in paths if p not in big]
+    if rest:
+        items = iter_recordings(rest, channels=_channel_specs(cfg), fs_hz=cfg.get("fs_hz"),
+                                fs_policy=cfg.get("fs_policy", "strict"),
+                                min_samples=int(cfg.get("min_samples", 256)))
+        rows += [_file_row(str(p), rec, model, grader, cfg) for p, rec in items]
+    return rows
 
 
 def _stat(path: str) -> tuple[int, int]:

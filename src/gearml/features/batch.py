@@ -25,7 +25,7 @@ import pandas as pd
 from ..data.dataset import Dataset, atomic_save_npy, atomic_write_json, atomic_write_parquet
 
 __all__ = ["DEFAULT_FEATURES", "feature_key", "feature_table", "image_cache", "recording_images",
-           "recording_scalar_features", "window_bounds"]
+           "recording_scalar_features", "iter_recording_images", "window_bounds"]
 
 DEFAULT_FEATURES = {
     "window_s": None,      # None: the whole recording is one window
@@ -81,30 +81,37 @@ def recording_scalar_features(acc, fs_hz: float, cfg: dict, teeth: tuple[int, in
                               tach_v=None, rpm=None) -> list[dict]:
     """Scalar features of every analysis window of one recording (``cfg``: window_s, hop_s).
 
-    Speed from ``tach_v`` (revolution marks) and/or ``rpm`` (per sample or a scalar)."""
+    Speed from ``tach_v`` (revolution marks) and/or ``rpm`` (per sample or a scalar).
+    Arrays may be memory-mapped: only one window at a time is converted and held."""
     from .scalar import scalar_features
-    acc = np.asarray(acc, dtype=float)
     out = []
-    for w, (a, b) in enumerate(window_bounds(acc.size, fs_hz, cfg["window_s"], cfg["hop_s"])):
-        rw = rpm[a:b] if isinstance(rpm, np.ndarray) and rpm.ndim == 1 else rpm
-        tw = None if tach_v is None else tach_v[a:b]
-        feats = scalar_features(acc[a:b], fs_hz, teeth=teeth[0], wheel_teeth=teeth[1],
-                                tach_v=tw, rpm=rw)
+    for w, (a, b) in enumerate(window_bounds(len(acc), fs_hz, cfg["window_s"], cfg["hop_s"])):
+        rw = np.asarray(rpm[a:b], float) if isinstance(rpm, np.ndarray) and rpm.ndim == 1 else rpm
+        tw = None if tach_v is None else np.asarray(tach_v[a:b], float)
+        feats = scalar_features(np.asarray(acc[a:b], float), fs_hz, teeth=teeth[0],
+                                wheel_teeth=teeth[1], tach_v=tw, rpm=rw)
         out.append({"window": w, **feats})
     return out
 
 
+def iter_recording_images(acc, fs_hz: float, cfg: dict, block_windows: int = 256):
+    """Spectrogram images of one recording, ``block_windows`` windows at a time
+    ((n, 1, n_freq, n_time) float32 blocks); a memory-mapped ``acc`` is read block by block."""
+    from .spectral import spectrogram_image
+    im = cfg["image"]
+    bounds = window_bounds(len(acc), fs_hz, cfg["window_s"], cfg["hop_s"])
+    for i in range(0, len(bounds), block_windows):
+        segs = np.stack([np.asarray(acc[a:b], dtype=np.float32) for a, b in bounds[i:i + block_windows]])
+        images = spectrogram_image(segs, fs_hz, f_min_hz=im["f_min_hz"], f_max_hz=im["f_max_hz"],
+                                   n_freq=im["n_freq"], n_time=im["n_time"],
+                                   window_len=im["window_len"], beta=im["beta"],
+                                   dynamic_range_db=im["dynamic_range_db"], workers=1)
+        yield images[:, None].astype(np.float32)
+
+
 def recording_images(acc, fs_hz: float, cfg: dict) -> np.ndarray:
     """(n_windows, 1, n_freq, n_time) float32 spectrogram images of one recording."""
-    from .spectral import spectrogram_image
-    acc = np.asarray(acc, dtype=np.float32)
-    segs = [acc[a:b] for a, b in window_bounds(acc.size, fs_hz, cfg["window_s"], cfg["hop_s"])]
-    im = cfg["image"]
-    images = spectrogram_image(np.stack(segs), fs_hz, f_min_hz=im["f_min_hz"], f_max_hz=im["f_max_hz"],
-                               n_freq=im["n_freq"], n_time=im["n_time"],
-                               window_len=im["window_len"], beta=im["beta"],
-                               dynamic_range_db=im["dynamic_range_db"], workers=1)
-    return images[:, None].astype(np.float32)
+    return np.concatenate(list(iter_recording_images(acc, fs_hz, cfg)))
 
 
 def _scalar_shard(root: str, shard: str, rows: list[dict], cfg: dict, teeth: tuple[int, int],
