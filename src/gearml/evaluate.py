@@ -38,7 +38,7 @@ def _rows_and_inputs(model, ds, cfg):
     return index, images
 
 
-def _manifest_rows(model, grader, cfg: dict) -> tuple[pd.DataFrame, np.ndarray]:
+def _manifest_rows(model, cfg: dict) -> tuple[pd.DataFrame, np.ndarray]:
     """Labelled real recordings listed in ``data.manifest``: read each file, build the
     model's inputs exactly as ``gearml.predict`` does, and return one row per recording
     (labels from the manifest) with the model's class probabilities."""
@@ -87,7 +87,7 @@ def evaluate(cfg: dict) -> dict:
     if split not in ("test", "all"):
         raise EvaluateConfigError(f"split = {split!r}: must be test or all")
     if cfg["data"].get("manifest"):
-        rows, proba = _manifest_rows(model, None, cfg)
+        rows, proba = _manifest_rows(model, cfg)
         split, ds_path, ds_name, ds_hash = "all", Path(cfg["data"]["manifest"]), "manifest", "n/a"
     else:
         ds_path = Path(cfg["data"]["dataset"])

@@ -142,6 +142,7 @@ def baseline_metrics(train: pd.DataFrame, test: pd.DataFrame, grades, grade_name
                               np.full(len(test), train.pitted_area_fraction.mean()), grades, grade_names)
     out.update({k: v for k, v in flat_metrics(ev, "baseline_threshold_").items() if "_detect_" in k})
     out["baseline_threshold_feature"] = thr.feature_
+    out["baseline_threshold_roc"] = ev.get("roc")  # for the ROC plot beside the model
     return out
 
 
@@ -313,6 +314,7 @@ def train(cfg: dict) -> dict:
                            "grades": json.dumps(dict(zip(grades, grade_names)))})
         base = baseline_metrics(table[table.split == "train"], test_rows, grades, grade_names)
         thr_feature = base.pop("baseline_threshold_feature")
+        baseline_roc = base.pop("baseline_threshold_roc")
         mlflow.set_tag("baseline.threshold_feature", thr_feature)
         with tempfile.TemporaryDirectory() as tmp:
             # what a user of the logged model needs to rebuild its inputs from recordings
@@ -400,11 +402,7 @@ def train(cfg: dict) -> dict:
         mlflow.log_param("detect_threshold", round(threshold, 6))
         metrics.update(base)
         mlflow.log_metrics(metrics)
-        bthr = ThresholdDetector(("time_rms", "time_kurtosis")).fit(
-            table[table.split == "train"], _labels(table[table.split == "train"], grades)["detect"])
-        bev = evaluate_predictions(test_rows, bthr.predict_proba(test_rows)[:, 1], p_grade, area,
-                                   grades, grade_names)
-        _log_eval_artifacts(mlflow, ev, grade_names, bev.get("roc"))
+        _log_eval_artifacts(mlflow, ev, grade_names, baseline_roc)
         mlflow.log_dict(public, "config/resolved_config.yaml")
         hydra_dir = cfg.get("_hydra_dir")
         if hydra_dir and Path(hydra_dir).is_dir():
