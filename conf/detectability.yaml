@@ -1,0 +1,35 @@
+# python -m gearml.detectability [data=GROUP | data.dataset=PATH] [split=test|val|train|all]
+defaults:
+  - data: demo
+  - _self_
+
+split: test            # which split's faulty recordings to bound (as gearml.train splits them)
+max_recordings: null   # a seeded random subset (null: all of them)
+seed: 0
+progress: true
+output: null           # optional .parquet/.csv with the per-recording deflections
+data_root: data
+
+hydra:
+  job:
+    chdir: false
+  run:
+    dir: outputs/detectability/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  help:
+    app_name: gearml.detectability
+    header: |
+      python -m gearml.detectability [data=GROUP | data.dataset=PATH] [split=test] [max_recordings=N]
+
+      Upper bound on detection for a generated dataset: every faulty recording of the
+      split is re-simulated without noise beside its healthy twin (same operating point,
+      nuisance and seed, no fault); against the dataset's white noise the matched filter on
+      their difference is the optimal known-signal detector. Prints the bound on balanced
+      accuracy per SNR x grade and pooled (one shared threshold). No model can beat it on
+      that data. Exit code 2 for an unknown dataset.
+    footer: ""
+    template: |
+      ${hydra.help.header}
+      == Config groups ==
+      $APP_CONFIG_GROUPS
+      == Config (defaults) ==
+      $CONFIG
