@@ -1,6 +1,10 @@
 # Analysis windows (null: the whole recording); every window keeps its recording's split.
 window_s: null
 hop_s: null
+# TSA angle reference: tach = once-per-revolution tach marks (a speed wobble within a
+# revolution smears the TSA); speed = the speed channel integrated with 64 marks a
+# revolution (needs an encoder-grade speed channel; the simulator's is exact)
+tsa_angle: tach
 image:                 # CNN input: Kaiser(256, beta 5) STFT -> fixed-size dB image
   n_freq: 64
   n_time: 64

@@ -80,9 +80,24 @@ def test_pitting_impulse_raises_fm4():
         (dict(rpm=300.0, tach_v=np.zeros(10)), "tach_v"),
         (dict(rpm=-1.0), "rpm"),
         (dict(rpm=300.0, band_edges_hz=[0, 6000]), "band_edges_hz"),
+        (dict(rpm=300.0, tsa_angle="encoder"), "tsa_angle"),
+        (dict(rpm=300.0, tsa_angle="speed"), "one value per sample"),
     ],
 )
 def test_invalid_arguments_raise(kw, match):
     x, _, _ = gear_signal(300, 300)
     with pytest.raises(ValueError, match=match):
         scalar_features(x, FS, teeth=Z1, **kw)
+
+
+def test_speed_angle_tsa_has_the_same_keys_and_finds_the_impulse():
+    # tsa_angle="speed": the TSA follows the speed channel with 64 marks a revolution
+    x, rpm, theta = gear_signal(300, 600, impulse=0.5)
+    h, _, _ = gear_signal(300, 600)
+    tach = tach_pulses(theta, FS)
+    d_tach = scalar_features(x, FS, teeth=Z1, wheel_teeth=Z2, rpm=rpm, tach_v=tach)
+    d_enc = scalar_features(x, FS, teeth=Z1, wheel_teeth=Z2, rpm=rpm, tach_v=tach, tsa_angle="speed")
+    d_h = scalar_features(h, FS, teeth=Z1, wheel_teeth=Z2, rpm=rpm, tach_v=tach, tsa_angle="speed")
+    assert list(d_enc) == list(d_tach)
+    assert d_enc["tsa_n_averages"] == d_tach["tsa_n_averages"]
+    assert d_enc["tsa_sector_z_max"] > 10 * max(d_h["tsa_sector_z_max"], 1.0)

@@ -219,3 +219,65 @@ def test_tooth_energy_ratio_localises_a_single_tooth_fault():
     assert m0["tooth_energy_max_ratio"] < 3.0
     assert m1["tooth_energy_max_ratio"] > 20 * m0["tooth_energy_max_ratio"]
     assert m1["tooth_energy_cv"] > 3 * m0["tooth_energy_cv"]
+
+
+# --------------------------------------------------------------------------------------------
+# noise-normalised sector statistics and encoder-grade angle marks
+# --------------------------------------------------------------------------------------------
+def _revolutions(n_revs, spr, extra=None, sigma=0.3, seed=0):
+    a = 2 * np.pi * np.arange(spr) / spr
+    rng = np.random.default_rng(seed)
+    clean = np.sin(Z * a) + 0.4 * np.sin(2 * Z * a + 0.2) + (0 if extra is None else extra)
+    revs = clean + sigma * rng.standard_normal((n_revs, spr))
+    from gearml.features.tsa import TSAResult
+    return TSAResult(revs.mean(0), a, n_revs, spr, np.arange(n_revs + 1.0), revs)
+
+
+def test_sector_statistics_are_noise_calibrated_and_localise_a_tooth():
+    from gearml.features.tsa import tooth_sector_statistics
+    spr = Z * 64
+    # healthy: mesh harmonics + noise only -> z-scores of order 1 at any noise level
+    for sigma in (0.05, 0.3, 2.0):
+        h = tooth_sector_statistics(_revolutions(40, spr, sigma=sigma, seed=1), Z)
+        assert abs(h["nonmesh_z"]) < 4 and h["sector_z_max"] < 5 and h["sector_band_z_max"] < 5
+    # a transient confined to one tooth sector, half the per-sample noise of one revolution
+    burst = np.zeros(spr)
+    burst[7 * 64 + 5:7 * 64 + 45] = 0.15 * np.sin(np.arange(40) * 1.3)
+    f = tooth_sector_statistics(_revolutions(40, spr, burst, sigma=0.3, seed=1), Z)
+    # burst energy 40 * 0.15**2 / 2 = 0.45 against sector noise energy 64 * 0.09 / 40 with
+    # standard deviation sqrt(2 * 64) * 0.09 / 40 = 0.025: z ~ 18
+    assert 10 < f["sector_z_max"] < 30
+    # nonmesh_z weights orders by the mesh-harmonic (transfer) shape: a tooth whose mesh
+    # tone is 30 % weaker puts its energy beside the mesh orders, where the weight is high
+    a = 2 * np.pi * np.arange(spr) / spr
+    gate = np.zeros(spr)
+    gate[7 * 64:8 * 64] = 1.0
+    weak = -0.3 * gate * np.sin(Z * a)
+    g = tooth_sector_statistics(_revolutions(40, spr, weak, sigma=0.3, seed=1), Z)
+    assert g["nonmesh_z"] > 10 and g["sector_band_z_max"] > 10
+    # fewer than 2 revolutions: no noise estimate
+    one = _revolutions(1, spr)
+    assert all(math.isnan(v) for v in tooth_sector_statistics(one, Z).values())
+
+
+def test_encoder_marks_follow_a_speed_wobble_that_tach_marks_smear():
+    from gearml.features.tsa import angle_marks_from_rpm
+    n = int(4 * FS)
+    t = np.arange(n) / FS
+    # 300 rpm with a 2 % wobble at 13 Hz (several cycles per revolution)
+    rpm = 300.0 * (1 + 0.02 * np.sin(2 * np.pi * 13.0 * t))
+    theta = 2 * np.pi / 60 * np.concatenate([[0.0], np.cumsum((rpm[1:] + rpm[:-1]) / 2 / FS)])
+    x = np.sin(36 * Z * theta)          # the 36th mesh harmonic (3.4 kHz), unit amplitude
+    marks_tach = rev_times_from_rpm(rpm, FS)
+    marks_enc = angle_marks_from_rpm(rpm, FS, 64)
+    np.testing.assert_allclose(marks_enc[::64], marks_tach, atol=1e-9)
+    tach = time_synchronous_average(x, FS, rev_times_s=marks_tach)
+    enc = time_synchronous_average(x, FS, rev_times_s=marks_enc, pulses_per_rev=64)
+    assert enc.n_averages == tach.n_averages
+    amp = lambda r: 2 * abs(np.fft.rfft(r.tsa)[36 * Z]) / r.samples_per_rev  # noqa: E731
+    assert amp(enc) == pytest.approx(1.0, abs=0.01)
+    assert amp(tach) < 0.5          # smeared between once-per-rev marks (0.06 measured)
+    # marks counted from a given start time (a tach edge): the first one is at that time
+    m = angle_marks_from_rpm(rpm, FS, 64, start_time_s=0.1234)
+    assert m[0] == pytest.approx(0.1234, abs=1e-9)
+    np.testing.assert_allclose(np.diff(m[:10]), 60 / (300 * 64), rtol=0.03)

@@ -30,6 +30,7 @@ __all__ = ["DEFAULT_FEATURES", "feature_key", "feature_table", "image_cache", "r
 DEFAULT_FEATURES = {
     "window_s": None,      # None: the whole recording is one window
     "hop_s": None,         # None: hop = window (no overlap)
+    "tsa_angle": "tach",   # TSA angle reference: "tach" (1/rev marks) or "speed" (encoder-grade channel)
     "image": {"n_freq": 64, "n_time": 64, "f_min_hz": 0.0, "f_max_hz": None,
               "window_len": 256, "beta": 5.0, "dynamic_range_db": 80.0},
 }
@@ -48,7 +49,7 @@ def _merged(cfg: dict | None) -> dict:
 
 
 # Bump when the feature code changes, so caches computed by older code are not reused.
-FEATURE_VERSION = 2
+FEATURE_VERSION = 3
 
 
 def feature_key(dataset: Dataset, cfg: dict, kind: str) -> str:
@@ -89,7 +90,8 @@ def recording_scalar_features(acc, fs_hz: float, cfg: dict, teeth: tuple[int, in
         rw = np.asarray(rpm[a:b], float) if isinstance(rpm, np.ndarray) and rpm.ndim == 1 else rpm
         tw = None if tach_v is None else np.asarray(tach_v[a:b], float)
         feats = scalar_features(np.asarray(acc[a:b], float), fs_hz, teeth=teeth[0],
-                                wheel_teeth=teeth[1], tach_v=tw, rpm=rw)
+                                wheel_teeth=teeth[1], tach_v=tw, rpm=rw,
+                                tsa_angle=cfg.get("tsa_angle", "tach"))
         out.append({"window": w, **feats})
     return out
 

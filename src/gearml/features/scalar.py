@@ -43,10 +43,14 @@ from gearml.features.spectral import (
 from gearml.features.tach import rpm_from_tach, tach_edge_times
 from gearml.features.tsa import (
     _envelope_band_hz,
+    angle_marks_from_rpm,
     gear_condition_metrics,
     rev_times_from_rpm,
     time_synchronous_average,
+    tooth_sector_statistics,
 )
+
+ENCODER_MARKS_PER_REV = 64   # tsa_angle="speed": angle marks a revolution from the speed channel
 
 __all__ = ["scalar_features"]
 
@@ -82,7 +86,8 @@ def _peak_near(spec, orders, target, half_width=0.5):
 def _nan_metrics(teeth, **kw):
     n = max(64, 4 * teeth + 16)
     a = 2 * np.pi * np.arange(n) / n
-    keys = gear_condition_metrics(np.sin(teeth * a) + 0.1 * np.sin(3 * a), teeth, **kw).keys()
+    keys = list(gear_condition_metrics(np.sin(teeth * a) + 0.1 * np.sin(3 * a), teeth, **kw))
+    keys += ["nonmesh_z", "sector_z_max", "sector_band_z_max"]
     return {k: float("nan") for k in keys}
 
 
@@ -101,6 +106,7 @@ def scalar_features(
     band_edges_hz=None,
     reference_residual_variance: float | None = None,
     reference_envelope_variance: float | None = None,
+    tsa_angle: str = "tach",
 ) -> dict[str, float]:
     """Scalar features of one recording ``x`` (accelerometer, ``fs_hz``) as a flat dict.
 
@@ -110,6 +116,10 @@ def scalar_features(
     revolutions from the integrated angle); if both are given, ``tach_v`` defines the
     revolutions for the TSA and ``rpm`` the speed. See the module docstring for the keys.
     ``reference_*_variance`` are passed to :func:`gear_condition_metrics` (pinion) for NA4/NB4.
+    ``tsa_angle``: ``"tach"`` (default) resamples the TSA between once-per-revolution marks
+    (``tach_v``, else the integrated ``rpm``); ``"speed"`` takes the angle from ``rpm``
+    integrated with 64 marks a revolution, for an encoder-grade speed channel that follows
+    speed changes within a revolution (needs ``rpm`` per sample).
     """
     xx = _as_signal("x", x, min_len=DEFAULT_WINDOW_LEN)
     fs = _positive_finite("fs_hz", fs_hz)
@@ -119,6 +129,10 @@ def scalar_features(
     nmh = _positive_int("n_mesh_harmonics", n_mesh_harmonics)
     if rpm is None and tach_v is None:
         raise ValueError("give rpm or tach_v (or both): the shaft speed is needed")
+    if tsa_angle not in ("tach", "speed"):
+        raise ValueError(f"tsa_angle = {tsa_angle!r}: must be 'tach' or 'speed'")
+    if tsa_angle == "speed" and np.ndim(rpm) != 1:
+        raise ValueError("tsa_angle = 'speed' needs rpm with one value per sample (a speed channel)")
     n = xx.size
     tv = None
     if tach_v is not None:
@@ -175,7 +189,13 @@ def scalar_features(
         out["env_mesh_amp"] = float("nan")
 
     # --- TSA metrics
-    if tv is not None:
+    ppr = 1
+    if tsa_angle == "speed":
+        ppr = ENCODER_MARKS_PER_REV
+        # revolutions start at the first tach edge when there is a tach (same angle origin)
+        t0 = float(tach_edge_times(tv, fs)[0]) if tv is not None and tach_edge_times(tv, fs).size else 0.0
+        marks = angle_marks_from_rpm(r, fs, ppr, start_time_s=t0)
+    elif tv is not None:
         marks = tach_edge_times(tv, fs)[::pulses_per_rev]
     else:
         marks = rev_times_from_rpm(r, fs)
@@ -185,10 +205,12 @@ def scalar_features(
     if zw is not None:
         shafts.append(("tsa_wheel_", z / zw, zw, {}))
     for prefix, ratio, teeth_here, kw in shafts:
-        whole_revs = math.floor(ratio * (marks.size - 1) * (1 + 1e-12)) if marks.size >= 2 else 0
+        whole_revs = math.floor(ratio * (marks.size - 1) / ppr * (1 + 1e-12)) if marks.size >= 2 else 0
         if whole_revs >= 1:
-            res = time_synchronous_average(xx, fs, rev_times_s=marks, shaft_ratio=ratio)
+            res = time_synchronous_average(xx, fs, rev_times_s=marks, shaft_ratio=ratio,
+                                           pulses_per_rev=ppr)
             mets = gear_condition_metrics(res.tsa, teeth_here, **kw)
+            mets.update(tooth_sector_statistics(res, teeth_here))
             n_avg = float(res.n_averages)
         else:  # shorter than one revolution of this shaft: same keys, NaN values
             mets = _nan_metrics(teeth_here)

@@ -77,6 +77,8 @@ from gearml.features.tach import tach_edge_times
 
 __all__ = [
     "TSAResult",
+    "angle_marks_from_rpm",
+    "tooth_sector_statistics",
     "TSASignals",
     "envelope_spectrum",
     "fm4",
@@ -118,6 +120,27 @@ def rev_times_from_rpm(rpm, fs_hz: float, n: int | None = None, *, phase_rad: fl
     return np.interp(marks, theta, np.arange(theta.size) / fs)
 
 
+def angle_marks_from_rpm(rpm, fs_hz: float, marks_per_rev: int = 64, n: int | None = None, *,
+                         start_time_s: float = 0.0) -> np.ndarray:
+    """Times (s) at which the integrated shaft angle passes ``2πk / marks_per_rev``, counted
+    from the angle at ``start_time_s`` (e.g. a tach edge, so revolutions start at the tach
+    angle as with tach marks).
+
+    For an encoder-grade speed channel (one value per sample): ``marks_per_rev`` marks a
+    revolution let :func:`time_synchronous_average` (``rev_times_s=..., pulses_per_rev=``)
+    follow speed changes *within* a revolution, which a once-per-revolution tach cannot --
+    a 0.5 % speed wobble between tach pulses shifts the 36th mesh harmonic of a 19-tooth
+    pinion by a large fraction of a cycle and smears it over the TSA.
+    """
+    p = _positive_int("marks_per_rev", marks_per_rev)
+    fs = _positive_finite("fs_hz", fs_hz)
+    r = np.asarray(rpm, float) * p
+    theta0 = float(np.interp(start_time_s * fs, np.arange(np.size(r) if n is None else n),
+                             shaft_angle_from_rpm(r, fs, n)))
+    marks = rev_times_from_rpm(r, fs, n, phase_rad=theta0)
+    return marks[marks >= start_time_s - 1e-12]
+
+
 def time_synchronous_average(
     x,
     fs_hz: float,
@@ -136,9 +159,10 @@ def time_synchronous_average(
     """Time-synchronous average of ``x`` over whole revolutions of a chosen shaft.
 
     The reference shaft is the one carrying the tach: give either ``rev_times_s`` (times of
-    successive once-per-revolution marks, >= 2, increasing) or ``tach_v`` (a pulse channel
-    sampled with ``x``; rising edges found by :func:`gearml.features.tach.tach_edge_times`,
-    ``pulses_per_rev`` per revolution). The reference angle between marks is interpolated
+    successive marks, ``pulses_per_rev`` per revolution -- once per revolution by default, or
+    many from an encoder, see :func:`angle_marks_from_rpm` -- >= 2, increasing) or ``tach_v``
+    (a pulse channel sampled with ``x``; rising edges found by
+    :func:`gearml.features.tach.tach_edge_times`, ``pulses_per_rev`` per revolution). The reference angle between marks is interpolated
     (``angle_interp="spline"``: a cubic spline of mark time against mark angle, exact at the
     marks and smooth across them, so a speed ramp needs no per-revolution constant-speed
     assumption; ``"linear"``: constant speed within each mark interval, as MATLAB ``tsa``).
@@ -172,7 +196,7 @@ def time_synchronous_average(
         marks = np.asarray(rev_times_s, dtype=float)
         if marks.ndim != 1:
             raise ValueError(f"rev_times_s must be 1-D, got shape {marks.shape}")
-        mark_angle = 2 * math.pi * np.arange(marks.size, dtype=float)
+        mark_angle = 2 * math.pi * np.arange(marks.size, dtype=float) / ppr
         what = "rev_times_s entries"
     if marks.size < 2:
         raise ValueError(f"need at least 2 {what} to define a revolution, got {marks.size}")
@@ -455,6 +479,59 @@ def gear_condition_metrics(
             out[f"mesh{m}_sideband_level_db"] = 20.0 * math.log10(tot / a_c)
         else:
             out[f"mesh{m}_sideband_level_db"] = float("nan")
+    return out
+
+
+def tooth_sector_statistics(result: TSAResult, teeth: int) -> dict[str, float]:
+    """Noise-normalised energy of the TSA outside the mesh harmonics, per tooth sector.
+
+    A defect on one tooth adds, once per revolution, a transient that rings at the system's
+    modes (in this simulator ~95 % of the healthy-vs-pitted difference of a pitted pinion
+    lies in non-mesh orders near the 3.4 kHz mode, not in the first mesh sidebands); a
+    healthy gear's TSA has nothing outside the mesh orders but averaged noise. The noise
+    left in the TSA is measured from the revolutions themselves (revolution-to-revolution
+    scatter / M), so the statistics are self-calibrating: about 0 for a healthy gear at
+    any speed, load or noise level, and large when a tooth differs. Keys:
+
+    * ``nonmesh_z``: all non-mesh orders, each weighted by the smoothed mesh-harmonic power
+      around it (the system's transfer shape, where a fault's ringing is largest), as a
+      z-score ``Σ w (P/N - 1) / sqrt(Σ w²)``;
+    * ``sector_z_max``: the residual (mesh orders removed) split into Z equal angular
+      sectors of n samples; the largest sector energy as a z-score against the noise,
+      ``(E - n c(0)) / sqrt(2n Σ c(τ)²)`` with ``c`` the autocovariance of the noise;
+    * ``sector_band_z_max``: the same after weighting orders by the transfer shape.
+
+    NaN when fewer than 2 revolutions were averaged (no noise estimate).
+    """
+    z = _positive_int("teeth", teeth, 1)
+    M, spr = result.revolutions.shape
+    keys = ("nonmesh_z", "sector_z_max", "sector_band_z_max")
+    if M < 2 or 2 * z > spr:
+        return {k: float("nan") for k in keys}
+    Y = np.fft.rfft(result.tsa)
+    R = np.fft.rfft(result.revolutions - result.tsa, axis=1)
+    noise = np.sum(np.abs(R) ** 2, axis=0) / ((M - 1) * M)   # E|N_k|² of the average
+    k = np.arange(Y.size)
+    nonmesh = (k >= 1) & (k % z != 0) & (k < spr // 2)          # Nyquist bin excluded
+    if not np.any(noise[nonmesh] > 0):
+        return {k: float("nan") for k in keys}
+    noise = np.where(noise > 0, noise, np.min(noise[noise > 0]))
+    mesh = k[(k % z == 0) & (k > 0)]
+    shape = np.interp(k, mesh, np.abs(Y[mesh]) ** 2)
+    shape = np.convolve(shape, np.ones(4 * z) / (4 * z), mode="same")   # +-2 mesh harmonics
+    shape = shape / shape.max() if shape.max() > 0 else np.ones_like(shape)
+    ratio = np.abs(Y) ** 2 / noise - 1.0
+    w = shape[nonmesh]
+    out = {"nonmesh_z": float(np.sum(w * ratio[nonmesh]) / np.sqrt(np.sum(w ** 2)))}
+    n_sec = spr // z
+    for name, gain in (("sector_z_max", np.ones_like(shape)), ("sector_band_z_max", np.sqrt(shape))):
+        Yr = np.where(nonmesh, Y * gain, 0.0)
+        r = np.fft.irfft(Yr, n=spr)
+        # autocovariance of the noise left in r (coloured by the mask and the gain): the
+        # sector energy has mean n·c(0) and variance 2n·Σ c(τ)² (Gaussian, n >> correlation)
+        c = np.fft.irfft(noise * nonmesh * gain ** 2, n=spr) / spr
+        e = np.sum(r[: n_sec * z].reshape(z, n_sec) ** 2, axis=1)
+        out[name] = float(np.max((e - n_sec * c[0]) / np.sqrt(2.0 * n_sec * np.sum(c ** 2))))
     return out
 
 
