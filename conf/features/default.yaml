@@ -6,6 +6,7 @@ hop_s: null
 # revolution (needs an encoder-grade speed channel; the simulator's is exact)
 tsa_angle: tach
 image:                 # CNN input: Kaiser(256, beta 5) STFT -> fixed-size dB image
+  kind: stft           # stft | tsa_residual (whitened TSA residual, angle x order, dB re noise)
   n_freq: 64
   n_time: 64
   f_min_hz: 0.0

@@ -8,3 +8,5 @@ batch_size: 64
 epochs: 40
 patience: 6            # early stopping on the validation loss
 area_weight: 10.0
+standardize: true       # standardise each image (raw spectrograms carry the sensor gain)
+global_pool: avg        # avg | max (max: a fault confined to a few cells of the image)

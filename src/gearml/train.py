@@ -375,6 +375,7 @@ def train(cfg: dict) -> dict:
                     lr=float(m["lr"]), weight_decay=float(m["weight_decay"]), patience=int(m["patience"]),
                     channels=tuple(m["channels"]), dropout=float(m["dropout"]),
                     area_weight=float(m["area_weight"]), num_threads=int(tr["num_threads"]),
+                    standardize=bool(m.get("standardize", True)), global_pool=str(m.get("global_pool", "avg")),
                     on_epoch=lambda e, r: mlflow.log_metrics(r, step=e), progress=tr.get("progress", True))
                 mlflow.log_metric("best_epoch", hist.best_epoch)
                 mlflow.log_figure(learning_curve_figure(hist.epochs, hist.best_epoch), "plots/learning_curves.png")

@@ -63,3 +63,26 @@ def test_image_cache_shape_and_parallel_equals_serial(ci_dataset):
     shutil.rmtree(ci_dataset.root / "features")
     again, _ = image_cache(ci_dataset, cfg, n_jobs=2, progress=False)
     np.testing.assert_array_equal(np.asarray(again), np.asarray(images))
+
+
+def test_tsa_residual_images_need_a_speed_reference_and_find_the_pit():
+    from gearml.features.batch import _merged, recording_images
+    from gearml.physics.faults import random_pitted_tooth
+    from gearml.physics.geometry import gear_pair_preset
+    from gearml.simulate import simulate_recording
+    pair = gear_pair_preset("seed_19_48")
+    cfg = _merged({"tsa_angle": "speed", "image": {"kind": "tsa_residual", "n_freq": 32, "n_time": 38}})
+    ims = {}
+    for name, faults in (("healthy", []), ("pitted", [random_pitted_tooth(pair, 0.3, 0.6e-3, 0.3e-3,
+                                                                            seed=1, tooth=7)])):
+        rec = simulate_recording(pair, faults, speed_rpm=500.0, torque_nm=8.0, duration_s=2.0,
+                                 snr_db=20.0, seed=3)
+        s = rec.signals
+        ims[name] = recording_images(s["acceleration_m_s2"], rec.fs_hz, cfg, teeth=19,
+                                     tach_v=s["tach_v"], rpm=s["speed_rpm"])
+    assert ims["healthy"].shape == (1, 1, 32, 38)
+    assert ims["pitted"].max() > ims["healthy"].max() + 3.0
+    with pytest.raises(ValueError, match="tach or speed"):
+        recording_images(np.ones(20_000), 1e4, cfg)
+    with pytest.raises(ValueError, match="image.kind"):
+        recording_images(np.ones(20_000), 1e4, _merged({"image": {"kind": "wavelet"}}))

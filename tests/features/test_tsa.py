@@ -281,3 +281,22 @@ def test_encoder_marks_follow_a_speed_wobble_that_tach_marks_smear():
     m = angle_marks_from_rpm(rpm, FS, 64, start_time_s=0.1234)
     assert m[0] == pytest.approx(0.1234, abs=1e-9)
     np.testing.assert_allclose(np.diff(m[:10]), 60 / (300 * 64), rtol=0.03)
+
+
+def test_tsa_residual_image_is_noise_referenced_and_shows_the_faulty_tooth():
+    from gearml.features.tsa import tsa_residual_image
+    spr = Z * 64
+    h = tsa_residual_image(_revolutions(40, spr, sigma=0.3, seed=2), Z, n_freq=32, n_time=38)
+    assert h.shape == (32, 38) and h.dtype == np.float32
+    # whitened noise only: the median cell is 0 dB and nothing stands far above it
+    assert np.median(h) == pytest.approx(0.0, abs=1e-6) and h.max() < 12.0
+    a = 2 * np.pi * np.arange(spr) / spr
+    gate = np.zeros(spr)
+    gate[7 * 64:8 * 64] = 1.0
+    f = tsa_residual_image(_revolutions(40, spr, -0.3 * gate * np.sin(Z * a), sigma=0.3, seed=2), Z,
+                           n_freq=32, n_time=38)
+    # tooth 7 of 19 spans columns 14-15 of 38: the brightest column is there
+    col = int(np.argmax(f.max(axis=0)))
+    assert 13 <= col <= 16 and f.max() > h.max() + 10
+    # no noise estimate (one revolution): zeros, not an error
+    assert not tsa_residual_image(_revolutions(1, spr), Z, n_freq=8, n_time=8).any()

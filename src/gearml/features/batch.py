@@ -31,7 +31,7 @@ DEFAULT_FEATURES = {
     "window_s": None,      # None: the whole recording is one window
     "hop_s": None,         # None: hop = window (no overlap)
     "tsa_angle": "tach",   # TSA angle reference: "tach" (1/rev marks) or "speed" (encoder-grade channel)
-    "image": {"n_freq": 64, "n_time": 64, "f_min_hz": 0.0, "f_max_hz": None,
+    "image": {"kind": "stft", "n_freq": 64, "n_time": 64, "f_min_hz": 0.0, "f_max_hz": None,
               "window_len": 256, "beta": 5.0, "dynamic_range_db": 80.0},
 }
 LABEL_COLUMNS = ("recording_id", "fault_type", "grade", "grade_name", "pitted_area_fraction",
@@ -96,13 +96,48 @@ def recording_scalar_features(acc, fs_hz: float, cfg: dict, teeth: tuple[int, in
     return out
 
 
-def iter_recording_images(acc, fs_hz: float, cfg: dict, block_windows: int = 256):
-    """Spectrogram images of one recording, ``block_windows`` windows at a time
-    ((n, 1, n_freq, n_time) float32 blocks); a memory-mapped ``acc`` is read block by block."""
+def _tsa_images(acc, fs_hz: float, cfg: dict, bounds, teeth, tach_v, rpm) -> np.ndarray:
+    from .tsa import reference_marks, time_synchronous_average, tsa_residual_image
+    im = cfg["image"]
+    if teeth is None or (tach_v is None and rpm is None):
+        raise ValueError("image.kind = 'tsa_residual' needs the pinion's teeth and a tach or speed "
+                         "channel (the TSA is taken per pinion revolution)")
+    out = []
+    for a, b in bounds:
+        rw = np.asarray(rpm[a:b], float) if isinstance(rpm, np.ndarray) and rpm.ndim == 1 else rpm
+        tw = None if tach_v is None else np.asarray(tach_v[a:b], float)
+        if rw is not None and np.ndim(rw) == 0:
+            rw = np.full(b - a, float(rw))
+        marks, ppr = reference_marks(fs_hz, tach_v=tw, rpm=rw, tsa_angle=cfg.get("tsa_angle", "tach"))
+        if marks.size < 2 * ppr + 1:
+            raise ValueError(f"window of {(b - a) / fs_hz:g} s holds fewer than 2 pinion revolutions: "
+                             "no TSA image")
+        res = time_synchronous_average(np.asarray(acc[a:b], float), fs_hz, rev_times_s=marks,
+                                       pulses_per_rev=ppr)
+        out.append(tsa_residual_image(res, teeth, n_freq=im["n_freq"], n_time=im["n_time"],
+                                      dynamic_range_db=im["dynamic_range_db"]))
+    return np.stack(out)
+
+
+def iter_recording_images(acc, fs_hz: float, cfg: dict, block_windows: int = 256, *,
+                          teeth: int | None = None, tach_v=None, rpm=None):
+    """CNN images of one recording, ``block_windows`` windows at a time
+    ((n, 1, n_freq, n_time) float32 blocks); a memory-mapped ``acc`` is read block by block.
+
+    ``cfg["image"]["kind"]``: ``"stft"`` (default) the Kaiser STFT spectrogram of the signal;
+    ``"tsa_residual"`` the whitened TSA residual of each window
+    (:func:`gearml.features.tsa.tsa_residual_image`), which needs the pinion's ``teeth``
+    and ``tach_v`` and/or ``rpm`` (angle reference per ``cfg["tsa_angle"]``)."""
     from .spectral import spectrogram_image
     im = cfg["image"]
+    kind = im.get("kind", "stft")
+    if kind not in ("stft", "tsa_residual"):
+        raise ValueError(f"image.kind = {kind!r}: must be 'stft' or 'tsa_residual'")
     bounds = window_bounds(len(acc), fs_hz, cfg["window_s"], cfg["hop_s"])
     for i in range(0, len(bounds), block_windows):
+        if kind == "tsa_residual":
+            yield _tsa_images(acc, fs_hz, cfg, bounds[i:i + block_windows], teeth, tach_v, rpm)[:, None]
+            continue
         segs = np.stack([np.asarray(acc[a:b], dtype=np.float32) for a, b in bounds[i:i + block_windows]])
         images = spectrogram_image(segs, fs_hz, f_min_hz=im["f_min_hz"], f_max_hz=im["f_max_hz"],
                                    n_freq=im["n_freq"], n_time=im["n_time"],
@@ -111,9 +146,10 @@ def iter_recording_images(acc, fs_hz: float, cfg: dict, block_windows: int = 256
         yield images[:, None].astype(np.float32)
 
 
-def recording_images(acc, fs_hz: float, cfg: dict) -> np.ndarray:
-    """(n_windows, 1, n_freq, n_time) float32 spectrogram images of one recording."""
-    return np.concatenate(list(iter_recording_images(acc, fs_hz, cfg)))
+def recording_images(acc, fs_hz: float, cfg: dict, **kw) -> np.ndarray:
+    """(n_windows, 1, n_freq, n_time) float32 CNN images of one recording
+    (``kw``: teeth, tach_v, rpm for ``image.kind = 'tsa_residual'``)."""
+    return np.concatenate(list(iter_recording_images(acc, fs_hz, cfg, **kw)))
 
 
 def _scalar_shard(root: str, shard: str, rows: list[dict], cfg: dict, teeth: tuple[int, int],
@@ -131,12 +167,16 @@ def _scalar_shard(root: str, shard: str, rows: list[dict], cfg: dict, teeth: tup
 
 
 def _image_shard(root: str, shard: str, rows: list[dict], cfg: dict, channels: list[str],
-                 fs: float) -> tuple[np.ndarray, list[dict]]:
+                 fs: float, teeth: tuple[int, int]) -> tuple[np.ndarray, list[dict]]:
     arr = np.load(Path(root) / shard, mmap_mode="r")
-    ia = channels.index("acceleration_m_s2")
+    ia, it, ir = (channels.index(c) for c in ("acceleration_m_s2", "tach_v", "speed_rpm"))
     images, index = [], []
     for row in rows:
-        im = recording_images(arr[row["shard_row"], ia], fs, cfg)
+        sig = arr[row["shard_row"]]
+        kw = {}
+        if cfg["image"].get("kind", "stft") == "tsa_residual":
+            kw = dict(teeth=teeth[0], tach_v=np.asarray(sig[it], float), rpm=np.asarray(sig[ir], float))
+        im = recording_images(sig[ia], fs, cfg, **kw)
         images.append(im)
         index += [{**{k: row[k] for k in LABEL_COLUMNS if k in row}, "window": w} for w in range(len(im))]
     return np.concatenate(images), index
@@ -193,14 +233,15 @@ def image_cache(dataset: Dataset, cfg: dict | None = None, n_jobs: int | None = 
                 progress: bool = True) -> tuple[np.ndarray, pd.DataFrame]:
     """Spectrogram images (memory-mapped float32) and their index table, cached."""
     cfg = _merged(cfg)
-    key = feature_key(dataset, {k: cfg[k] for k in ("window_s", "hop_s", "image")}, "image")
+    key = feature_key(dataset, {k: cfg[k] for k in ("window_s", "hop_s", "image", "tsa_angle")}, "image")
     folder = dataset.root / "features" / key
     img_path, idx_path = folder / "images.npy", folder / "index.parquet"
     if img_path.is_file() and idx_path.is_file():
         return np.load(img_path, mmap_mode="r"), pd.read_parquet(idx_path)
     channels, fs = list(dataset.channels), dataset.fs_hz
-    jobs = [(str(dataset.root), shard, rows, cfg, channels, fs) for shard, rows in _jobs(dataset)]
-    parts = _map_shards(_image_shard, jobs, _n_jobs(n_jobs), "spectrogram images", progress)
+    jobs = [(str(dataset.root), shard, rows, cfg, channels, fs, _teeth(dataset))
+            for shard, rows in _jobs(dataset)]
+    parts = _map_shards(_image_shard, jobs, _n_jobs(n_jobs), "CNN images", progress)
     images = np.concatenate([p[0] for p in parts])
     index = pd.DataFrame([r for p in parts for r in p[1]])
     atomic_save_npy(img_path, images)

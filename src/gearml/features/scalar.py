@@ -40,17 +40,14 @@ from gearml.features.spectral import (
     angular_resample,
     order_spectrum,
 )
-from gearml.features.tach import rpm_from_tach, tach_edge_times
+from gearml.features.tach import rpm_from_tach
 from gearml.features.tsa import (
     _envelope_band_hz,
-    angle_marks_from_rpm,
     gear_condition_metrics,
-    rev_times_from_rpm,
+    reference_marks,
     time_synchronous_average,
     tooth_sector_statistics,
 )
-
-ENCODER_MARKS_PER_REV = 64   # tsa_angle="speed": angle marks a revolution from the speed channel
 
 __all__ = ["scalar_features"]
 
@@ -189,16 +186,7 @@ def scalar_features(
         out["env_mesh_amp"] = float("nan")
 
     # --- TSA metrics
-    ppr = 1
-    if tsa_angle == "speed":
-        ppr = ENCODER_MARKS_PER_REV
-        # revolutions start at the first tach edge when there is a tach (same angle origin)
-        t0 = float(tach_edge_times(tv, fs)[0]) if tv is not None and tach_edge_times(tv, fs).size else 0.0
-        marks = angle_marks_from_rpm(r, fs, ppr, start_time_s=t0)
-    elif tv is not None:
-        marks = tach_edge_times(tv, fs)[::pulses_per_rev]
-    else:
-        marks = rev_times_from_rpm(r, fs)
+    marks, ppr = reference_marks(fs, tach_v=tv, rpm=r, tsa_angle=tsa_angle, pulses_per_rev=pulses_per_rev)
     ref_kw = dict(reference_residual_variance=reference_residual_variance,
                   reference_envelope_variance=reference_envelope_variance)
     shafts = [("tsa_", 1.0, z, ref_kw)]

@@ -78,7 +78,9 @@ from gearml.features.tach import tach_edge_times
 __all__ = [
     "TSAResult",
     "angle_marks_from_rpm",
+    "reference_marks",
     "tooth_sector_statistics",
+    "tsa_residual_image",
     "TSASignals",
     "envelope_spectrum",
     "fm4",
@@ -139,6 +141,35 @@ def angle_marks_from_rpm(rpm, fs_hz: float, marks_per_rev: int = 64, n: int | No
                              shaft_angle_from_rpm(r, fs, n)))
     marks = rev_times_from_rpm(r, fs, n, phase_rad=theta0)
     return marks[marks >= start_time_s - 1e-12]
+
+
+ENCODER_MARKS_PER_REV = 64   # tsa_angle="speed": angle marks a revolution from the speed channel
+
+
+def reference_marks(fs_hz: float, *, tach_v=None, rpm=None, tsa_angle: str = "tach",
+                    pulses_per_rev: int = 1, n: int | None = None) -> tuple[np.ndarray, int]:
+    """``(marks_s, marks_per_rev)`` for :func:`time_synchronous_average` (``rev_times_s``,
+    ``pulses_per_rev``) from the available speed reference.
+
+    ``tsa_angle="tach"``: once-per-revolution marks from the rising edges of ``tach_v``
+    (``pulses_per_rev`` pulses a revolution), else from the integrated ``rpm``.
+    ``"speed"``: :data:`ENCODER_MARKS_PER_REV` marks a revolution from ``rpm`` (one value per
+    sample, an encoder-grade speed channel), starting at the first tach edge if there is one
+    so revolutions have the tach's angle origin.
+    """
+    if tsa_angle == "speed":
+        if np.ndim(rpm) != 1:
+            raise ValueError("tsa_angle = 'speed' needs rpm with one value per sample (a speed channel)")
+        edges = tach_edge_times(tach_v, fs_hz) if tach_v is not None else np.empty(0)
+        t0 = float(edges[0]) if edges.size else 0.0
+        return angle_marks_from_rpm(rpm, fs_hz, ENCODER_MARKS_PER_REV, start_time_s=t0), ENCODER_MARKS_PER_REV
+    if tsa_angle != "tach":
+        raise ValueError(f"tsa_angle = {tsa_angle!r}: must be 'tach' or 'speed'")
+    if tach_v is not None:
+        return tach_edge_times(tach_v, fs_hz)[::pulses_per_rev], 1
+    if rpm is None:
+        raise ValueError("give rpm or tach_v: the shaft speed is needed")
+    return rev_times_from_rpm(rpm, fs_hz, n), 1   # a scalar rpm needs n samples
 
 
 def time_synchronous_average(
@@ -482,6 +513,54 @@ def gear_condition_metrics(
     return out
 
 
+def _tsa_noise_spectrum(result: TSAResult, z: int):
+    """``(Y, noise, nonmesh)``: the TSA's rfft, the expected noise power left in each bin
+    (revolution-to-revolution scatter / M) and the mask of non-mesh orders; None when it
+    cannot be estimated (fewer than 2 revolutions, no noise)."""
+    M, spr = result.revolutions.shape
+    if M < 2 or 2 * z > spr:
+        return None
+    Y = np.fft.rfft(result.tsa)
+    R = np.fft.rfft(result.revolutions - result.tsa, axis=1)
+    noise = np.sum(np.abs(R) ** 2, axis=0) / ((M - 1) * M)   # E|N_k|² of the average
+    k = np.arange(Y.size)
+    nonmesh = (k >= 1) & (k % z != 0) & (k < spr // 2)          # Nyquist bin excluded
+    if not np.any(noise[nonmesh] > 0):
+        return None
+    return Y, np.where(noise > 0, noise, np.min(noise[noise > 0])), nonmesh
+
+
+def tsa_residual_image(result: TSAResult, teeth: int, *, n_freq: int = 64, n_time: int = 64,
+                       window_len: int = 128, dynamic_range_db: float = 40.0) -> np.ndarray:
+    """Angle x order image of the whitened TSA residual, for a CNN: ``(n_freq, n_time)``.
+
+    The TSA without its mesh orders, each order divided by the noise amplitude left in it
+    (:func:`tooth_sector_statistics`), is a signal of unit noise power per order; its
+    short-time spectrum over one revolution (Kaiser(``window_len``, 5), circular) shows
+    where in the revolution (column: angle, one tooth = n_time / Z columns) and at which
+    orders (row 0: lowest) energy rises above the noise. Values in dB re the noise level
+    (0 dB = noise only), floored at ``-dynamic_range_db``; not normalised per image, so the
+    level above noise is kept. Zeros when the noise cannot be estimated (< 2 revolutions).
+    """
+    from gearml.features.spectral import spectrogram_image
+    z = _positive_int("teeth", teeth, 1)
+    spec = _tsa_noise_spectrum(result, z)
+    spr = result.samples_per_rev
+    if spec is None:
+        return np.zeros((n_freq, n_time), np.float32)
+    Y, noise, nonmesh = spec
+    white = np.fft.irfft(np.where(nonmesh, Y / np.sqrt(noise), 0.0), n=spr) * math.sqrt(spr / 2.0)
+    wl = min(int(window_len), spr // 4)
+    wrapped = np.concatenate([white[-wl // 2:], white, white[:wl // 2]])   # circular in angle
+    img = spectrogram_image(wrapped, float(spr), n_freq=n_freq, n_time=n_time, window_len=wl,
+                            hop=max(1, spr // (2 * n_time)), scale="db", dynamic_range_db=None,
+                            workers=1)
+    # the STFT of unit-variance white noise has mean power window energy / ... : reference
+    # the image to the median cell, which is noise for any fault confined to a few teeth
+    img = img - np.median(img)
+    return np.maximum(img, -float(dynamic_range_db)).astype(np.float32)
+
+
 def tooth_sector_statistics(result: TSAResult, teeth: int) -> dict[str, float]:
     """Noise-normalised energy of the TSA outside the mesh harmonics, per tooth sector.
 
@@ -504,18 +583,13 @@ def tooth_sector_statistics(result: TSAResult, teeth: int) -> dict[str, float]:
     NaN when fewer than 2 revolutions were averaged (no noise estimate).
     """
     z = _positive_int("teeth", teeth, 1)
-    M, spr = result.revolutions.shape
     keys = ("nonmesh_z", "sector_z_max", "sector_band_z_max")
-    if M < 2 or 2 * z > spr:
+    spec = _tsa_noise_spectrum(result, z)
+    if spec is None:
         return {k: float("nan") for k in keys}
-    Y = np.fft.rfft(result.tsa)
-    R = np.fft.rfft(result.revolutions - result.tsa, axis=1)
-    noise = np.sum(np.abs(R) ** 2, axis=0) / ((M - 1) * M)   # E|N_k|² of the average
+    Y, noise, nonmesh = spec
+    spr = result.samples_per_rev
     k = np.arange(Y.size)
-    nonmesh = (k >= 1) & (k % z != 0) & (k < spr // 2)          # Nyquist bin excluded
-    if not np.any(noise[nonmesh] > 0):
-        return {k: float("nan") for k in keys}
-    noise = np.where(noise > 0, noise, np.min(noise[noise > 0]))
     mesh = k[(k % z == 0) & (k > 0)]
     shape = np.interp(k, mesh, np.abs(Y[mesh]) ** 2)
     shape = np.convolve(shape, np.ones(4 * z) / (4 * z), mode="same")   # +-2 mesh harmonics

@@ -32,18 +32,28 @@ class _Standardize(nn.Module):
 
 
 class GearCNN(nn.Module):
-    """Conv(3x3)-BN-ReLU-MaxPool blocks, global average pool, three heads."""
+    """Conv(3x3)-BN-ReLU-MaxPool blocks, global pool, three heads.
 
-    def __init__(self, n_grades: int, channels=(8, 16, 32, 64), dropout: float = 0.2):
+    ``standardize``: standardise each input image (for raw spectrograms, whose level is a
+    sensor/housing gain); False for inputs already in noise-referenced units (the whitened
+    TSA residual image), whose level above noise is the evidence. ``global_pool``: "avg", or
+    "max" for a fault that lights up a few cells (one tooth) of an otherwise quiet image.
+    """
+
+    def __init__(self, n_grades: int, channels=(8, 16, 32, 64), dropout: float = 0.2,
+                 standardize: bool = True, global_pool: str = "avg"):
         super().__init__()
-        layers: list[nn.Module] = [_Standardize()]
+        if global_pool not in ("avg", "max"):
+            raise ValueError(f"global_pool = {global_pool!r}: must be 'avg' or 'max'")
+        layers: list[nn.Module] = [_Standardize()] if standardize else []
         c_in = 1
         for i, c in enumerate(channels):
             layers += [nn.Conv2d(c_in, c, 3, padding=1, bias=False), nn.BatchNorm2d(c), nn.ReLU()]
             if i < len(channels) - 1:
                 layers.append(nn.MaxPool2d(2))
             c_in = c
-        layers += [nn.AdaptiveAvgPool2d(1), nn.Flatten(), nn.Dropout(dropout)]
+        pool = nn.AdaptiveAvgPool2d(1) if global_pool == "avg" else nn.AdaptiveMaxPool2d(1)
+        layers += [pool, nn.Flatten(), nn.Dropout(dropout)]
         self.trunk = nn.Sequential(*layers)
         self.detect = nn.Linear(c_in, 2)
         self.grade = nn.Linear(c_in, n_grades)
@@ -104,6 +114,7 @@ def fit_cnn(images_train, y_detect, y_grade, y_area, images_val, yv_detect, yv_g
             n_grades: int, seed: int = 0, epochs: int = 30, batch_size: int = 64,
             lr: float = 2e-3, weight_decay: float = 1e-4, patience: int = 5,
             channels=(8, 16, 32, 64), dropout: float = 0.2, area_weight: float = 10.0,
+            standardize: bool = True, global_pool: str = "avg",
             num_threads: int | None = None, on_epoch=None, progress: bool = False
             ) -> tuple[GearCNN, CNNHistory]:
     """Train a :class:`GearCNN`; returns the weights of the best validation epoch
@@ -117,7 +128,7 @@ def fit_cnn(images_train, y_detect, y_grade, y_area, images_val, yv_detect, yv_g
     if num_threads:
         torch.set_num_threads(int(num_threads))
     rng = np.random.default_rng(seed)
-    net = GearCNN(n_grades, channels, dropout)
+    net = GearCNN(n_grades, channels, dropout, standardize=standardize, global_pool=global_pool)
     opt = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=weight_decay)
     y_detect, y_grade = np.asarray(y_detect, int), np.asarray(y_grade, int)
     y_area = np.asarray(y_area, np.float32)
