@@ -240,6 +240,9 @@ def test_sector_statistics_are_noise_calibrated_and_localise_a_tooth():
     for sigma in (0.05, 0.3, 2.0):
         h = tooth_sector_statistics(_revolutions(40, spr, sigma=sigma, seed=1), Z)
         assert abs(h["nonmesh_z"]) < 4 and h["sector_z_max"] < 5 and h["sector_band_z_max"] < 5
+        # noise power in the average: sigma² / 40 per sample against the TSA's 0.58 + sigma²/40
+        expect = 10 * math.log10((sigma**2 / 40) / (0.5 + 0.08 + sigma**2 / 40))
+        assert h["noise_db"] == pytest.approx(expect, abs=0.5)
     # a transient confined to one tooth sector, half the per-sample noise of one revolution
     burst = np.zeros(spr)
     burst[7 * 64 + 5:7 * 64 + 45] = 0.15 * np.sin(np.arange(40) * 1.3)

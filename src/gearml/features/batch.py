@@ -49,7 +49,7 @@ def _merged(cfg: dict | None) -> dict:
 
 
 # Bump when the feature code changes, so caches computed by older code are not reused.
-FEATURE_VERSION = 3
+FEATURE_VERSION = 4
 
 
 def feature_key(dataset: Dataset, cfg: dict, kind: str) -> str:

@@ -84,7 +84,7 @@ def _nan_metrics(teeth, **kw):
     n = max(64, 4 * teeth + 16)
     a = 2 * np.pi * np.arange(n) / n
     keys = list(gear_condition_metrics(np.sin(teeth * a) + 0.1 * np.sin(3 * a), teeth, **kw))
-    keys += ["nonmesh_z", "sector_z_max", "sector_band_z_max"]
+    keys += ["nonmesh_z", "sector_z_max", "sector_band_z_max", "noise_db"]
     return {k: float("nan") for k in keys}
 
 

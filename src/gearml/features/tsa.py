@@ -578,25 +578,30 @@ def tooth_sector_statistics(result: TSAResult, teeth: int) -> dict[str, float]:
     * ``sector_z_max``: the residual (mesh orders removed) split into Z equal angular
       sectors of n samples; the largest sector energy as a z-score against the noise,
       ``(E - n c(0)) / sqrt(2n Σ c(τ)²)`` with ``c`` the autocovariance of the noise;
-    * ``sector_band_z_max``: the same after weighting orders by the transfer shape.
+    * ``sector_band_z_max``: the same after weighting orders by the transfer shape;
+    * ``noise_db``: noise power left in the TSA over the TSA's power (dB), an SNR estimate.
 
     NaN when fewer than 2 revolutions were averaged (no noise estimate).
     """
     z = _positive_int("teeth", teeth, 1)
-    keys = ("nonmesh_z", "sector_z_max", "sector_band_z_max")
+    keys = ("nonmesh_z", "sector_z_max", "sector_band_z_max", "noise_db")
     spec = _tsa_noise_spectrum(result, z)
     if spec is None:
         return {k: float("nan") for k in keys}
     Y, noise, nonmesh = spec
     spr = result.samples_per_rev
     k = np.arange(Y.size)
+    # noise left in the average relative to the TSA's power: lets a model condition its
+    # decision on the recording's SNR (which is not known at inference)
+    tsa_power = float(np.sum(np.abs(Y[1:]) ** 2))
+    noise_db = 10.0 * math.log10(float(np.sum(noise[1:])) / tsa_power) if tsa_power > 0 else float("nan")
     mesh = k[(k % z == 0) & (k > 0)]
     shape = np.interp(k, mesh, np.abs(Y[mesh]) ** 2)
     shape = np.convolve(shape, np.ones(4 * z) / (4 * z), mode="same")   # +-2 mesh harmonics
     shape = shape / shape.max() if shape.max() > 0 else np.ones_like(shape)
     ratio = np.abs(Y) ** 2 / noise - 1.0
     w = shape[nonmesh]
-    out = {"nonmesh_z": float(np.sum(w * ratio[nonmesh]) / np.sqrt(np.sum(w ** 2)))}
+    out = {"nonmesh_z": float(np.sum(w * ratio[nonmesh]) / np.sqrt(np.sum(w ** 2))), "noise_db": noise_db}
     n_sec = spr // z
     for name, gain in (("sector_z_max", np.ones_like(shape)), ("sector_band_z_max", np.sqrt(shape))):
         Yr = np.where(nonmesh, Y * gain, 0.0)
@@ -606,7 +611,7 @@ def tooth_sector_statistics(result: TSAResult, teeth: int) -> dict[str, float]:
         c = np.fft.irfft(noise * nonmesh * gain ** 2, n=spr) / spr
         e = np.sum(r[: n_sec * z].reshape(z, n_sec) ** 2, axis=1)
         out[name] = float(np.max((e - n_sec * c[0]) / np.sqrt(2.0 * n_sec * np.sum(c ** 2))))
-    return out
+    return {k: out[k] for k in keys}
 
 
 # --------------------------------------------------------------------------------------------
