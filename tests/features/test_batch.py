@@ -51,6 +51,10 @@ def test_feature_table_windows_labels_and_cache(ci_dataset):
     t3 = feature_table(ci_dataset, {"window_s": 1.0}, n_jobs=1, progress=False)
     assert len(t3) == len(ci_dataset)
     assert len(list((ci_dataset.root / "features").iterdir())) == len(folders) + 1
+    # every option that changes a value is part of the key: the TSA angle reference too
+    t4 = feature_table(ci_dataset, {"window_s": 1.0, "tsa_angle": "speed"}, n_jobs=1, progress=False)
+    assert len(list((ci_dataset.root / "features").iterdir())) == len(folders) + 2
+    assert not np.allclose(t4.tsa_sector_z_max, t3.tsa_sector_z_max)
 
 
 def test_image_cache_shape_and_parallel_equals_serial(ci_dataset):

@@ -216,7 +216,7 @@ def feature_table(dataset: Dataset, cfg: dict | None = None, n_jobs: int | None 
                   progress: bool = True) -> pd.DataFrame:
     """Scalar features per window (cached under ``<dataset>/features/``)."""
     cfg = _merged(cfg)
-    key = feature_key(dataset, {k: cfg[k] for k in ("window_s", "hop_s")}, "scalar")
+    key = feature_key(dataset, {k: cfg[k] for k in ("window_s", "hop_s", "tsa_angle")}, "scalar")
     path = dataset.root / "features" / key / "scalar.parquet"
     if path.is_file():
         return pd.read_parquet(path)
