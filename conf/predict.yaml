@@ -15,7 +15,11 @@ resample: false             # resample recordings whose rate differs from the mo
 speed_rpm: null             # nominal pinion speed when there is no tach/speed channel
 manifest: null              # CSV/Parquet sidecar: file, fs_hz, speed_rpm, torque_nm per file
 min_samples: 256
-large_file_bytes: 268435456 # NPY files above this (256 MiB) are read slice by slice (streamed)
+large_file_bytes: 268435456 # files above this (256 MiB), any format, are streamed: read slice by
+                            # slice and checked block by block (gearml.data.streaming); 0: never
+spool_dir: null             # streamed text (CSV/TSV/TXT, gzip), compressed NPZ and Parquet with huge
+                            # row groups are spooled here as float64 (8 B/sample/channel of disk),
+                            # deleted after each file; null: the system temp folder
 chunk_files: 8              # files per task
 plots: false                # true: a spectrogram with the verdict per file in <output>_plots/
 executor:
@@ -42,6 +46,8 @@ hydra:
       reported and skipped, never dropped), P(faulty), verdict, grade probabilities, the
       sampling rate and speed used and where they came from, model URIs and versions.
       Output written atomically and resumed on re-run (overwrite=true starts afresh).
+      Files above large_file_bytes (256 MiB) are streamed, any format: memory is bounded
+      by a block, not the file (text is spooled to spool_dir; MAT v5 loads one variable).
       Exit codes: 0 all files processed, 1 some files failed (rows written), 2 usage error.
     footer: ""
     template: |

@@ -229,35 +229,145 @@ def _cli_rss(args, tmp: Path) -> tuple[int, float]:
     return r.returncode, int(hwm.read_text()) / 1024.0
 
 
-@pytest.mark.slow
-def test_large_npy_is_streamed_with_bounded_memory(trained, compose):
+def test_streamed_files_give_the_rows_of_files_read_whole(trained):
+    """large_file_bytes=1 streams every file: the same verdicts, reasons and figures as
+    reading each file whole (boosting models, computed block of windows by block)."""
+    from gearml.predict import predict
+    root, res, folder = trained
+    whole, streamed = root / "whole.parquet", root / "streamed.parquet"
+    assert predict(_cfg(root, res, folder, whole, overwrite=True, large_file_bytes=0)) == 1
+    assert predict(_cfg(root, res, folder, streamed, overwrite=True, large_file_bytes=1)) == 1
+    a, b = (pd.read_parquet(f).set_index("file") for f in (whole, streamed))
+    assert list(a.index) == list(b.index)
+    assert (a.status == b.status).all() and (a.error_reason == b.error_reason).all(), \
+        b[a.error_reason != b.error_reason][["error_reason", "error"]]
+    ok = a.status == "ok"
+    for col in ("p_faulty", "p_grade_severe", "speed_rpm", "fs_hz", "n_windows"):
+        np.testing.assert_allclose(b.loc[ok, col].astype(float), a.loc[ok, col].astype(float), rtol=1e-9)
+    assert (a.loc[ok, "sha256"] == b.loc[ok, "sha256"]).all()
+    assert (a.loc[ok, "fs_source"] == b.loc[ok, "fs_source"]).all()
+    for f, row in b[~ok].iterrows():
+        assert Path(f).name in row.error
+
+
+def test_streamed_speed_channel_resampling_and_many_feature_blocks(trained, monkeypatch):
+    """A per-sample speed channel, an 8 kHz file resampled to the model's 10 kHz and
+    feature blocks much shorter than the recording: streamed rows equal whole-file rows."""
+    import gearml.predict as gp
+    root, res, folder = trained
+    x = open_dataset(root / "datasets" / "ci").signals(1)   # acceleration, tach, speed_rpm
+    d = root / "speed"
+    d.mkdir(exist_ok=True)
+    pd.DataFrame({"accel": np.tile(x[0], 8), "rpm": np.tile(x[2], 8)}).to_csv(d / "speed.csv", index=False)
+    from scipy.signal import resample_poly
+    pd.DataFrame({"accel": resample_poly(np.tile(x[0], 8), 4, 5), "tach": resample_poly(np.tile(x[1], 8), 4, 5)}
+                 ).to_csv(d / "slow.csv", index=False)
+    monkeypatch.setattr(gp, "_STREAM_BLOCK_SAMPLES", 12_000)   # 2 windows of 0.5 s per block
+    runs = {}
+    for name, kw in {"speed": dict(channels={"acceleration": 0, "tach": None, "speed": 1}),
+                     "slow": dict(fs_hz=8_000.0, resample=True)}.items():
+        for limit in (0, 1):
+            out = root / f"{name}_{limit}.parquet"
+            code = gp.predict(_cfg(root, res, [str(d / f"{name}.csv")], out, overwrite=True,
+                                   large_file_bytes=limit, **kw))
+            runs[name, limit] = pd.read_parquet(out).iloc[0]
+            assert code == 0, runs[name, limit].error
+    for name in ("speed", "slow"):
+        a, b = runs[name, 0], runs[name, 1]
+        assert a.n_windows == b.n_windows == 8
+        assert b.p_faulty == pytest.approx(a.p_faulty, rel=1e-6)
+        assert b.speed_rpm == pytest.approx(a.speed_rpm, rel=1e-9)
+    assert runs["speed", 1].speed_source == "speed_channel" and runs["slow", 1].resampled
+
+
+def test_streamed_file_with_a_whole_recording_model_is_refused(tmp_path):
+    """Features over the whole recording would load a streamed file whole: a clear error."""
+    from types import SimpleNamespace
+    from gearml.data.streaming import open_recording
+    from gearml.predict import _FileError, predict_file
+    np.save(tmp_path / "r.npy", np.random.default_rng(0).standard_normal((4000, 2)))
+    model = SimpleNamespace(card={"fs_hz": 10_000.0, "features": {"window_s": None, "hop_s": None}},
+                            family="boosting", task="detect")
+    cfg = {"channels": {"acceleration": 0, "tach": 1, "speed": None}, "fs_hz": 10_000.0}
+    with open_recording(tmp_path / "r.npy", channels=[0, 1], fs_hz=10_000.0) as rec:
+        with pytest.raises(_FileError) as e:
+            predict_file(rec, model, None, cfg, None)
+    assert e.value.reason == "too_large" and "window_s" in str(e.value)
+
+
+@pytest.fixture(scope="module")
+def cnn(trained):
+    """A windowed CNN detector and the peak RSS of predict on a small (24 MB) file: 300
+    windows, so its CNN batches (256 windows) are as large as the big files' and the
+    difference in peak memory is what reading the file costs."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
     from gearml.train import train
     root, res, folder = trained
-    cfg = compose("train", ["experiment=train_ci", f"data_root={root}", "model=cnn", "model.epochs=2",
-                            f"logger.tracking_uri={res['tracking_uri']}", "logger.register=false"])
+    with initialize_config_dir(version_base="1.3", config_dir=str(REPO / "conf")):
+        cfg = OmegaConf.to_container(compose("train", [
+            "experiment=train_ci", f"data_root={root}", "model=cnn", "model.epochs=2",
+            f"logger.tracking_uri={res['tracking_uri']}", "logger.register=false"]), resolve=True)
     cfg["_cwd"] = str(root)
-    cnn = train(cfg)
-    x = open_dataset(root / "datasets" / "ci").signals(0)
-    big = root / "big"
-    small = root / "small"
-    for d, reps in ((big, 5000), (small, 120)):   # 25 M samples x 2 channels = 400 MB, and 9.6 MB
-        d.mkdir(exist_ok=True)
-        np.save(d / "rec.npy", np.tile(np.asarray(x[:2], float), reps).T.copy())
-    common = [f"model_uri=runs:/{cnn['run_id']}/detector", f"tracking_uri={res['tracking_uri']}",
+    run = train(cfg)
+    common = [f"model_uri=runs:/{run['run_id']}/detector", f"tracking_uri={res['tracking_uri']}",
               "channels.acceleration=0", "channels.tach=1", "fs_hz=10000", "executor.n_jobs=1",
-              "progress=false", "overwrite=true"]
-    code_s, rss_small = _cli_rss(common + [f"input={small}", f"output={root / 'small.parquet'}",
-                                           "large_file_bytes=1000000"], root)
-    code_b, rss_big = _cli_rss(common + [f"input={big}", f"output={root / 'big.parquet'}",
-                                         "large_file_bytes=1000000"], root)
-    code_r, rss_read = _cli_rss(common + [f"input={big}", f"output={root / 'read.parquet'}",
+              "progress=false", "overwrite=true", "large_file_bytes=1000000"]
+    x = np.asarray(open_dataset(root / "datasets" / "ci").signals(0)[:2], float)
+    small = root / "small"
+    small.mkdir(exist_ok=True)
+    np.save(small / "rec.npy", np.tile(x, 300).T.copy())
+    code, rss = _cli_rss(common + [f"input={small}", f"output={root / 'small.parquet'}"], root)
+    assert code == 0
+    return common, x, rss
+
+
+def _write_big(x: np.ndarray, fmt: str, folder: Path, reps: int) -> Path:
+    """``x`` (2, n) tiled ``reps`` times into one file of the given format."""
+    folder.mkdir(exist_ok=True)
+    p = folder / f"rec.{fmt}"
+    if fmt == "npy":
+        np.save(p, np.tile(x, reps).T.copy())
+    elif fmt == "csv.gz":   # the text of one tile, repeated: pandas would take minutes here
+        tile = pd.DataFrame({"accel": x[0], "tach": x[1]}).to_csv(index=False, header=False).encode()
+        with gzip.open(p, "wb", compresslevel=1) as f:
+            f.write(b"accel,tach\n")
+            for _ in range(reps):
+                f.write(tile)
+    elif fmt == "wav":   # a 12-channel 16-bit rig recording; predict uses channels 0 and 1
+        from scipy.io import wavfile
+        pcm = np.round(x / np.abs(x).max(axis=1, keepdims=True) * 32000).astype(np.int16)
+        wavfile.write(p, 10_000, np.tile(np.concatenate([pcm] * 6), reps).T.copy())
+    return p
+
+
+# (format, tiles of 5000 samples = windows, MiB the streamed run may add to the small
+# run's peak, MiB reading the file whole must add at least). Measured (2-core machine):
+# npy 400 MB +52 streamed / +910 whole; csv.gz 42 MB (92 MB of text) +25 / +425;
+# wav 150 MB (12 channels, 16 bit) +45 / +577. Other formats: benchmarks/bench_streaming.py.
+_BIG = [("npy", 5000, 100, 600), ("csv.gz", 800, 100, 300), ("wav", 1250, 100, 400)]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fmt,reps,limit_mib,whole_min_mib", _BIG, ids=[b[0] for b in _BIG])
+def test_large_file_is_streamed_with_bounded_memory(trained, cnn, fmt, reps, limit_mib, whole_min_mib):
+    root, res, folder = trained
+    common, x, rss_small = cnn
+    big = _write_big(x, fmt, root / f"big_{fmt}", reps)
+    size_mb = big.stat().st_size / 1e6
+    spool = root / f"spool_{fmt}"
+    spool.mkdir(exist_ok=True)
+    code_b, rss_big = _cli_rss(common + [f"input={big}", f"output={root / f'big_{fmt}.parquet'}",
+                                         f"spool_dir={spool}"], root)
+    code_r, rss_read = _cli_rss(common + [f"input={big}", f"output={root / f'read_{fmt}.parquet'}",
                                           "large_file_bytes=0"], root)
-    assert code_s == code_b == code_r == 0
-    out = pd.read_parquet(root / "big.parquet")
-    assert out.status.iloc[0] == "ok" and out.n_windows.iloc[0] == 5000
-    assert pd.read_parquet(root / "read.parquet").p_faulty.iloc[0] == pytest.approx(out.p_faulty.iloc[0], rel=1e-5)
-    # measured: streamed, a 400 MB file adds ~110-130 MB to the peak RSS (one block of
-    # windows and check buffers); read whole by the ordinary reader it adds ~970 MB
-    print(f"peak RSS MiB: small {rss_small:.0f}, 400 MB streamed {rss_big:.0f}, read whole {rss_read:.0f}")
-    assert rss_big - rss_small < 160, (rss_small, rss_big, rss_read)
-    assert rss_read - rss_small > 600, (rss_small, rss_big, rss_read)
+    assert code_b == code_r == 0
+    out = pd.read_parquet(root / f"big_{fmt}.parquet")
+    assert out.status.iloc[0] == "ok" and out.n_windows.iloc[0] == reps
+    whole = pd.read_parquet(root / f"read_{fmt}.parquet")
+    assert whole.p_faulty.iloc[0] == pytest.approx(out.p_faulty.iloc[0], rel=1e-5)
+    print(f"{fmt} {size_mb:.0f} MB: peak RSS MiB small {rss_small:.0f}, streamed {rss_big:.0f} "
+          f"(+{rss_big - rss_small:.0f}), read whole {rss_read:.0f} (+{rss_read - rss_small:.0f})")
+    assert rss_big - rss_small < limit_mib, (rss_small, rss_big, rss_read)
+    assert rss_read - rss_small > whole_min_mib, (rss_small, rss_big, rss_read)
+    assert list(spool.iterdir()) == [], "the spool was not deleted"

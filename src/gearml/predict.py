@@ -79,18 +79,57 @@ def _roles(rec, cfg: dict):
     return acc, tach, speed
 
 
-def _resample(x: np.ndarray, fs_in: float, fs_out: float) -> np.ndarray:
+def _resample(x, fs_in: float, fs_out: float):
+    if not isinstance(x, np.ndarray):   # a streamed channel: resampled slice by slice
+        from .data.streaming import resampled
+        return resampled(x, fs_in, fs_out)
     from scipy.signal import resample_poly
     r = Fraction(fs_out / fs_in).limit_denominator(1000)
     return resample_poly(x, r.numerator, r.denominator)
 
 
+#: Samples of signal per block when features are computed on a streamed recording.
+_STREAM_BLOCK_SAMPLES = 1 << 21
+#: A plot shows at most this much of a recording (a spectrogram of hours is unreadable).
+_PLOT_MAX_SAMPLES = 1 << 22
+
+
+def _streamed_scalar_features(acc, fs: float, feats: dict, teeth, tach, rpm) -> list[dict]:
+    """``recording_scalar_features`` of a streamed recording, a block of whole windows at a
+    time: each window sees exactly the samples it would see in the whole-signal call (and
+    a per-sample speed channel is sliced with it), so the rows are the same."""
+    from .features.batch import recording_scalar_features, window_bounds
+    bounds = window_bounds(len(acc), fs, feats["window_s"], feats["hop_s"])
+    w = bounds[0][1] - bounds[0][0]
+    hop = bounds[1][0] - bounds[0][0] if len(bounds) > 1 else w
+    per = max(1, (_STREAM_BLOCK_SAMPLES - w) // hop + 1)
+    sl = lambda x, a, b: None if x is None else x[a:b]  # noqa: E731
+    rows = []
+    for i in range(0, len(bounds), per):
+        a, b = bounds[i][0], bounds[min(i + per, len(bounds)) - 1][1]
+        r = rpm if np.isscalar(rpm) else sl(rpm, a, b)
+        for row in recording_scalar_features(acc[a:b], fs, feats, teeth, tach_v=sl(tach, a, b), rpm=r):
+            rows.append({**row, "window": row["window"] + i})
+    return rows
+
+
+def _mean(x) -> float:
+    """Mean of an array or of a streamed channel (block by block)."""
+    if isinstance(x, np.ndarray) or np.isscalar(x):
+        return float(np.mean(x))
+    n = len(x)
+    return float(sum(float(np.sum(x[i:i + _STREAM_BLOCK_SAMPLES])) for i in range(0, n, _STREAM_BLOCK_SAMPLES)) / n)
+
+
 def predict_file(rec, model, grader, cfg: dict, meta: dict | None) -> dict:
-    """Prediction row for one successfully read recording (raises _FileError)."""
+    """Prediction row for one successfully read recording (raises _FileError, or
+    RecordingReadError when a streamed file fails while it is read)."""
+    from .data.readers import RecordingReadError
     from .features.batch import recording_scalar_features
     from .physics.geometry import gear_pair_preset
     card = model.card
     acc, tach, speed = _roles(rec, cfg)
+    streamed = not isinstance(acc, np.ndarray)
     meta = meta or {}
     fs, fs_src = rec.fs_hz, rec.metadata.get("fs_source", "file")
     if meta.get("fs_hz") is not None and not pd.isna(meta.get("fs_hz")):
@@ -111,7 +150,7 @@ def predict_file(rec, model, grader, cfg: dict, meta: dict | None) -> dict:
         fs, resampled = fs_model, True
     rpm, speed_src = None, None
     if speed is not None:
-        rpm, speed_src = np.asarray(speed, float), "speed_channel"
+        rpm, speed_src = (speed if streamed else np.asarray(speed, float)), "speed_channel"
     elif meta.get("speed_rpm") is not None and not pd.isna(meta.get("speed_rpm")):
         rpm, speed_src = float(meta["speed_rpm"]), "manifest"
     elif cfg.get("speed_rpm") is not None:
@@ -121,11 +160,17 @@ def predict_file(rec, model, grader, cfg: dict, meta: dict | None) -> dict:
     if rpm is None and tach is None:
         raise _FileError("missing_speed", "no tach or speed channel, manifest speed_rpm or speed_rpm=")
     feats = card["features"]
+    if streamed and feats.get("window_s") is None:
+        raise _FileError("too_large", "the model's features take the whole recording as "
+                                      f"one window (features.window_s = null), which would load all "
+                                      f"{len(acc)} samples of this streamed file; use a model trained "
+                                      "with windows (features.window_s) or raise large_file_bytes")
     try:
         if model.family == "boosting":
             pair = gear_pair_preset(card["gear_pair"])
-            rows = recording_scalar_features(acc, fs, feats, (pair.pinion.teeth, pair.wheel.teeth),
-                                             tach_v=tach, rpm=rpm)
+            teeth = (pair.pinion.teeth, pair.wheel.teeth)
+            rows = (_streamed_scalar_features(acc, fs, feats, teeth, tach, rpm) if streamed else
+                    recording_scalar_features(acc, fs, feats, teeth, tach_v=tach, rpm=rpm))
             inputs = pd.DataFrame(rows)
             proba = model.predict_proba(inputs)
             pg_all = grader.predict_proba(inputs) if grader is not None else None
@@ -139,12 +184,14 @@ def predict_file(rec, model, grader, cfg: dict, meta: dict | None) -> dict:
                     gparts.append(grader.predict_proba(block))
             proba = np.concatenate(parts)
             pg_all = np.concatenate(gparts) if grader is not None else None
+    except RecordingReadError:
+        raise
     except ValueError as exc:
         raise _FileError("too_short" if "window" in str(exc) else "features", str(exc)) from None
     p = proba[:, 1] if model.task == "detect" else np.zeros(len(proba))
     thr = float(card.get("detect_threshold", 0.5))
     if rpm is not None:
-        rpm_used = float(np.mean(rpm))
+        rpm_used = _mean(rpm)
     else:  # the operating point reported is the mean speed from the tach
         from .features.tach import rpm_from_tach
         try:  # at most the first 1 M samples: enough for a mean speed, bounded memory
@@ -161,7 +208,10 @@ def predict_file(rec, model, grader, cfg: dict, meta: dict | None) -> dict:
         verdict = (f"{'FAULTY' if out['faulty'] else 'healthy'} (P(faulty) {out['p_faulty']:.2f}"
                    + (f", grade {out.get('grade')}" if grader is not None else "") + ")")
         Path(cfg["_plot_dir"]).mkdir(parents=True, exist_ok=True)
-        plot_spectrograms([(f"{Path(rec.path).name}: {verdict}", np.asarray(acc, float), fs,
+        shown = min(len(acc), _PLOT_MAX_SAMPLES)
+        if shown < len(acc):
+            verdict += f"; first {shown / fs:.0f} s shown"
+        plot_spectrograms([(f"{Path(rec.path).name}: {verdict}", np.asarray(acc[:shown], float), fs,
                             rpm_used if np.isfinite(rpm_used) else 1.0)],
                           Path(cfg["_plot_dir"]) / f"{Path(rec.path).stem}.png", ncols=1)
     if grader is not None:
@@ -195,13 +245,10 @@ def _models(cfg: dict):
     return _MODELS[key]
 
 
-def _file_row(path: str, rec, model, grader, cfg: dict, error: "_FileError | None" = None) -> dict:
+def _file_row(path: str, rec, model, grader, cfg: dict) -> dict:
     from .data.readers import RecordingReadError
     row = {"file": path, "model_uri": cfg["model_uri"], "model_version": model.version,
            "grader_uri": cfg.get("grader_uri"), "grader_version": grader.version if grader else None}
-    if error is not None:
-        row.update(status="error", error_reason=error.reason, error=str(error), sha256="")
-        return row
     if isinstance(rec, RecordingReadError):
         row.update(status="error", error_reason=rec.reason, error=str(rec), sha256="")
         return row
@@ -212,104 +259,43 @@ def _file_row(path: str, rec, model, grader, cfg: dict, error: "_FileError | Non
         row.update(status="ok", error_reason="", error="", **res)
     except _FileError as exc:
         row.update(status="error", error_reason=exc.reason, error=f"{path}: {exc}")
+    except RecordingReadError as exc:   # a streamed file failing while it is read
+        row.update(status="error", error_reason=exc.reason, error=str(exc), sha256="")
     return row
 
 
-class _MappedRecording:
-    """A large NPY recording whose channels are read slice by slice (nothing is loaded)."""
-
-    def __init__(self, path: str, channels: dict, metadata: dict):
-        self.path, self.channels, self.metadata, self.fs_hz = Path(path), channels, metadata, None
-
-
-class _NpyChannel:
-    """One channel of a 2-D C-order .npy file, read slice by slice with ordinary file reads
-    (a memory map would count every page touched as resident memory)."""
-
-    def __init__(self, path: str, offset: int, shape: tuple, dtype, index: int, along0: bool):
-        self.path, self.offset, self.shape, self.dtype = path, offset, shape, np.dtype(dtype)
-        self.index, self.along0 = index, along0
-
-    def __len__(self) -> int:
-        return self.shape[1] if self.along0 else self.shape[0]
-
-    def __getitem__(self, sl: slice) -> np.ndarray:
-        a, b, _ = sl.indices(len(self))
-        item = self.dtype.itemsize
-        with open(self.path, "rb") as f:
-            if self.along0:   # channel rows are contiguous
-                f.seek(self.offset + (self.index * self.shape[1] + a) * item)
-                return np.fromfile(f, dtype=self.dtype, count=b - a)
-            width = self.shape[1]
-            f.seek(self.offset + a * width * item)
-            rows = np.fromfile(f, dtype=self.dtype, count=(b - a) * width).reshape(-1, width)
-            return rows[:, self.index].copy()
-
-
-def _read_large_npy(path: str, cfg: dict) -> _MappedRecording:
-    """Open an NPY file bigger than ``large_file_bytes`` for reading slice by slice instead
-    of reading it whole; the reader's checks (finite, not constant, long enough) run block
-    by block."""
-    import hashlib
+def _streamed_row(path: str, model, grader, cfg: dict) -> dict:
+    """Row for a file above ``large_file_bytes``: opened with gearml.data.streaming (channels
+    read slice by slice, checked block by block, text spooled), predicted window block by
+    window block, then checked unchanged and closed (which deletes any spool)."""
+    from .data.readers import RecordingReadError
+    from .data.streaming import open_recording
     try:
-        with open(path, "rb") as f:
-            version = np.lib.format.read_magic(f)
-            shape, fortran, dtype = (np.lib.format.read_array_header_1_0(f) if version == (1, 0)
-                                     else np.lib.format.read_array_header_2_0(f))
-            offset = f.tell()
-    except (ValueError, OSError) as exc:
-        raise _FileError("corrupt", f"{path}: not a readable .npy file ({exc})") from None
-    if len(shape) != 2 or fortran or not np.issubdtype(dtype, np.number) or dtype.hasobject:
-        raise _FileError("bad_shape", f"{path}: need a 2-D numeric C-order array, got shape {shape} "
-                                      f"{dtype}{' (Fortran order)' if fortran else ''}")
-    along0 = shape[0] < shape[1]          # channels along the smaller axis
-    n_ch, n = (shape[0], shape[1]) if along0 else (shape[1], shape[0])
-    chans = {}
-    for spec in _channel_specs(cfg):
-        idx = int(spec[2:]) if isinstance(spec, str) and spec.startswith("ch") else spec
-        if not isinstance(idx, int) or not 0 <= idx < n_ch:
-            raise _FileError("unknown_channel", f"{path}: channel {spec!r} not in this {n_ch}-channel "
-                                                "array (give an index or ch<N>)")
-        chans[f"ch{idx}"] = _NpyChannel(path, offset, shape, dtype, idx, along0)
-    if n < int(cfg.get("min_samples", 256)):
-        raise _FileError("too_short", f"{path}: {n} samples < min_samples={cfg.get('min_samples', 256)}")
-    acc = next(iter(chans.values()))
-    lo, hi, block = np.inf, -np.inf, 1 << 20   # 1 M samples per check block
-    for i in range(0, n, block):
-        x = np.asarray(acc[i:i + block], dtype=float)
-        bad = ~np.isfinite(x)
-        if bad.any():
-            j = i + int(np.argmax(bad))
-            raise _FileError("non_finite", f"{path}: channel {next(iter(chans))!r} has a non-finite "
-                                           f"value {x[j - i]!r} at sample {j}")
-        lo, hi = min(lo, float(x.min())), max(hi, float(x.max()))
-    if lo == hi:
-        raise _FileError("constant", f"{path}: channel {next(iter(chans))!r} is constant ({lo!r})")
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 24), b""):
-            h.update(chunk)
-    return _MappedRecording(path, chans, {"sha256": h.hexdigest(), "fs_source": None,
-                                          "format": "npy (streamed)"})
+        rec = open_recording(path, channels=_channel_specs(cfg), fs_hz=cfg.get("fs_hz"),
+                             fs_policy=cfg.get("fs_policy", "strict"),
+                             min_samples=int(cfg.get("min_samples", 256)),
+                             spool_dir=cfg.get("spool_dir"))
+    except RecordingReadError as exc:
+        return _file_row(path, exc, model, grader, cfg)
+    with rec:
+        row = _file_row(path, rec, model, grader, cfg)
+        if row["status"] == "ok":
+            try:   # the answer is only good if the file stayed the same while it was read
+                rec.check_unchanged()
+            except RecordingReadError as exc:
+                row = _file_row(path, exc, model, grader, cfg)
+    return row
 
 
 def predict_chunk(paths: list[str], cfg: dict) -> list[dict]:
     """Rows for a list of files (runs in a worker process or on a Dask worker); files are
-    read one at a time, so memory is bounded by the largest file -- and NPY files above
-    ``large_file_bytes`` are streamed, window block by window block."""
-    from .data.readers import iter_recordings
+    read one at a time, so memory is bounded by the largest file -- and files above
+    ``large_file_bytes`` (any format) are streamed, window block by window block."""
+    from .data.readers import _detect_format, iter_recordings
     model, grader = _models(cfg)
     limit = int(cfg.get("large_file_bytes") or 0)
-    big = [p for p in paths if limit and p.lower().endswith(".npy") and _stat(p)[0] > limit]
-    rows = []
-    for p in big:
-        try:
-            rec = _read_large_npy(p, cfg)
-        except _FileError as exc:
-            row = _file_row(p, None, model, grader, cfg, error=exc)
-        else:
-            row = _file_row(p, rec, model, grader, cfg)
-        rows.append(row)
+    big = [p for p in paths if limit and _detect_format(Path(p)) and _stat(p)[0] > limit]
+    rows = [_streamed_row(p, model, grader, cfg) for p in big]
     rest = [p for p in paths if p not in big]
     if rest:
         items = iter_recordings(rest, channels=_channel_specs(cfg), fs_hz=cfg.get("fs_hz"),

@@ -647,9 +647,42 @@ def _field_counts(body: bytes, delim: str | None) -> tuple[np.ndarray, np.ndarra
     return fields - trailing, nonblank
 
 
-def _read_text(path: Path, data: bytes, opts: _Options, *, named_gz: bool = False) -> _Parsed:
-    import pandas as pd  # deferred: pandas costs ~0.3 s to import
+def _data_lines(path: Path, body: bytes, delim: str | None, n: int, line0: int, i0: int,
+                encoding: str) -> np.ndarray:
+    """1-based file line of each non-blank line of ``body`` (whose first line is file line
+    ``line0 + 1``); a line without ``n`` fields (those of line ``i0 + 1``) is ``ragged``."""
+    fields, nonblank = _field_counts(body, delim)
+    bad = np.flatnonzero(nonblank & (fields != n))
+    if bad.size:
+        ln = int(bad[0])
+        text = body.split(b"\n", ln + 1)[ln].decode(encoding, errors="replace").strip()
+        raise _fail(path, "ragged", f"line {line0 + ln + 1} has {int(fields[ln])} fields, expected "
+                    f"{n} (as line {i0 + 1}): {_show(text)} ({bad.size} ragged lines)",
+                    value=text, line=line0 + ln + 1, fields=int(fields[ln]), expected=n)
+    return line0 + 1 + np.flatnonzero(nonblank)
 
+
+def _parse_csv(path: Path, body: bytes, encoding: str, kw: dict, notes: list[str]):
+    """``pd.read_csv`` of the data lines, in ``encoding`` else Latin-1 (noted)."""
+    import pandas as pd
+
+    for enc in dict.fromkeys([encoding, "latin-1"]):
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                df = pd.read_csv(io.BytesIO(body), encoding=enc, **kw)
+        except UnicodeDecodeError:
+            continue
+        except pd.errors.ParserError as e:  # e.g. quotes spanning lines
+            raise _fail(path, "ragged", f"CSV parser: {e}".strip(), value=str(e).strip()) from e
+        note = f"not valid {encoding}; read as {enc}"
+        if enc != encoding and note not in notes:
+            notes.append(note)
+        return df
+    raise _fail(path, "corrupt", "text is neither UTF-8 nor Latin-1", value=encoding)
+
+
+def _read_text(path: Path, data: bytes, opts: _Options, *, named_gz: bool = False) -> _Parsed:
     notes: list[str] = []
     if data[:2] == _GZIP_MAGIC:
         data = _gunzip(path, data, opts.max_bytes)
@@ -724,34 +757,11 @@ def _read_text(path: Path, data: bytes, opts: _Options, *, named_gz: bool = Fals
 
     offset = sum(len(bl) + 1 for bl in byte_lines[:i0])
     body = data[offset:] if offset else data
-    fields, nonblank = _field_counts(body, delim)
-    bad = np.flatnonzero(nonblank & (fields != n))
-    if bad.size:
-        ln = int(bad[0])
-        text = body.split(b"\n", ln + 1)[ln].decode(encoding, errors="replace").strip()
-        raise _fail(path, "ragged", f"line {i0 + ln + 1} has {int(fields[ln])} fields, expected "
-                    f"{n} (as line {i0 + 1}): {_show(text)} ({bad.size} ragged lines)",
-                    value=text, line=i0 + ln + 1, fields=int(fields[ln]), expected=n)
-    data_lines = i0 + 1 + np.flatnonzero(nonblank)  # 1-based file line of each data row
-
+    data_lines = _data_lines(path, body, delim, n, i0, i0, encoding)
     kw = dict(sep=r"\s+" if delim is None else delim, decimal=dec, header=None, names=names,
               index_col=False, engine="c", keep_default_na=False, na_values=[],
               skip_blank_lines=True, low_memory=False)
-    df = None
-    for enc in dict.fromkeys([encoding, "latin-1"]):
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                df = pd.read_csv(io.BytesIO(body), encoding=enc, **kw)
-            if enc != encoding:
-                notes.append(f"not valid {encoding}; read as {enc}")
-            break
-        except UnicodeDecodeError:
-            continue
-        except pd.errors.ParserError as e:  # e.g. quotes spanning lines
-            raise _fail(path, "ragged", f"CSV parser: {e}".strip(), value=str(e).strip()) from e
-    if df is None:
-        raise _fail(path, "corrupt", "text is neither UTF-8 nor Latin-1", value=encoding)
+    df = _parse_csv(path, body, encoding, kw, notes)
     if len(df) == 0:
         raise _fail(path, "no_rows", "no data rows after the header", value=0)
     line_of = data_lines if data_lines.size == len(df) else None
@@ -782,16 +792,22 @@ def _read_text(path: Path, data: bytes, opts: _Options, *, named_gz: bool = Fals
     return parsed
 
 
-def _text_column(s, dec: str, line_of: np.ndarray | None) -> Any:
-    """A column pandas left as text: numbers with a few bad cells, or a text column."""
+def _numeric_cells(s, dec: str) -> tuple[np.ndarray, np.ndarray, Any]:
+    """(values, bad-cell mask, stripped text) of a column pandas left as text."""
     import pandas as pd
 
-    if s.dtype == bool:
-        return str(s.iloc[0])
     st = s.astype(str).str.strip()
     num = st.str.replace(",", ".", regex=False) if dec == "," else st
     values = pd.to_numeric(num, errors="coerce").to_numpy(dtype=np.float64, na_value=np.nan)
     bad = np.isnan(values) & ~st.str.lower().isin(_NAN_LITERALS).to_numpy()
+    return values, bad, st
+
+
+def _text_column(s, dec: str, line_of: np.ndarray | None) -> Any:
+    """A column pandas left as text: numbers with a few bad cells, or a text column."""
+    if s.dtype == bool:
+        return str(s.iloc[0])
+    values, bad, st = _numeric_cells(s, dec)
     if bad.mean() >= 0.5:
         return str(st.iloc[0])
     if not bad.any():  # only 'nan'/'inf' spellings pandas kept as text
@@ -1016,17 +1032,9 @@ def _read_npz(path: Path, data: bytes, opts: _Options) -> _Parsed:
                               skipped=skipped)
 
 
-def _read_tdms(path: Path, data: bytes, opts: _Options) -> _Parsed:
-    import nptdms
-
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            f = nptdms.TdmsFile.read(io.BytesIO(data))
-        groups = f.groups()
-    except Exception as e:
-        raise _fail(path, "corrupt", f"not a readable TDMS file ({type(e).__name__}: {e})",
-                    value=data[:4]) from e
+def _tdms_pick(path: Path, groups: list, opts: _Options) -> tuple[Any, list]:
+    """The TDMS group and channels to read (``tdms_group``/``tdms_channels`` or the only
+    group with data); shared with :mod:`gearml.data.streaming`."""
     names = [g.name for g in groups]
 
     def has_data(g) -> bool:
@@ -1060,6 +1068,39 @@ def _read_tdms(path: Path, data: bytes, opts: _Options) -> _Parsed:
                         f"{group.name!r}; channels: {_list(by_name)}", field=missing[0],
                         value=missing[0], available=list(by_name))
         chans = [by_name[c] for c in opts.tdms_channels]
+    return group, chans
+
+
+def _tdms_channel_meta(path: Path, c: Any, parsed: _Parsed) -> None:
+    """Unit and rate (``wf_increment``) of one TDMS channel into ``parsed``."""
+    props = c.properties
+    if "unit_string" in props and str(props["unit_string"]).strip():
+        parsed.units[c.name] = str(props["unit_string"]).strip()
+    inc = props.get("wf_increment")
+    if inc is not None:
+        try:
+            inc_s = float(inc)
+        except (TypeError, ValueError):
+            inc_s = float("nan")
+        if not (math.isfinite(inc_s) and inc_s > 0):
+            raise _fail(path, "invalid_fs", f"TDMS channel {c.name!r} wf_increment "
+                        f"{_show(inc)} s is not finite and > 0", field=c.name, value=inc)
+        parsed.fs_by_column[c.name] = 1.0 / inc_s
+
+
+def _read_tdms(path: Path, data: bytes, opts: _Options) -> _Parsed:
+    import nptdms
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            f = nptdms.TdmsFile.read(io.BytesIO(data))
+        groups = f.groups()
+    except Exception as e:
+        raise _fail(path, "corrupt", f"not a readable TDMS file ({type(e).__name__}: {e})",
+                    value=data[:4]) from e
+    group, chans = _tdms_pick(path, groups, opts)
+    names = [g.name for g in groups]
     parsed = _Parsed(columns={})
     for c in chans:
         try:
@@ -1076,22 +1117,26 @@ def _read_tdms(path: Path, data: bytes, opts: _Options) -> _Parsed:
             continue
         parsed.columns[c.name] = x
         parsed.sources[c.name] = f"{group.name}/{c.name}"
-        props = c.properties
-        if "unit_string" in props and str(props["unit_string"]).strip():
-            parsed.units[c.name] = str(props["unit_string"]).strip()
-        inc = props.get("wf_increment")
-        if inc is not None:
-            try:
-                inc_s = float(inc)
-            except (TypeError, ValueError):
-                inc_s = float("nan")
-            if not (math.isfinite(inc_s) and inc_s > 0):
-                raise _fail(path, "invalid_fs", f"TDMS channel {c.name!r} wf_increment "
-                            f"{_show(inc)} s is not finite and > 0", field=c.name, value=inc)
-            parsed.fs_by_column[c.name] = 1.0 / inc_s
+        _tdms_channel_meta(path, c, parsed)
     parsed.fs_origin = "tdms wf_increment"
     parsed.details = {"tdms_group": group.name, "tdms_groups": names}
     return parsed
+
+
+def _parquet_fs(path: Path, schema: Any, parsed: _Parsed) -> None:
+    """A rate stored in the Parquet schema metadata (``fs_hz`` etc.) into ``parsed``."""
+    meta = {k.decode(errors="replace"): v for k, v in (schema.metadata or {}).items()}
+    for actual in _pick_fs_name(meta).values():
+        raw = meta[actual].decode(errors="replace").strip()
+        try:
+            fs = float(raw)
+        except ValueError:
+            fs = float("nan")
+        if not (math.isfinite(fs) and fs > 0):
+            raise _fail(path, "invalid_fs", f"schema metadata {actual!r} = {raw!r} is not a "
+                        "finite rate > 0", field=actual, value=raw)
+        parsed.fs_file_hz, parsed.fs_origin = fs, f"parquet schema metadata {actual!r}"
+        break
 
 
 def _read_parquet(path: Path, data: bytes, opts: _Options) -> _Parsed:
@@ -1104,18 +1149,7 @@ def _read_parquet(path: Path, data: bytes, opts: _Options) -> _Parsed:
         raise _fail(path, "corrupt", f"not a readable Parquet file ({type(e).__name__}: {e})",
                     value=data[-4:]) from e
     parsed = _Parsed(columns={})
-    meta = {k.decode(errors="replace"): v for k, v in (table.schema.metadata or {}).items()}
-    for low, actual in _pick_fs_name(meta).items():
-        raw = meta[actual].decode(errors="replace").strip()
-        try:
-            fs = float(raw)
-        except ValueError:
-            fs = float("nan")
-        if not (math.isfinite(fs) and fs > 0):
-            raise _fail(path, "invalid_fs", f"schema metadata {actual!r} = {raw!r} is not a "
-                        "finite rate > 0", field=actual, value=raw)
-        parsed.fs_file_hz, parsed.fs_origin = fs, f"parquet schema metadata {actual!r}"
-        break
+    _parquet_fs(path, table.schema, parsed)
     names = _unique_names(table.column_names)
     for name, col in zip(names, table.columns):
         if name.startswith("__index_level_"):  # pandas index written as a column
@@ -1191,61 +1225,92 @@ def _select(path: Path, parsed: _Parsed, wanted: tuple[ChannelSpec, ...] | None)
     return out
 
 
-def _check_samples(path: Path, chans: dict[str, np.ndarray], min_samples: int) -> int:
-    lengths = {k: v.size for k, v in chans.items()}
+def _check_lengths(path: Path, lengths: dict[str, int], min_samples: int) -> int:
+    """Equal, non-zero, at least ``min_samples`` lengths (shared with streaming)."""
     if len(set(lengths.values())) > 1:
         a, b = min(lengths, key=lengths.get), max(lengths, key=lengths.get)
         raise _fail(path, "ragged", f"channels differ in length: {a!r} has {lengths[a]} samples, "
                     f"{b!r} has {lengths[b]}", field=a, value=lengths[a], lengths=lengths)
     n = next(iter(lengths.values()))
     if n == 0:
-        raise _fail(path, "no_rows", "channels hold 0 samples", field=next(iter(chans)), value=0)
+        raise _fail(path, "no_rows", "channels hold 0 samples", field=next(iter(lengths)), value=0)
     if n < min_samples:
         raise _fail(path, "too_short", f"{n} samples < min_samples={min_samples}",
-                    field=next(iter(chans)), value=n, min_samples=min_samples)
+                    field=next(iter(lengths)), value=n, min_samples=min_samples)
+    return n
+
+
+def _non_finite_error(path: Path, name: str, value: float, index: int,
+                      count: int) -> RecordingReadError:
+    return _fail(path, "non_finite", f"non-finite sample {_num(value)} in channel {name!r} at "
+                 f"index {index} ({count} non-finite)", field=name, value=float(value), index=index)
+
+
+def _constant_error(path: Path, name: str, value: float, n: int) -> RecordingReadError:
+    return _fail(path, "constant", f"channel {name!r} is constant ({_num(value)} for all {n} "
+                 "samples): dead sensor or unplugged cable?", field=name, value=float(value))
+
+
+def _check_samples(path: Path, chans: dict[str, np.ndarray], min_samples: int) -> int:
+    n = _check_lengths(path, {k: v.size for k, v in chans.items()}, min_samples)
     for name, x in chans.items():
         finite = np.isfinite(x)
         if not finite.all():
             i = int(np.argmin(finite))
-            raise _fail(path, "non_finite", f"non-finite sample {_num(x[i])} in channel {name!r} at "
-                        f"index {i} ({int((~finite).sum())} non-finite)", field=name,
-                        value=float(x[i]), index=i)
+            raise _non_finite_error(path, name, x[i], i, int((~finite).sum()))
     for name, x in chans.items():
         if x.max() == x.min():
-            raise _fail(path, "constant", f"channel {name!r} is constant ({_num(x[0])} for all {n} "
-                        "samples): dead sensor or unplugged cable?", field=name, value=float(x[0]))
+            raise _constant_error(path, name, x[0], n)
     return n
+
+
+def _time_length_error(path: Path, name: str, size: int, n: int) -> RecordingReadError:
+    return _fail(path, "ragged", f"{name!r} has {size} values, channels have {n}",
+                 field=name, value=size)
+
+
+def _time_non_finite_error(path: Path, name: str, value: float, index: int) -> RecordingReadError:
+    return _fail(path, "non_finite", f"non-finite time {_num(value)} in {name!r} at index {index}",
+                 field=name, value=float(value), index=index)
+
+
+def _time_step_check(path: Path, name: str, steps: np.ndarray, dt: float, what: str,
+                     first: int = 1, t_at: Any = None) -> None:
+    """``steps[j]`` is ``t[first + j] - t[first + j - 1]``; each must be within half a step
+    of ``dt`` (the ``what`` step: median whole, mean streamed). Half a step of tolerance:
+    text rounding of t (6 decimals at 12.8 kHz moves a step by ~1 %) must pass; a dropped
+    or repeated sample (a whole step) must not."""
+    if not dt > 0:
+        raise _fail(path, "non_uniform_time", f"{name!r} does not increase ({what} step "
+                    f"{_num(dt)} s)", field=name, value=dt)
+    bad = np.abs(steps - dt) > 0.5 * dt
+    if bad.any():
+        j = int(np.argmax(bad))
+        i = first + j
+        raise _fail(path, "non_uniform_time", f"{name!r} is not evenly spaced: t[{i}] - t[{i - 1}] "
+                    f"= {_num(steps[j])} s is {steps[j] / dt:.2f} steps of {_num(dt)} s "
+                    "(dropped samples?)", field=name, value=None if t_at is None else t_at(i), index=i)
 
 
 def _fs_from_time(path: Path, t: np.ndarray, name: str, n: int) -> float:
     if t.size != n:
-        raise _fail(path, "ragged", f"{name!r} has {t.size} values, channels have {n}",
-                    field=name, value=t.size)
+        raise _time_length_error(path, name, t.size, n)
     finite = np.isfinite(t)
     if not finite.all():
         i = int(np.argmin(finite))
-        raise _fail(path, "non_finite", f"non-finite time {_num(t[i])} in {name!r} at index {i}",
-                    field=name, value=float(t[i]), index=i)
+        raise _time_non_finite_error(path, name, t[i], i)
     steps = np.diff(t)
-    dt = float(np.median(steps))
-    if not dt > 0:
-        raise _fail(path, "non_uniform_time", f"{name!r} does not increase (median step "
-                    f"{_num(dt)} s)", field=name, value=dt)
-    # Half a step of tolerance: text rounding of t (6 decimals at 12.8 kHz moves a step by
-    # ~1 %) must pass; a dropped or repeated sample (a whole step) must not.
-    bad = np.abs(steps - dt) > 0.5 * dt
-    if bad.any():
-        i = int(np.argmax(bad)) + 1
-        raise _fail(path, "non_uniform_time", f"{name!r} is not evenly spaced: t[{i}] - t[{i - 1}] "
-                    f"= {_num(steps[i - 1])} s is {steps[i - 1] / dt:.2f} steps of {_num(dt)} s "
-                    "(dropped samples?)", field=name, value=float(t[i]), index=i)
+    _time_step_check(path, name, steps, float(np.median(steps)), "median", t_at=lambda i: float(t[i]))
     return (n - 1) / float(t[-1] - t[0])  # mean step: exact for rounded but uniform t
 
 
-def _file_fs(path: Path, parsed: _Parsed, names: list[str], n: int) -> float | None:
-    if parsed.time_s is not None:
-        fs_t = _fs_from_time(path, np.asarray(parsed.time_s, dtype=np.float64),
-                             parsed.time_field, n)
+def _file_fs(path: Path, parsed: _Parsed, names: list[str], n: int,
+             fs_time: float | None = None) -> float | None:
+    """The file's rate: from its time axis (``fs_time`` when the caller measured it) and
+    the rates it states, which must agree."""
+    if parsed.time_s is not None or fs_time is not None:
+        fs_t = fs_time if fs_time is not None else _fs_from_time(
+            path, np.asarray(parsed.time_s, dtype=np.float64), parsed.time_field, n)
         if parsed.fs_file_hz is not None and abs(fs_t / parsed.fs_file_hz - 1) > FS_TOLERANCE:
             raise _fail(path, "fs_mismatch", f"{parsed.time_field!r} spacing gives {_num(fs_t)} Hz "
                         f"but {parsed.fs_origin} says {_num(parsed.fs_file_hz)} Hz", field=parsed.time_field,
@@ -1288,12 +1353,42 @@ def _resolve_fs(path: Path, fs_file: float | None, origin: str | None,
                 field="fs_hz", value=fs_file, fs_config_hz=fs_cfg)
 
 
-def _read(path: Path, opts: _Options) -> RawRecording:
+def _format_of(path: Path) -> str:
     fmt = _detect_format(path)
     if fmt is None:
         raise _fail(path, "unknown_extension", f"no reader for extension "
                     f"{''.join(path.suffixes[-2:]) or '(none)'!r} of {path.name!r}; supported: "
                     f"{', '.join(SUPPORTED_EXTENSIONS)}", value="".join(path.suffixes[-2:]))
+    return fmt
+
+
+def _metadata(fmt: str, parsed: _Parsed, names: list[str], n: int, size: int, sha256: str,
+              mtime_ns: int, fs_file: float | None, fs_source: str | None,
+              opts: _Options) -> dict[str, Any]:
+    """The provenance metadata of a recording (see :class:`RawRecording`)."""
+    mtime = _dt.datetime.fromtimestamp(mtime_ns / 1e9, tz=_dt.timezone.utc)
+    return {
+        "format": fmt,
+        "source_channels": {k: parsed.sources.get(k, k) for k in names},
+        "units": {k: parsed.units[k] for k in names if k in parsed.units},
+        "file_size_bytes": size,
+        "sha256": sha256,
+        "mtime_ns": mtime_ns,
+        "mtime_utc": mtime.isoformat(),
+        "n_samples": n,
+        "fs_source": fs_source,
+        "fs_file_hz": fs_file,
+        "fs_config_hz": opts.fs_hz,
+        "fs_origin": parsed.fs_origin if fs_file is not None else None,
+        "ignored_channels": {**{k: "not selected" for k in parsed.columns if k not in names},
+                             **parsed.skipped},
+        "warnings": list(parsed.warnings),
+        "format_details": parsed.details,
+    }
+
+
+def _read(path: Path, opts: _Options) -> RawRecording:
+    fmt = _format_of(path)
     snap = _snapshot(path, opts.max_bytes)
     parsed = _READERS[fmt](path, snap.data, opts)
     names = _select(path, parsed, opts.channels)
@@ -1307,25 +1402,8 @@ def _read(path: Path, opts: _Options) -> RawRecording:
     n = _check_samples(path, chans, opts.min_samples)
     fs_file = _file_fs(path, parsed, names, n)
     fs, fs_source = _resolve_fs(path, fs_file, parsed.fs_origin if fs_file else None, opts)
-    mtime = _dt.datetime.fromtimestamp(snap.mtime_ns / 1e9, tz=_dt.timezone.utc)
-    metadata = {
-        "format": fmt,
-        "source_channels": {k: parsed.sources.get(k, k) for k in names},
-        "units": {k: parsed.units[k] for k in names if k in parsed.units},
-        "file_size_bytes": snap.size,
-        "sha256": snap.sha256,
-        "mtime_ns": snap.mtime_ns,
-        "mtime_utc": mtime.isoformat(),
-        "n_samples": n,
-        "fs_source": fs_source,
-        "fs_file_hz": fs_file,
-        "fs_config_hz": opts.fs_hz,
-        "fs_origin": parsed.fs_origin if fs_file is not None else None,
-        "ignored_channels": {**{k: "not selected" for k in parsed.columns if k not in names},
-                             **parsed.skipped},
-        "warnings": list(parsed.warnings),
-        "format_details": parsed.details,
-    }
+    metadata = _metadata(fmt, parsed, names, n, snap.size, snap.sha256, snap.mtime_ns, fs_file,
+                         fs_source, opts)
     return RawRecording(path=path, channels=chans, fs_hz=fs, metadata=metadata)
 
 
