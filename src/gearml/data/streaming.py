@@ -1,7 +1,8 @@
 """Open a recording too large to read whole: its channels are read slice by slice.
 
 :func:`gearml.data.readers.read_recording` reads a file into memory once and parses it
-(a text file needs 2-3x its size, a WAV file ~4x). :func:`open_recording` gives the same
+(peak: text 5-6x the file, 16-bit WAV ~6x, float64 binary ~2.3x; measured in
+``benchmarks/bench_streaming.py``). :func:`open_recording` gives the same
 channels, checks, sampling rate, metadata and errors for files of any size with memory
 bounded by a block (a few tens of MB), not by the file. Each channel is a
 :class:`ChannelSource`: ``len(ch)`` and ``ch[a:b]`` (a float64 copy of those samples)
