@@ -295,6 +295,32 @@ def test_streamed_file_with_a_whole_recording_model_is_refused(tmp_path):
     assert e.value.reason == "too_large" and "window_s" in str(e.value)
 
 
+@pytest.mark.parametrize("streamed", [False, True])
+def test_whole_recording_model_windows_a_longer_file_by_its_training_length(tmp_path, streamed):
+    """A model trained on 0.2 s recordings (features.window_s null) sees a 1 s file as five
+    0.2 s windows, read whole or streamed, instead of one image of a different length."""
+    from types import SimpleNamespace
+    from gearml.data.readers import read_recording
+    from gearml.data.streaming import open_recording
+    from gearml.features.batch import _merged
+    from gearml.predict import predict_file
+    rng = np.random.default_rng(0)
+    np.save(tmp_path / "r.npy", np.c_[rng.standard_normal(10_000), np.zeros(10_000)])
+    seen = []
+    model = SimpleNamespace(card={"fs_hz": 10_000.0, "features": _merged(None), "gear_pair": "seed_19_48",
+                                  "recording_duration_s": 0.2},
+                            family="cnn", task="detect",
+                            predict_proba=lambda x: (seen.append(x.shape), np.tile([0.25, 0.75], (len(x), 1)))[1])
+    cfg = {"channels": {"acceleration": 0, "tach": None, "speed": None}, "fs_hz": 10_000.0, "speed_rpm": 300.0}
+    if streamed:
+        with open_recording(tmp_path / "r.npy", channels=[0], fs_hz=10_000.0) as rec:
+            row = predict_file(rec, model, None, cfg, None)
+    else:
+        row = predict_file(read_recording(tmp_path / "r.npy", channels=[0], fs_hz=10_000.0), model, None, cfg, None)
+    assert row["n_windows"] == 5 and row["window_s"] == pytest.approx(0.2)
+    assert row["p_faulty"] == pytest.approx(0.75) and sum(s[0] for s in seen) == 5
+
+
 @pytest.fixture(scope="module")
 def cnn(trained):
     """A windowed CNN detector and the peak RSS of predict on a small (24 MB) file: 300

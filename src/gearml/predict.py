@@ -94,25 +94,6 @@ _STREAM_BLOCK_SAMPLES = 1 << 21
 _PLOT_MAX_SAMPLES = 1 << 22
 
 
-def _streamed_scalar_features(acc, fs: float, feats: dict, teeth, tach, rpm) -> list[dict]:
-    """``recording_scalar_features`` of a streamed recording, a block of whole windows at a
-    time: each window sees exactly the samples it would see in the whole-signal call (and
-    a per-sample speed channel is sliced with it), so the rows are the same."""
-    from .features.batch import recording_scalar_features, window_bounds
-    bounds = window_bounds(len(acc), fs, feats["window_s"], feats["hop_s"])
-    w = bounds[0][1] - bounds[0][0]
-    hop = bounds[1][0] - bounds[0][0] if len(bounds) > 1 else w
-    per = max(1, (_STREAM_BLOCK_SAMPLES - w) // hop + 1)
-    sl = lambda x, a, b: None if x is None else x[a:b]  # noqa: E731
-    rows = []
-    for i in range(0, len(bounds), per):
-        a, b = bounds[i][0], bounds[min(i + per, len(bounds)) - 1][1]
-        r = rpm if np.isscalar(rpm) else sl(rpm, a, b)
-        for row in recording_scalar_features(acc[a:b], fs, feats, teeth, tach_v=sl(tach, a, b), rpm=r):
-            rows.append({**row, "window": row["window"] + i})
-    return rows
-
-
 def _mean(x) -> float:
     """Mean of an array or of a streamed channel (block by block)."""
     if isinstance(x, np.ndarray) or np.isscalar(x):
@@ -160,17 +141,24 @@ def predict_file(rec, model, grader, cfg: dict, meta: dict | None) -> dict:
     if rpm is None and tach is None:
         raise _FileError("missing_speed", "no tach or speed channel, manifest speed_rpm or speed_rpm=")
     feats = card["features"]
-    if streamed and feats.get("window_s") is None:
+    train_s = card.get("recording_duration_s")
+    if feats.get("window_s") is None and train_s and len(acc) / fs > 1.5 * float(train_s):
+        # A whole-recording model sees recordings as long as its training ones: a longer file
+        # is cut into windows of that length (one image of an hour is not what it learnt)
+        # and the window probabilities are averaged -- which also bounds memory.
+        feats = {**feats, "window_s": float(train_s), "hop_s": None}
+    elif streamed and feats.get("window_s") is None:
         raise _FileError("too_large", "the model's features take the whole recording as "
                                       f"one window (features.window_s = null), which would load all "
-                                      f"{len(acc)} samples of this streamed file; use a model trained "
+                                      f"{len(acc)} samples of this streamed file, and its card has no "
+                                      "training recording length to window it by; use a model trained "
                                       "with windows (features.window_s) or raise large_file_bytes")
     try:
         if model.family == "boosting":
             pair = gear_pair_preset(card["gear_pair"])
             teeth = (pair.pinion.teeth, pair.wheel.teeth)
-            rows = (_streamed_scalar_features(acc, fs, feats, teeth, tach, rpm) if streamed else
-                    recording_scalar_features(acc, fs, feats, teeth, tach_v=tach, rpm=rpm))
+            # one window at a time: a streamed channel is read window by window
+            rows = recording_scalar_features(acc, fs, feats, teeth, tach_v=tach, rpm=rpm)
             inputs = pd.DataFrame(rows)
             proba = model.predict_proba(inputs)
             pg_all = grader.predict_proba(inputs) if grader is not None else None
@@ -178,7 +166,10 @@ def predict_file(rec, model, grader, cfg: dict, meta: dict | None) -> dict:
             # block by block: neither the signal nor all its images need to be in memory
             from .features.batch import iter_recording_images
             parts, gparts = [], []
-            for block in iter_recording_images(acc, fs, feats):
+            kw = {}
+            if feats.get("image", {}).get("kind", "stft") == "tsa_residual":
+                kw = dict(teeth=gear_pair_preset(card["gear_pair"]).pinion.teeth, tach_v=tach, rpm=rpm)
+            for block in iter_recording_images(acc, fs, feats, **kw):
                 parts.append(model.predict_proba(block))
                 if grader is not None:
                     gparts.append(grader.predict_proba(block))
@@ -199,7 +190,7 @@ def predict_file(rec, model, grader, cfg: dict, meta: dict | None) -> dict:
         except ValueError:
             rpm_used = float("nan")
     out = {"p_faulty": float(np.mean(p)), "faulty": bool(np.mean(p) >= thr), "threshold": thr,
-           "n_windows": int(len(p)), "fs_hz": fs, "fs_source": fs_src, "resampled": resampled,
+           "n_windows": int(len(p)), "window_s": feats.get("window_s") or len(acc) / fs, "fs_hz": fs, "fs_source": fs_src, "resampled": resampled,
            "speed_rpm": rpm_used, "speed_source": speed_src,
            "torque_nm": float(meta["torque_nm"]) if meta.get("torque_nm") is not None else float("nan")}
     out["_proba"] = proba.mean(0)   # mean class probabilities (used by gearml.evaluate)

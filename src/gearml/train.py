@@ -326,6 +326,8 @@ def train(cfg: dict) -> dict:
                     # probabilities (its spread is the model's uncertainty)
                     "grade_area_fraction": [ranges.get(g, [float("nan")] * 2) for g in grades],
                     "gear_pair": ds.card["gear_pair"]["preset"], "fs_hz": ds.fs_hz,
+                    # predict windows longer files by this when features.window_s is null
+                    "recording_duration_s": float(ds.manifest["duration_s"].iloc[0]),
                     "dataset_hash": ds.card["content_hash"]}
 
             def model_files(threshold: float) -> dict[str, list[str]]:

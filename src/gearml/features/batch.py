@@ -87,13 +87,22 @@ def recording_scalar_features(acc, fs_hz: float, cfg: dict, teeth: tuple[int, in
     from .scalar import scalar_features
     out = []
     for w, (a, b) in enumerate(window_bounds(len(acc), fs_hz, cfg["window_s"], cfg["hop_s"])):
-        rw = np.asarray(rpm[a:b], float) if isinstance(rpm, np.ndarray) and rpm.ndim == 1 else rpm
-        tw = None if tach_v is None else np.asarray(tach_v[a:b], float)
+        rw, tw = _window(rpm, a, b), _window(tach_v, a, b)
         feats = scalar_features(np.asarray(acc[a:b], float), fs_hz, teeth=teeth[0],
                                 wheel_teeth=teeth[1], tach_v=tw, rpm=rw,
                                 tsa_angle=cfg.get("tsa_angle", "tach"))
         out.append({"window": w, **feats})
     return out
+
+
+def _window(v, a: int, b: int):
+    """Samples a:b of a per-sample channel (array, memmap or a streamed channel); a scalar
+    (a nominal speed) or None passes through."""
+    if v is None or isinstance(v, (int, float, np.floating)):
+        return v
+    if isinstance(v, np.ndarray) and v.ndim == 0:
+        return float(v)
+    return np.asarray(v[a:b], float)
 
 
 def _tsa_images(acc, fs_hz: float, cfg: dict, bounds, teeth, tach_v, rpm) -> np.ndarray:
@@ -104,8 +113,7 @@ def _tsa_images(acc, fs_hz: float, cfg: dict, bounds, teeth, tach_v, rpm) -> np.
                          "channel (the TSA is taken per pinion revolution)")
     out = []
     for a, b in bounds:
-        rw = np.asarray(rpm[a:b], float) if isinstance(rpm, np.ndarray) and rpm.ndim == 1 else rpm
-        tw = None if tach_v is None else np.asarray(tach_v[a:b], float)
+        rw, tw = _window(rpm, a, b), _window(tach_v, a, b)
         if rw is not None and np.ndim(rw) == 0:
             rw = np.full(b - a, float(rw))
         marks, ppr = reference_marks(fs_hz, tach_v=tw, rpm=rw, tsa_angle=cfg.get("tsa_angle", "tach"))
