@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.special import ndtr
 
-from gearml.detectability import (deflections, known_signal_balanced_accuracy,
+from gearml.detectability import (deflections, known_signal_auroc, known_signal_balanced_accuracy,
                                   known_signal_detection_probability,
                                   pooled_balanced_accuracy_bound, spec_from_manifest_row)
 
@@ -34,6 +34,10 @@ def test_bound_matches_a_monte_carlo_matched_filter(sigma):
     measured = (tnr + tpr) / 2.0
     predicted = known_signal_balanced_accuracy(np.linalg.norm(d) / sigma)
     assert abs(measured - predicted) < 4 * math.sqrt(0.25 / trials) + 1e-3
+    # AUROC of the matched-filter score: P(score under fault > score under healthy)
+    s_h, s_f = (h + noise_h) @ d, (f + noise_f) @ d
+    auc = np.mean(s_f[:, None] > s_h[None, :2000])
+    assert abs(auc - known_signal_auroc(np.linalg.norm(d) / sigma)) < 0.01
 
 
 def test_bound_limits():

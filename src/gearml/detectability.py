@@ -29,7 +29,7 @@ import numpy as np
 import pandas as pd
 from scipy.special import ndtr, ndtri
 
-__all__ = ["known_signal_balanced_accuracy", "known_signal_detection_probability",
+__all__ = ["known_signal_auroc", "known_signal_balanced_accuracy", "known_signal_detection_probability",
            "pooled_balanced_accuracy_bound", "deflections", "bound_table"]
 
 
@@ -45,6 +45,13 @@ def known_signal_detection_probability(deflection, false_alarm_rate):
 def known_signal_balanced_accuracy(deflection):
     """Best balanced accuracy of one known-signal test: ``Phi(d / 2)`` (equal error rates)."""
     return ndtr(np.asarray(deflection, float) / 2.0)
+
+
+def known_signal_auroc(deflection):
+    """AUROC of the optimal known-signal test, ``Phi(d / sqrt(2))``: its score is Gaussian
+    with unit variance under both hypotheses, means ``d`` apart. Over many recordings with
+    one score, AUROC = mean_i P(score_i > score_healthy) <= mean_i Phi(d_i / sqrt(2))."""
+    return ndtr(np.asarray(deflection, float) / math.sqrt(2.0))
 
 
 def pooled_balanced_accuracy_bound(deflections, n_grid: int = 2001) -> float:
@@ -121,8 +128,8 @@ def _isnan(v) -> bool:
 
 def bound_table(per_recording: pd.DataFrame) -> pd.DataFrame:
     """Bounds per SNR x grade, pooled over grades (``grade_name == 'all'``) and over SNRs
-    (``snr_db == 'all'``): columns
-    ``n``, ``deflection_median``, ``balanced_accuracy_bound`` (one shared threshold)."""
+    (``snr_db == 'all'``): columns ``n``, ``deflection_median``, ``balanced_accuracy_bound``
+    (one shared threshold) and ``auroc_bound``."""
     out = []
     per = per_recording.sort_values(["grade", "snr_db"])
     groups = [(snr, g) for snr, g in per.groupby("snr_db", dropna=False)] + [("all", per)]
@@ -131,7 +138,8 @@ def bound_table(per_recording: pd.DataFrame) -> pd.DataFrame:
         for name, gg in parts:
             out.append({"snr_db": snr, "grade_name": name, "n": len(gg),
                         "deflection_median": float(np.median(gg.deflection)),
-                        "balanced_accuracy_bound": pooled_balanced_accuracy_bound(gg.deflection)})
+                        "balanced_accuracy_bound": pooled_balanced_accuracy_bound(gg.deflection),
+                        "auroc_bound": float(np.mean(known_signal_auroc(gg.deflection)))})
     return pd.DataFrame(out)
 
 
