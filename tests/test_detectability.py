@@ -122,3 +122,24 @@ def test_cli_prints_the_bound_and_refuses_a_missing_dataset(tmp_path):
     helptext = subprocess.run([sys.executable, "-m", "gearml.detectability", "--help"],
                               capture_output=True, text=True)
     assert "healthy twin" in helptext.stdout
+
+
+def test_a_pit_changes_the_response_mostly_outside_the_mesh_orders():
+    # Why the features weigh non-mesh orders: the healthy-vs-pitted difference of a pitted
+    # pinion tooth is synchronous with the pinion but lies mostly away from the mesh
+    # harmonics and their first sidebands (it rings at the system's ~3.4 kHz mode).
+    from gearml.physics.faults import random_pitted_tooth
+    from gearml.physics.geometry import gear_pair_preset
+    from gearml.simulate import simulate_recording
+    pair = gear_pair_preset("seed_19_48")
+    tooth = random_pitted_tooth(pair, 0.3, 0.6e-3, 0.3e-3, seed=1)
+    run = lambda faults: simulate_recording(pair, faults, speed_rpm=300.0, torque_nm=8.0,  # noqa: E731
+                                            duration_s=1.0, seed=0).signals["acceleration_m_s2"]
+    d = run([tooth]) - run([])
+    spr = 2000                                   # 300 rpm at 10 kHz: 5 revolutions in 1 s
+    D = np.abs(np.fft.rfft(d.reshape(5, spr).mean(0))) ** 2
+    k = np.arange(D.size)
+    near_mesh = (k % 19 == 0) | (k % 19 == 1) | (k % 19 == 18)
+    assert D[~near_mesh].sum() > 0.8 * D.sum()
+    f_peak_hz = k[np.argmax(D)] * 5.0
+    assert 2500 < f_peak_hz < 4500

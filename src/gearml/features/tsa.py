@@ -565,8 +565,9 @@ def tooth_sector_statistics(result: TSAResult, teeth: int) -> dict[str, float]:
     """Noise-normalised energy of the TSA outside the mesh harmonics, per tooth sector.
 
     A defect on one tooth adds, once per revolution, a transient that rings at the system's
-    modes (in this simulator ~95 % of the healthy-vs-pitted difference of a pitted pinion
-    lies in non-mesh orders near the 3.4 kHz mode, not in the first mesh sidebands); a
+    modes (in this simulator most of the healthy-vs-pitted difference of a pitted pinion lies
+    away from the mesh orders and their first sidebands, near the 3.4 kHz mode: see
+    tests/test_detectability.py); a
     healthy gear's TSA has nothing outside the mesh orders but averaged noise. The noise
     left in the TSA is measured from the revolutions themselves (revolution-to-revolution
     scatter / M), so the statistics are self-calibrating: about 0 for a healthy gear at
