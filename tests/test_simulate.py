@@ -94,3 +94,41 @@ def test_bad_inputs_name_the_field(pair):
         simulate_recording(pair, duration_s=-1.0)
     with pytest.raises(ValueError, match="start_rpm"):
         simulate_recording(pair, speed_rpm=-300.0)
+
+
+def test_second_stage_tone_sits_at_order_19_2_with_the_configured_level():
+    # SpectraQuest rig: the second stage (48/64 after 32/80) meshes at 19.2 input orders.
+    # At 1800 rpm (30 Hz) and 10 kHz, 2 s is 60 revolutions; resampled to 256 samples/rev,
+    # 19.2 orders is bin 1152 and the 0.3-order AM sidebands are 18 bins away.
+    from gearml.features.order_domain import to_angle_domain
+    from gearml.signals.sensor import SensorModel, ShaftLockedTone
+    sq = gear_pair_preset("spectraquest_32_80")
+    speed = SpeedProfile.constant(1800.0, duration_s=2.0, initial_angle_rad=0.4)
+
+    def record(tone, snr_db=None, seed=0):
+        s = SensorModel(resonances_hz=(3500.0,), damping_ratios=(0.03,), snr_db=snr_db,
+                        second_stage=tone)
+        return simulate_recording(sq, speed=speed, torque_nm=5.0, duration_s=2.0, sensor=s,
+                                  seed=seed).signals["acceleration_m_s2"]
+
+    def order_amplitudes(x):
+        a = to_angle_domain(x, 10_000.0 / 30.0, 256)[: 60 * 256]
+        return np.abs(np.fft.rfft(a)) / (a.size / 2)
+
+    x0 = record(None)
+    g = (1.0, 0.5, 0.25)
+    for ratio in (0.02, 0.08):
+        tone = ShaftLockedTone(ratio, 19.2, g, (0.1, 1.0, 2.0), 0.3, 0.2, 0.5)
+        amp = order_amplitudes(record(tone))
+        band = slice(int(17.5 * 60), int(21 * 60))
+        assert np.argmax(amp[band]) + band.start == 1152          # exactly order 19.2
+        # line amplitude from the ratio: rms(tone) = ratio * rms(first-stage vibration)
+        scale = ratio * np.std(x0) / np.sqrt((1 + 0.2**2 / 2) * sum(v * v for v in g) / 2)
+        for h, gh in enumerate(g, start=1):
+            k = int(round(19.2 * h * 60))
+            assert amp[k] == pytest.approx(scale * gh, rel=0.02)
+            assert amp[k + 18] == pytest.approx(scale * gh * 0.1, rel=0.05)
+    # off by default: no tone is the code path of every existing config, and a tone of
+    # zero level leaves the noisy recording bit-identical
+    np.testing.assert_array_equal(record(None, 20.0, 3), record(ShaftLockedTone(0.0), 20.0, 3))
+    assert not np.any(order_amplitudes(x0)[1140:1165] > 1e-3 * np.std(x0))

@@ -155,7 +155,13 @@ def simulate_batch(items: list[SimulationInput], duration_s: float, fs_hz: float
     out = []
     for b, it in enumerate(items):
         rng = np.random.default_rng(it.seed)
-        acc = it.sensor.apply(res.pinion_accel_m_s2[b], fs_sim, rng=rng)
+        angle_full = None
+        if it.sensor.second_stage is not None:
+            # the second-stage tone is locked to the nominal pinion (input-shaft) angle at
+            # the output samples of the padded record (decimated sample n is at n / fs_hz)
+            n_full = -(-res.pinion_accel_m_s2[b].size // it.sensor.validate_input_rate(fs_sim))
+            angle_full = np.asarray(speeds[b].angle_rad(np.arange(n_full) / fs_hz))
+        acc = it.sensor.apply(res.pinion_accel_m_s2[b], fs_sim, rng=rng, shaft_angle_rad=angle_full)
         acc = acc[pad_out:pad_out + n_out]
         if acc.size != n_out:
             raise RuntimeError(f"internal: got {acc.size} samples, expected {n_out}")
@@ -178,6 +184,9 @@ def simulate_batch(items: list[SimulationInput], duration_s: float, fs_hz: float
             "seed": int(it.seed),
             **fault_metadata(it.pair, it.faults),
         }
+        if it.sensor.second_stage is not None:
+            meta["second_stage_order"] = it.sensor.second_stage.order
+            meta["second_stage_amplitude_ratio"] = it.sensor.second_stage.amplitude_ratio
         out.append(Recording({"acceleration_m_s2": acc, "tach_v": tach, "speed_rpm": rpm},
                              float(fs_hz), meta))
     return out

@@ -70,3 +70,29 @@ def test_every_preset_config_group_composes(compose):
     for gear in ("seed_19_48", "seed_30_90", "spectraquest_32_80"):
         pair, specs = build_design(compose("generate", [f"gear={gear}", "experiment=ci"]))
         assert pair.name == gear and len(specs) == 4
+
+
+def test_second_stage_tone_is_drawn_only_where_configured(compose):
+    from gearml.data.design import spec_sensor
+    _, demo = build_design(compose("generate"))
+    assert not any(k.startswith("second_stage") for s in demo for k in s)
+    assert spec_sensor(demo[0]).second_stage is None
+    cfg = compose("generate", ["experiment=rig_sim"])
+    _, specs = build_design(cfg)
+    t = cfg["sensor"]["second_stage"]
+    for s in specs:
+        assert s["second_stage_order"] == 19.2 and s["second_stage_am_order"] == 0.3
+        assert t["amplitude_ratio_range"][0] <= s["second_stage_amplitude_ratio"] <= t["amplitude_ratio_range"][1]
+        assert len(s["second_stage_harmonic_weights"]) == t["n_harmonics"]
+        assert t["am_depth_range"][0] <= s["second_stage_am_depth"] <= t["am_depth_range"][1]
+    tone = spec_sensor(specs[0]).second_stage
+    assert tone.amplitude_ratio == specs[0]["second_stage_amplitude_ratio"]
+    # the tone is drawn last: switching it off leaves every other draw of a recording as it was
+    cfg["sensor"]["second_stage"] = None
+    _, off = build_design(cfg)
+    for a, b in zip(specs, off):
+        assert {k: v for k, v in a.items() if not k.startswith("second_stage") and k != "recording_id"} \
+            == {k: v for k, v in b.items() if k != "recording_id"}
+    with pytest.raises(ConfigError, match="sensor.second_stage.amplitude_ratio_range"):
+        build_design(compose("generate", ["experiment=rig_sim",
+                                          "sensor.second_stage.amplitude_ratio_range=[0.2,0.1]"]))

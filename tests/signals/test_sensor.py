@@ -19,6 +19,7 @@ from gearml.signals import (
     tach_edges,
     tach_pulses,
 )
+from gearml.signals.sensor import ShaftLockedTone
 
 _freqz_sos = getattr(sg, "freqz_sos", None) or sg.sosfreqz
 
@@ -328,3 +329,61 @@ def test_sensor_model_randomized_ranges():
     a = SensorModel.randomized(np.random.default_rng(5))
     b = SensorModel.randomized(np.random.default_rng(5))
     assert a == b
+
+
+# --------------------------------------------------------------------------- second-stage tone
+def test_shaft_locked_tone_level_lines_and_am_sidebands():
+    # 50 revolutions at 256 samples/rev: 19.2 and 0.3 orders are whole numbers of cycles
+    # (960 and 15), so the DFT of an angle-sampled record puts each line on one bin.
+    spr, revs = 256, 50
+    theta = 2 * np.pi * np.arange(spr * revs) / spr
+    x = np.random.default_rng(0).normal(0.0, 2.0, theta.size) + 3.0  # mean is removed
+    tone = ShaftLockedTone(0.05, 19.2, (1.0, 0.5, 0.25), (0.3, 1.0, 2.0), 0.3, 0.2, 0.7)
+    d = tone.add_to(x, theta) - x
+    assert np.sqrt(np.mean(d**2)) == pytest.approx(0.05 * np.std(x), rel=1e-12)
+    amp = np.abs(np.fft.rfft(d)) / (d.size / 2)
+    # closed form: mean square of w = (1 + m²/2) Σ g²/2 (all lines distinct)
+    scale = 0.05 * np.std(x) / np.sqrt((1 + 0.2**2 / 2) * (1 + 0.25 + 0.0625) / 2)
+    for h, g in enumerate((1.0, 0.5, 0.25), start=1):
+        k = int(round(19.2 * h * revs))
+        assert amp[k] == pytest.approx(scale * g, rel=1e-9)
+        assert amp[k - 15] == pytest.approx(scale * g * 0.2 / 2, rel=1e-9)  # AM sidebands
+        assert amp[k + 15] == pytest.approx(scale * g * 0.2 / 2, rel=1e-9)
+    lines = {int(round(19.2 * h * revs)) + s for h in (1, 2, 3) for s in (-15, 0, 15)}
+    rest = np.delete(amp, sorted(lines))
+    assert rest.max() < 1e-12 * amp.max()
+
+
+def test_shaft_locked_tone_validation_and_randomized_ranges():
+    for kw, match in [(dict(amplitude_ratio=-0.1), "amplitude_ratio"),
+                      (dict(amplitude_ratio=0.1, order=0.0), "order"),
+                      (dict(amplitude_ratio=0.1, harmonic_weights=(0.0, 0.0)), "harmonic_weights"),
+                      (dict(amplitude_ratio=0.1, harmonic_weights=(1.0, 1.0), phases_rad=(0.0,)),
+                       "phases_rad"),
+                      (dict(amplitude_ratio=0.1, am_depth=1.0), "am_depth")]:
+        with pytest.raises(ValueError, match=match):
+            ShaftLockedTone(**kw)
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        t = ShaftLockedTone.randomized(rng, amplitude_ratio_range=(0.01, 0.1), n_harmonics=3)
+        assert 0.01 <= t.amplitude_ratio <= 0.1 and len(t.harmonic_weights) == 3
+        assert all(0.1 <= g <= 1.0 for g in t.harmonic_weights) and 0 <= t.am_depth <= 0.3
+        assert all(0 <= p < 2 * np.pi for p in t.phases_rad) and t.order == 19.2
+    assert ShaftLockedTone.randomized(5) == ShaftLockedTone.randomized(5)
+    with pytest.raises(ValueError, match="shaft_angle_rad"):
+        t.add_to(np.zeros(10), np.zeros(9))
+
+
+def test_sensor_model_second_stage_needs_the_angle_and_zero_level_is_bit_identical():
+    fs_in = 80_000.0
+    x = np.sin(2 * np.pi * 700.0 * np.arange(int(0.5 * fs_in)) / fs_in)
+    n_out = x.size // 8
+    theta = 2 * np.pi * 30.0 * np.arange(n_out) / 10_000.0
+    with pytest.raises(ValueError, match="shaft_angle_rad"):
+        SensorModel(second_stage=ShaftLockedTone(0.05)).apply(x, fs_in)
+    plain = SensorModel(snr_db=20.0, seed=3)
+    assert plain.second_stage is None  # off by default
+    silent = SensorModel(snr_db=20.0, seed=3, second_stage=ShaftLockedTone(0.0))
+    np.testing.assert_array_equal(plain.apply(x, fs_in), silent.apply(x, fs_in, shaft_angle_rad=theta))
+    with pytest.raises(ValueError, match="second_stage"):
+        SensorModel(second_stage=0.05)

@@ -24,7 +24,7 @@ from ..physics.dynamics import DYNAMIC_PRESETS, METHODS
 from ..physics.faults import BrokenTooth, Pit, PittedTooth, random_pitted_tooth
 from ..physics.geometry import GEAR_PAIR_PRESETS, GearPair, gear_pair_preset
 from ..physics.speed import SpeedProfile
-from ..signals.sensor import SensorModel
+from ..signals.sensor import SensorModel, ShaftLockedTone
 
 __all__ = ["ConfigError", "build_design", "spec_faults", "spec_speed", "spec_sensor",
            "validate_config"]
@@ -160,6 +160,20 @@ def validate_config(cfg: dict) -> GearPair:
               f"must lie in (0, {0.5 / step:g}) Hz (below the integrator Nyquist)")
     _range("sensor.housing.damping_range", hous.get("damping_range"), 0.001, 0.5)
     _range("sensor.housing.gain_range", hous.get("gain_range"), 0.0)
+    tone = sen.get("second_stage")
+    if tone is not None:
+        if not isinstance(tone, dict):
+            _fail("sensor.second_stage", tone, "must be null or a mapping (order, n_harmonics, ...)")
+        _num("sensor.second_stage.order", tone.get("order"), 0, allow_equal_lo=False)
+        n_h = tone.get("n_harmonics", 3)
+        if isinstance(n_h, bool) or not isinstance(n_h, int) or n_h < 1:
+            _fail("sensor.second_stage.n_harmonics", n_h, "must be an integer >= 1")
+        _range("sensor.second_stage.amplitude_ratio_range", tone.get("amplitude_ratio_range"), 0.0, 10.0)
+        if _range("sensor.second_stage.harmonic_weight_range", tone.get("harmonic_weight_range"), 0.0)[1] <= 0:
+            _fail("sensor.second_stage.harmonic_weight_range", tone.get("harmonic_weight_range"),
+                  "must allow a weight above 0")
+        _num("sensor.second_stage.am_order", tone.get("am_order"), 0, allow_equal_lo=False)
+        _range("sensor.second_stage.am_depth_range", tone.get("am_depth_range"), 0.0, 0.99)
 
     design = cfg.get("design", "grid")
     if design not in ("grid", "random"):
@@ -274,6 +288,24 @@ def _spec(cfg: dict, pair: GearPair, index: int, cell: dict, replicate: int) -> 
         "housing_gains": [float(v) for v in rng.uniform(*hous["gain_range"], n_modes)],
         "seed": int(rng.integers(2**31)),
     })
+    if sen.get("second_stage") is not None:
+        # drawn after everything else, so the other nuisances of a recording do not move
+        # when the tone is switched on; absent keys (tone off) leave existing ids unchanged
+        t = sen["second_stage"]
+        tone = ShaftLockedTone.randomized(
+            rng, order=float(t["order"]), n_harmonics=int(t.get("n_harmonics", 3)),
+            amplitude_ratio_range=tuple(t["amplitude_ratio_range"]),
+            harmonic_weight_range=tuple(t["harmonic_weight_range"]),
+            am_order=float(t["am_order"]), am_depth_range=tuple(t["am_depth_range"]))
+        spec.update({
+            "second_stage_order": tone.order,
+            "second_stage_amplitude_ratio": tone.amplitude_ratio,
+            "second_stage_harmonic_weights": list(tone.harmonic_weights),
+            "second_stage_phases_rad": list(tone.phases_rad),
+            "second_stage_am_order": tone.am_order,
+            "second_stage_am_depth": tone.am_depth,
+            "second_stage_am_phase_rad": tone.am_phase_rad,
+        })
     spec["recording_id"] = _recording_id(spec)
     return spec
 
@@ -315,7 +347,13 @@ def spec_speed(spec: dict) -> SpeedProfile:
 
 
 def spec_sensor(spec: dict) -> SensorModel:
+    tone = None
+    if spec.get("second_stage_order") is not None:
+        tone = ShaftLockedTone(spec["second_stage_amplitude_ratio"], spec["second_stage_order"],
+                               tuple(spec["second_stage_harmonic_weights"]),
+                               tuple(spec["second_stage_phases_rad"]), spec["second_stage_am_order"],
+                               spec["second_stage_am_depth"], spec["second_stage_am_phase_rad"])
     return SensorModel(resonances_hz=tuple(spec["housing_resonances_hz"]),
                        damping_ratios=tuple(spec["housing_damping_ratios"]),
                        gains=tuple(spec["housing_gains"]), fs_out_hz=spec["fs_hz"],
-                       snr_db=spec["snr_db"])
+                       snr_db=spec["snr_db"], second_stage=tone)

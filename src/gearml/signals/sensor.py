@@ -9,7 +9,10 @@ The chain follows the usual measurement path for a gearbox casing accelerometer
    damping ratio a few per cent), modelled as base-excited SDOF oscillators.
 2. :func:`decimate_to_rate` -- anti-alias filter and integer decimation to the rig rate
    (10 kHz by default), zero phase.
-3. :func:`add_white_noise` -- additive Gaussian white noise at a given SNR,
+3. :class:`ShaftLockedTone` (optional, off by default) -- an additive tone locked to the
+   input-shaft angle, for a mesh the dynamics do not model (the second stage of a two-stage
+   gearbox), added to the recorded vibration before the noise.
+4. :func:`add_white_noise` -- additive Gaussian white noise at a given SNR,
    ``sigma = rms(x) * 10**(-snr_db / 20)``.
 
 :func:`tach_pulses` builds a once-per-revolution tach channel from the nominal pinion angle.
@@ -31,6 +34,7 @@ from scipy import signal as _sig
 __all__ = [
     "HousingForm",
     "SensorModel",
+    "ShaftLockedTone",
     "add_white_noise",
     "antialias_fir",
     "decimate_to_rate",
@@ -429,11 +433,109 @@ def tach_pulses(
 
 
 # --------------------------------------------------------------------------------------------
-# 5. the chain
+# 5. shaft-locked tone (a second gear stage the dynamics do not model)
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ShaftLockedTone:
+    """An additive tone locked to the input-shaft angle, with harmonics and slow AM.
+
+    Why: the SpectraQuest gearbox of ``../shared/data/spectraquest-gfd`` has a second stage
+    (48/64 after 32/80) whose mesh line sits at 19.2 orders of the input shaft (data README,
+    measured). The 6-DOF model simulates the first stage only, so a detector trained on it
+    never sees that line; adding it with a random level and phase per recording makes its
+    presence and size uninformative (domain randomisation).
+
+    The waveform, with θ the input-shaft angle (rad)::
+
+        w(θ) = (1 + am_depth·cos(am_order·θ + am_phase_rad)) · Σ_h g_h·cos(h·order·θ + φ_h)
+
+    (``h = 1..len(harmonic_weights)``, ``g_h = harmonic_weights[h-1]``, ``φ_h = phases_rad[h-1]``),
+    scaled so that its RMS over the recording is ``amplitude_ratio`` times the RMS of the
+    (mean-removed) signal it is added to. The AM at ``am_order`` (0.3 = the output shaft of
+    32/80 then 48/64) stands for the run-out of the second-stage gears: sidebands at
+    ``h·order ± am_order``.
+    """
+
+    amplitude_ratio: float
+    order: float = 19.2
+    harmonic_weights: Sequence[float] = (1.0,)
+    phases_rad: Sequence[float] | None = None
+    am_order: float = 0.3
+    am_depth: float = 0.0
+    am_phase_rad: float = 0.0
+
+    def __post_init__(self):
+        r = float(self.amplitude_ratio)
+        if not (math.isfinite(r) and r >= 0.0):
+            raise ValueError(f"amplitude_ratio must be a finite number >= 0, got {self.amplitude_ratio!r}")
+        object.__setattr__(self, "amplitude_ratio", r)
+        object.__setattr__(self, "order", _positive_finite("order", self.order))
+        g = _as_1d_floats("harmonic_weights", self.harmonic_weights)
+        if not all(math.isfinite(v) and v >= 0.0 for v in g) or not any(v > 0.0 for v in g):
+            raise ValueError(f"harmonic_weights must be finite, >= 0 and not all 0, got {self.harmonic_weights!r}")
+        object.__setattr__(self, "harmonic_weights", g)
+        ph = (0.0,) * len(g) if self.phases_rad is None else _as_1d_floats("phases_rad", self.phases_rad)
+        if len(ph) != len(g) or not all(math.isfinite(v) for v in ph):
+            raise ValueError(f"phases_rad must hold {len(g)} finite values (one per harmonic), "
+                             f"got {self.phases_rad!r}")
+        object.__setattr__(self, "phases_rad", ph)
+        object.__setattr__(self, "am_order", _positive_finite("am_order", self.am_order))
+        d = float(self.am_depth)
+        if not (math.isfinite(d) and 0.0 <= d < 1.0):
+            raise ValueError(f"am_depth must lie in [0, 1), got {self.am_depth!r}")
+        object.__setattr__(self, "am_depth", d)
+        p = float(self.am_phase_rad)
+        if not math.isfinite(p):
+            raise ValueError(f"am_phase_rad must be finite, got {self.am_phase_rad!r}")
+        object.__setattr__(self, "am_phase_rad", p)
+
+    def waveform(self, shaft_angle_rad) -> np.ndarray:
+        """Unscaled ``w(θ)`` at the given input-shaft angles (rad)."""
+        theta = np.asarray(shaft_angle_rad, dtype=float)
+        carrier = np.zeros_like(theta)
+        for h, (g, ph) in enumerate(zip(self.harmonic_weights, self.phases_rad), start=1):
+            carrier += g * np.cos(h * self.order * theta + ph)
+        return (1.0 + self.am_depth * np.cos(self.am_order * theta + self.am_phase_rad)) * carrier
+
+    def add_to(self, x, shaft_angle_rad) -> np.ndarray:
+        """``x`` plus the tone scaled to ``amplitude_ratio · rms(x - mean(x))``."""
+        x = np.asarray(x, dtype=float)
+        theta = np.asarray(shaft_angle_rad, dtype=float)
+        if theta.shape != x.shape:
+            raise ValueError(f"shaft_angle_rad must have the shape of the signal {x.shape}, got {theta.shape}")
+        if self.amplitude_ratio == 0.0 or x.size == 0:
+            return x.copy()
+        w = self.waveform(theta)
+        rms_w = math.sqrt(float(np.mean(np.square(w))))
+        rms_x = float(np.std(x))
+        return x + w * (self.amplitude_ratio * rms_x / rms_w if rms_w > 0 else 0.0)
+
+    @classmethod
+    def randomized(cls, rng, *, order: float = 19.2, n_harmonics: int = 3,
+                   amplitude_ratio_range: tuple[float, float] = (0.01, 0.1),
+                   harmonic_weight_range: tuple[float, float] = (0.1, 1.0),
+                   am_order: float = 0.3, am_depth_range: tuple[float, float] = (0.0, 0.3)
+                   ) -> "ShaftLockedTone":
+        """Uniform random level, harmonic weights, phases and AM depth/phase, in that draw order."""
+        gen = _as_rng(rng)
+        if int(n_harmonics) != n_harmonics or n_harmonics < 1:
+            raise ValueError(f"n_harmonics must be an integer >= 1, got {n_harmonics!r}")
+        ratio = float(gen.uniform(*amplitude_ratio_range))
+        g = gen.uniform(*harmonic_weight_range, size=int(n_harmonics))
+        ph = gen.uniform(0.0, 2.0 * math.pi, size=int(n_harmonics))
+        depth = float(gen.uniform(*am_depth_range))
+        am_ph = float(gen.uniform(0.0, 2.0 * math.pi))
+        return cls(ratio, order, tuple(float(v) for v in g), tuple(float(v) for v in ph),
+                   am_order, depth, am_ph)
+
+
+# --------------------------------------------------------------------------------------------
+# 6. the chain
 # --------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class SensorModel:
-    """Accelerometer measurement chain: housing transfer → anti-alias/decimate → white noise.
+    """Accelerometer measurement chain: housing transfer → anti-alias/decimate
+    → optional shaft-locked tone → white noise.
 
     Fields
     ------
@@ -444,6 +546,9 @@ class SensorModel:
     snr_db : signal-to-noise ratio of the added white noise; None or inf → no noise.
     seed : used by :meth:`apply` when no ``rng`` is passed (None → fresh entropy).
     form : ``"transmissibility"`` (absolute acceleration, default) or ``"relative"``.
+    second_stage : a :class:`ShaftLockedTone` added after decimation, before the noise
+        (its level is relative to the recorded first-stage vibration; it reaches the
+        sensor by its own path, so it is not passed through this housing); None → none.
 
     A resonance above the OUTPUT Nyquist is allowed: the anti-alias filter removes what lies
     above ``fs_out/2``, as it would on a real rig.
@@ -456,6 +561,7 @@ class SensorModel:
     snr_db: float | None = 30.0
     seed: int | None = None
     form: HousingForm = "transmissibility"
+    second_stage: ShaftLockedTone | None = None
     _modes: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -475,6 +581,8 @@ class SensorModel:
         if self.seed is not None and not isinstance(self.seed, (int, np.integer)):
             raise ValueError(f"seed must be an int or None, got {self.seed!r}")
         _check_form(self.form)
+        if self.second_stage is not None and not isinstance(self.second_stage, ShaftLockedTone):
+            raise ValueError(f"second_stage must be a ShaftLockedTone or None, got {self.second_stage!r}")
         object.__setattr__(self, "_modes", (fn, zeta, g))
 
     def validate_input_rate(self, fs_in_hz: float) -> int:
@@ -493,10 +601,13 @@ class SensorModel:
         fn, zeta, g = self._modes
         return housing_transfer(accel_m_s2, fs_in_hz, fn, zeta, g, form=self.form)
 
-    def apply(self, accel_m_s2, fs_in_hz: float, rng=None) -> np.ndarray:
-        """Housing transfer at ``fs_in_hz``, decimate to ``fs_out_hz``, add noise (in that order).
+    def apply(self, accel_m_s2, fs_in_hz: float, rng=None, shaft_angle_rad=None) -> np.ndarray:
+        """Housing transfer at ``fs_in_hz``, decimate to ``fs_out_hz``, add the second-stage
+        tone (if any), add noise (in that order).
 
         ``rng``: Generator or int seed; None → ``np.random.default_rng(self.seed)``.
+        ``shaft_angle_rad``: input-shaft angle at the OUTPUT samples (length ``ceil(n / q)``),
+        needed only when ``second_stage`` is set.
         Returns the recorded signal at ``fs_out_hz`` (length ``ceil(n / q)``).
         """
         x = np.asarray(accel_m_s2, dtype=float)
@@ -504,6 +615,11 @@ class SensorModel:
             raise ValueError(f"accel_m_s2 must be a non-empty 1-D array, got shape {x.shape}")
         y = self.housing(x, fs_in_hz)
         y = decimate_to_rate(y, fs_in_hz, self.fs_out_hz)
+        if self.second_stage is not None:
+            if shaft_angle_rad is None:
+                raise ValueError("shaft_angle_rad = None: a SensorModel with second_stage needs "
+                                 "the input-shaft angle at the output samples")
+            y = self.second_stage.add_to(y, shaft_angle_rad)
         if self.snr_db is None or self.snr_db == math.inf:
             return y
         gen = _as_rng(self.seed if rng is None else rng)
