@@ -14,7 +14,27 @@ features:
   revs_per_window: 16
   max_order: 120
 experiments: [real_to_real, sim_to_real, sim_to_real_adapted, few_shot_k1, few_shot_k3]
-models: [hgb, logreg]
+models: [hgb, logreg, cnn]      # hgb, logreg: order-domain feature rows; cnn: order spectrogram images
+# cnn: gearml.models.cnn.GearCNN (detection head), trained on 2 CPU threads, deterministic
+# for a seed. Early stopping on training-side files only; few-shot fine-tuning runs a fixed
+# number of epochs (no spare real file to stop on). Chosen before looking at real results.
+cnn:
+  channels: [8, 16, 32, 32]
+  epochs: 30
+  patience: 5
+  batch_size: 64
+  lr: 0.002
+  dropout: 0.2
+  num_threads: 2
+  fine_tune_epochs: 10
+  fine_tune_lr: 0.0005
+  val_fraction: 0.2             # of the simulated files, early-stopping set of the sim-trained CNN
+# order spectrogram per window (gearml.features.order_images): segments of half a revolution
+# (2-order resolution), hop a quarter revolution, orders up to 120
+image:
+  seg_revs: 0.5
+  hop_revs: 0.25
+  max_order: 120.0
 logger:
   experiment: rig-validation
 
@@ -26,7 +46,7 @@ hydra:
   help:
     app_name: gearml.rig
     header: |
-      python -m gearml.rig [experiments=[real_to_real,sim_to_real]] [models=[hgb,logreg]] [KEY=VALUE ...]
+      python -m gearml.rig [experiments=[real_to_real,sim_to_real]] [models=[hgb,logreg,cnn]] [KEY=VALUE ...]
 
       Validation on the SpectraQuest recordings in data.real_folder (healthy vs broken
       tooth, 7 loads): real_to_real = leave-one-load-out; sim_to_real = trained on the
@@ -34,6 +54,7 @@ hydra:
       `python -m gearml.generate experiment=rig_sim`). Order-domain windows (speed from the
       32x mesh line: the sampling rate is undocumented), splits by file, per-window and
       per-recording metrics beside baselines, logged to MLflow experiment rig-validation.
+      cnn: the GearCNN on order spectrograms; adapted = AdaBN, few-shot = fine-tuning.
     footer: ""
     template: |
       ${hydra.help.header}

@@ -13,8 +13,21 @@ metrics beside the majority-class and RMS/kurtosis-threshold baselines:
    windows weighted 10x), tested on the other real files, beside the same model without
    them and the baselines; mean over 5 seeded draws of the k files.
 
-Both use order-domain windows (:mod:`gearml.features.order_domain`): the sampling rate is
-undocumented, so speed comes from the 32x mesh line and everything is per revolution.
+Models: ``hgb`` and ``logreg`` on the order-domain feature rows; ``cnn``
+(:class:`gearml.models.cnn.GearCNN`, detection head) on order spectrogram images of the
+same windows (:mod:`gearml.features.order_images`). For the CNN, "adapted" is AdaBN (Li et
+al. 2018, "Adaptive Batch Normalization for practical domain adaptation", Pattern
+Recognition 80: BatchNorm statistics recomputed on the unlabelled real windows) and
+few-shot is fine-tuning of the sim-trained network on the k real files for a fixed number
+of epochs (no real file is left to early-stop on), shown beside AdaBN and the unadapted
+network. Early stopping only ever looks at training-side files: in leave-one-load-out the
+files of another training load, in sim -> real a fifth of the simulated recordings.
+
+Everything uses order-domain windows (:mod:`gearml.features.order_domain`): the sampling
+rate of the real files is undocumented, so their speed comes from the 32x mesh line and
+everything is per revolution; simulated recordings carry their speed channel, which is
+used instead (their 32x line is weak, 0.01 of the RMS against 0.06-0.33 in the real
+files, and the mesh-line search locks onto other lines in most of them).
 Splits are by file; a recording's verdict is the mean window probability (vote).
 """
 
@@ -29,6 +42,7 @@ import numpy as np
 import pandas as pd
 
 from .features.order_domain import estimate_samples_per_rev, order_window_features
+from .features.order_images import order_spectrogram_images
 from .models import metrics as M
 from .models.baselines import MajorityClassifier, ThresholdDetector
 
@@ -39,37 +53,62 @@ class RigConfigError(ValueError):
     pass
 
 
-def real_windows(folder, channel: str = "a1", spr_range=(400.0, 470.0), **kw) -> pd.DataFrame:
-    """Order-domain feature rows of every ``{h|b}30hz{load}.csv.gz`` in ``folder``."""
+def _windows_of(x, spr: float, meta: dict, rows: list, images: list | None, image_kw, kw) -> None:
+    feats = order_window_features(x, spr, 32, **kw)
+    rows.extend({**meta, "samples_per_rev": spr, **r} for r in feats)
+    if images is not None:
+        img = order_spectrogram_images(x, spr, revs_per_window=kw.get("revs_per_window", 16),
+                                       **(image_kw or {}))
+        if len(img) != len(feats):
+            raise RuntimeError(f"internal: {len(img)} images for {len(feats)} feature windows")
+        images.append(img)
+
+
+def _result(rows: list, images: list | None):
+    df = pd.DataFrame(rows)
+    return df if images is None else (df, np.concatenate(images))
+
+
+def real_windows(folder, channel: str = "a1", spr_range=(400.0, 470.0), with_images: bool = False,
+                 image_kw: dict | None = None, **kw):
+    """Order-domain feature rows of every ``{h|b}30hz{load}.csv.gz`` in ``folder``;
+    with ``with_images`` also their order spectrogram images, ``(rows, images)``."""
     folder = Path(folder)
     files = sorted(p for p in folder.glob("*.csv.gz") if FILE_RE.match(p.name)) if folder.is_dir() else []
     if not files:
         raise RigConfigError(f"data.real_folder = {str(folder)!r}: no {{h|b}}30hz{{load}}.csv.gz files")
-    rows = []
+    rows: list = []
+    images: list | None = [] if with_images else None
     for p in files:
         kind, load = FILE_RE.match(p.name).groups()
         x = pd.read_csv(p, usecols=[channel])[channel].to_numpy(dtype=float)
         spr = estimate_samples_per_rev(x, 32, spr_range)
-        for r in order_window_features(x, spr, 32, **kw):
-            rows.append({"recording": p.name, "label": int(kind == "b"), "load_percent": int(load),
-                         "samples_per_rev": spr, "source": "real", **r})
-    return pd.DataFrame(rows)
+        meta = {"recording": p.name, "label": int(kind == "b"), "load_percent": int(load), "source": "real"}
+        _windows_of(x, spr, meta, rows, images, image_kw, kw)
+    return _result(rows, images)
 
 
-def sim_windows(dataset_path, spr_range=(250.0, 450.0), **kw) -> pd.DataFrame:
-    """The same rows for a generated dataset (acceleration channel; label = not healthy)."""
+def sim_windows(dataset_path, with_images: bool = False, image_kw: dict | None = None, **kw):
+    """The same rows for a generated dataset (acceleration channel; label = not healthy).
+
+    Samples per revolution come from the recording's ``speed_rpm`` channel (mean over the
+    recording) and its sampling rate: the simulated 32x line is too weak for the
+    mesh-line estimate used on the real files (see the module docstring).
+    """
     from .data.dataset import open_dataset
     ds = open_dataset(dataset_path)
-    rows = []
+    fs_hz = float(ds.card["fs_hz"])
+    speed_ch = list(ds.card["channels"]).index("speed_rpm")
+    rows: list = []
+    images: list | None = [] if with_images else None
     for rows_m, arr in ds.iter_shards():
         for (_, m), sig in zip(rows_m.iterrows(), arr):
             x = np.asarray(sig[0], dtype=float)
-            spr = estimate_samples_per_rev(x, 32, spr_range)
-            for r in order_window_features(x, spr, 32, **kw):
-                rows.append({"recording": m.recording_id, "label": int(m.fault_type != "healthy"),
-                             "load_percent": float(m.torque_nm), "samples_per_rev": spr,
-                             "source": "sim", **r})
-    return pd.DataFrame(rows)
+            spr = fs_hz * 60.0 / float(np.mean(sig[speed_ch], dtype=float))
+            meta = {"recording": m.recording_id, "label": int(m.fault_type != "healthy"),
+                    "load_percent": float(m.torque_nm), "source": "sim"}
+            _windows_of(x, spr, meta, rows, images, image_kw, kw)
+    return _result(rows, images)
 
 
 def _features(df: pd.DataFrame) -> list[str]:
@@ -88,7 +127,140 @@ def make_model(name: str, seed: int):
         from sklearn.preprocessing import StandardScaler
         return make_pipeline(StandardScaler(), LogisticRegression(C=0.1, max_iter=2000,
                                                                   class_weight="balanced"))
-    raise RigConfigError(f"models entry {name!r}: choose hgb or logreg")
+    raise RigConfigError(f"models entry {name!r}: choose hgb, logreg or cnn")
+
+
+# --- the CNN family -------------------------------------------------------------------------
+
+CNN_DEFAULTS = {"channels": [8, 16, 32, 32], "epochs": 30, "patience": 5, "batch_size": 64,
+                "lr": 2e-3, "dropout": 0.2, "num_threads": 2, "fine_tune_epochs": 10,
+                "fine_tune_lr": 5e-4, "val_fraction": 0.2}
+
+
+def _cnn_cfg(cnn: dict | None) -> dict:
+    c = {**CNN_DEFAULTS, **(cnn or {})}
+    unknown = set(c) - set(CNN_DEFAULTS)
+    if unknown:
+        raise RigConfigError(f"cnn: unknown keys {sorted(unknown)}; known {sorted(CNN_DEFAULTS)}")
+    return c
+
+
+def cnn_fit(images, y, images_val, y_val, cnn: dict | None, seed: int):
+    """Detection-only :class:`GearCNN` (one dummy grade, no area loss), early-stopped on the
+    validation images, which must come from files other than the test files."""
+    from .models.cnn import fit_cnn
+    c = _cnn_cfg(cnn)
+    y, y_val = np.asarray(y, int), np.asarray(y_val, int)
+    net, hist = fit_cnn(images, y, np.zeros_like(y), np.zeros(len(y), np.float32),
+                        images_val, y_val, np.zeros_like(y_val), np.zeros(len(y_val), np.float32),
+                        n_grades=1, seed=seed, epochs=int(c["epochs"]), batch_size=int(c["batch_size"]),
+                        lr=float(c["lr"]), patience=int(c["patience"]), channels=tuple(c["channels"]),
+                        dropout=float(c["dropout"]), area_weight=0.0, num_threads=int(c["num_threads"]))
+    return net
+
+
+def cnn_predict(net, images) -> np.ndarray:
+    from .models.cnn import predict_cnn
+    return predict_cnn(net, images)["p_faulty"]
+
+
+def adabn(net, images, batch_size: int = 256):
+    """A copy of ``net`` whose BatchNorm running statistics are recomputed on ``images``
+    (unlabelled target-domain windows), all weights unchanged: AdaBN (Li et al. 2018)."""
+    import copy
+
+    import torch
+    out = copy.deepcopy(net)
+    bns = [m for m in out.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
+    out.eval()
+    for m in bns:
+        m.reset_running_stats()
+        m.momentum = None          # cumulative average over all batches
+        m.train()
+    with torch.no_grad():
+        for i in range(0, len(images), batch_size):
+            out(torch.from_numpy(np.ascontiguousarray(images[i:i + batch_size], dtype=np.float32)))
+    out.eval()
+    return out
+
+
+def fine_tune(net, images, y, cnn: dict | None, seed: int):
+    """A copy of ``net`` trained further on labelled ``images`` for a fixed number of
+    epochs (``cnn.fine_tune_epochs`` at ``cnn.fine_tune_lr``, class-weighted cross-entropy
+    on the detection head). Fixed, not early-stopped: with k = 1 there is no real file to
+    spare for validation, and the test files must not be used."""
+    import copy
+
+    import torch
+    c = _cnn_cfg(cnn)
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    out = copy.deepcopy(net)
+    y = np.asarray(y, int)
+    counts = np.bincount(y, minlength=2).astype(float)
+    w = torch.tensor(np.where(counts > 0, counts.sum() / (2 * np.maximum(counts, 1)), 0.0),
+                     dtype=torch.float32)
+    opt = torch.optim.AdamW(out.parameters(), lr=float(c["fine_tune_lr"]), weight_decay=1e-4)
+    bs = int(c["batch_size"])
+    out.train()
+    for _ in range(int(c["fine_tune_epochs"])):
+        order = rng.permutation(len(y))
+        for i in range(0, len(y), bs):
+            idx = np.sort(order[i:i + bs])
+            if len(idx) < 2:       # BatchNorm needs two samples in training mode
+                continue
+            opt.zero_grad()
+            det = out(torch.from_numpy(np.ascontiguousarray(images[idx], dtype=np.float32)))[0]
+            torch.nn.functional.cross_entropy(det, torch.from_numpy(y[idx]), weight=w).backward()
+            opt.step()
+    out.eval()
+    return out
+
+
+def _split_recordings(df: pd.DataFrame, fraction: float, seed: int) -> np.ndarray:
+    """Window mask of a seeded ``fraction`` of the recordings of each label (by file)."""
+    rng = np.random.default_rng(seed)
+    files = df.drop_duplicates("recording")[["recording", "label"]]
+    pick = []
+    for lab in sorted(files.label.unique()):
+        f = files[files.label == lab].recording.to_numpy()
+        pick += list(rng.choice(f, max(1, int(round(fraction * len(f)))), replace=False))
+    return df.recording.isin(pick).to_numpy()
+
+
+def cnn_fit_sim(sim: pd.DataFrame, sim_images, cnn: dict | None, seed: int):
+    """The sim-trained CNN: early-stopped on ``cnn.val_fraction`` of the simulated files."""
+    va = _split_recordings(sim, float(_cnn_cfg(cnn)["val_fraction"]), seed)
+    y = sim.label.to_numpy()
+    return cnn_fit(sim_images[~va], y[~va], sim_images[va], y[va], cnn, seed)
+
+
+def order_band_occlusion(predict, images, test: pd.DataFrame, band_orders: float = 10.0,
+                         order_step: float = 2.0, first_order: float = 2.0) -> pd.DataFrame:
+    """What the CNN relies on: per band of ``band_orders`` orders, the per-window and
+    per-recording AUROC when that band of every image is replaced by the image's mean
+    (a flat, uninformative band), and the per-window AUROC when only that band is kept
+    (everything else flattened; shows what suffices where bands are redundant).
+    Reporting only; nothing is chosen with it."""
+    base = _metrics(test, predict(images), "")
+    n_rows = images.shape[2]
+    rows = []
+    per_band = max(1, int(round(band_orders / order_step)))
+    for r0 in range(0, n_rows, per_band):
+        occ = np.array(images, dtype=np.float32, copy=True)
+        occ[:, :, r0:r0 + per_band, :] = occ.mean(axis=(2, 3), keepdims=True)
+        m = _metrics(test, predict(occ), "")
+        only = np.array(images, dtype=np.float32, copy=True)
+        keep = only[:, :, r0:r0 + per_band, :].copy()
+        only[:] = only.mean(axis=(2, 3), keepdims=True)
+        only[:, :, r0:r0 + per_band, :] = keep
+        rows.append({"order_low": first_order + r0 * order_step,
+                     "order_high": first_order + (min(r0 + per_band, n_rows) - 1) * order_step,
+                     "window_auroc": m["window_auroc"], "recording_auroc": m["recording_auroc"],
+                     "window_auroc_drop": base["window_auroc"] - m["window_auroc"],
+                     "window_auroc_band_only": _metrics(test, predict(only), "")["window_auroc"]})
+    return pd.DataFrame(rows).sort_values(["window_auroc_drop", "window_auroc_band_only"],
+                                          ascending=False, ignore_index=True)
 
 
 def _metrics(test: pd.DataFrame, p: np.ndarray, prefix: str) -> dict:
@@ -99,15 +271,32 @@ def _metrics(test: pd.DataFrame, p: np.ndarray, prefix: str) -> dict:
     return out
 
 
-def leave_load_out(real: pd.DataFrame, model: str, seed: int):
+def leave_load_out(real: pd.DataFrame, model: str, seed: int, images=None, cnn: dict | None = None,
+                   return_importances: bool = False):
+    """Leave one load out. For ``model="cnn"`` (``images`` aligned with ``real``), the files
+    of the next load in the cycle are the early-stopping set, never the test load.
+
+    Returns ``(metrics, window predictions, feature columns)``, plus the importances
+    (order-band occlusion for the CNN, each fold's network on its own test load; else
+    None) with ``return_importances``.
+    """
     cols = _features(real)
     preds, base_preds = np.zeros(len(real)), {"majority": np.zeros(len(real)),
                                               "threshold": np.zeros(len(real))}
-    for load in sorted(real.load_percent.unique()):
+    loads = sorted(real.load_percent.unique())
+    nets = []
+    for i, load in enumerate(loads):
         te = (real.load_percent == load).to_numpy()
         tr = ~te
-        est = make_model(model, seed).fit(real.loc[tr, cols], real.label[tr])
-        preds[te] = est.predict_proba(real.loc[te, cols])[:, 1]
+        if model == "cnn":
+            va = (real.load_percent == loads[(i + 1) % len(loads)]).to_numpy()
+            y = real.label.to_numpy()
+            net = cnn_fit(images[tr & ~va], y[tr & ~va], images[va], y[va], cnn, seed)
+            nets.append((net, te))
+            preds[te] = cnn_predict(net, images[te])
+        else:
+            est = make_model(model, seed).fit(real.loc[tr, cols], real.label[tr])
+            preds[te] = est.predict_proba(real.loc[te, cols])[:, 1]
         maj = MajorityClassifier().fit(real[tr], real.label[tr])
         base_preds["majority"][te] = maj.predict_proba(real[te])[:, -1] * (maj.classes_[-1] == 1)
         thr = ThresholdDetector(("time_rms", "time_kurtosis")).fit(real[tr], real.label[tr])
@@ -115,7 +304,17 @@ def leave_load_out(real: pd.DataFrame, model: str, seed: int):
     out = _metrics(real, preds, "test_")
     for k, p in base_preds.items():
         out.update(_metrics(real, p, f"baseline_{k}_"))
-    return out, preds, cols
+    if not return_importances:
+        return out, preds, cols
+    imp = None
+    if nets:
+        def predict(im):
+            p = np.zeros(len(im))
+            for net, te in nets:
+                p[te] = cnn_predict(net, im[te])
+            return p
+        imp = order_band_occlusion(predict, images, real)
+    return out, preds, cols, imp
 
 
 def _domain_standardize(df: pd.DataFrame, cols: list[str]) -> pd.DataFrame:
@@ -126,43 +325,76 @@ def _domain_standardize(df: pd.DataFrame, cols: list[str]) -> pd.DataFrame:
     return (X - X.mean()) / (X.std(ddof=0) + 1e-9)
 
 
-def sim_to_real(sim: pd.DataFrame, real: pd.DataFrame, model: str, seed: int, adapt: bool = False):
+def sim_to_real(sim: pd.DataFrame, real: pd.DataFrame, model: str, seed: int, adapt: bool = False,
+                net=None, real_images=None):
+    """Train on simulation only, test on every real file. For ``model="cnn"`` pass the
+    sim-trained ``net`` (:func:`cnn_fit_sim`) and the real images; ``adapt`` is then AdaBN
+    on the unlabelled real windows, and the importances are order-band occlusions."""
     cols = [c for c in _features(sim) if c in _features(real)]
-    Xs, Xr = (_domain_standardize(sim, cols), _domain_standardize(real, cols)) if adapt \
-        else (sim[cols], real[cols])
-    est = make_model(model, seed).fit(Xs, sim.label)
-    p = est.predict_proba(Xr)[:, 1]
+    if model == "cnn":
+        net = adabn(net, real_images) if adapt else net
+        p = cnn_predict(net, real_images)
+        importances = order_band_occlusion(lambda im: cnn_predict(net, im), real_images, real)
+    else:
+        Xs, Xr = (_domain_standardize(sim, cols), _domain_standardize(real, cols)) if adapt \
+            else (sim[cols], real[cols])
+        est = make_model(model, seed).fit(Xs, sim.label)
+        p = est.predict_proba(Xr)[:, 1]
+        importances = _permutation_weights(est, Xr, real.label, seed) if model == "hgb" else None
+        if model == "logreg":
+            coef = est[-1].coef_[0]
+            importances = pd.DataFrame({"feature": cols, "weight": coef}).sort_values(
+                "weight", key=np.abs, ascending=False)
     out = _metrics(real, p, "test_")
     thr = ThresholdDetector(("time_rms", "time_kurtosis")).fit(sim, sim.label)
     out.update(_metrics(real, thr.predict_proba(real)[:, 1], "baseline_threshold_"))
     out.update(_metrics(real, np.full(len(real), float(sim.label.mean() >= 0.5)), "baseline_majority_"))
-    importances = None
-    if model == "logreg":
-        coef = est[-1].coef_[0]
-        importances = pd.DataFrame({"feature": cols, "weight": coef}).sort_values(
-            "weight", key=np.abs, ascending=False)
     return out, p, cols, importances
 
 
+def _permutation_weights(est, X: pd.DataFrame, y, seed: int) -> pd.DataFrame:
+    """Per-window AUROC lost when one feature column is permuted (reporting only)."""
+    from sklearn.inspection import permutation_importance
+    r = permutation_importance(est, X, y, scoring="roc_auc", n_repeats=3, random_state=seed, n_jobs=1)
+    return pd.DataFrame({"feature": list(X.columns), "weight": r.importances_mean}).sort_values(
+        "weight", key=np.abs, ascending=False)
+
+
 def few_shot(sim: pd.DataFrame, real: pd.DataFrame, model: str, seed: int, k: int,
-             n_draws: int = 5, real_weight: float = 10.0):
+             n_draws: int = 5, real_weight: float = 10.0, net=None, real_images=None,
+             cnn: dict | None = None):
     """Sim + k real recordings per class: fine-tune by adding their windows (weighted
     ``real_weight`` each) to the simulated training set; test on the remaining real files.
 
     Repeated over ``n_draws`` seeded draws of the k files; returns the mean metrics of the
     adapted model, of the same model trained on simulation only (same test files), and of
-    the trivial baselines fitted on the k real files alone.
+    the trivial baselines fitted on the k real files alone. For ``model="cnn"`` (``net``
+    = the sim-trained CNN) the adapted model is ``net`` fine-tuned on the k files'
+    windows (:func:`fine_tune`); ``adabn_`` metrics are ``net`` after AdaBN on the
+    unlabelled windows of all real files.
     """
     cols = [c for c in _features(sim) if c in _features(real)]
     files = real.drop_duplicates("recording")[["recording", "label"]]
     rng = np.random.default_rng(seed)
     acc: dict[str, list[float]] = {}
-    base = make_model(model, seed).fit(sim[cols], sim.label)
+    if model == "cnn":
+        p_base = cnn_predict(net, real_images)
+        p_adabn = cnn_predict(adabn(net, real_images), real_images)
+    else:
+        base = make_model(model, seed).fit(sim[cols], sim.label)
     for _ in range(n_draws):
         pick = [str(f) for lab in (0, 1)
                 for f in rng.choice(files[files.label == lab].recording.to_numpy(), k, replace=False)]
         tr = real.recording.isin(pick).to_numpy()
         te = ~tr
+        test = real[te]
+        if model == "cnn":
+            tuned = fine_tune(net, real_images[tr], real.label.to_numpy()[tr], cnn, seed)
+            m = _metrics(test, cnn_predict(tuned, real_images[te]), "test_")
+            m.update(_metrics(test, p_base[te], "unadapted_"))
+            m.update(_metrics(test, p_adabn[te], "adabn_"))
+            _few_shot_baselines(real, tr, test, m, acc)
+            continue
         X = pd.concat([sim[cols], real.loc[tr, cols]])
         y = np.concatenate([sim.label.to_numpy(), real.label.to_numpy()[tr]])
         w = np.concatenate([np.ones(len(sim)), np.full(int(tr.sum()), real_weight)])
@@ -171,15 +403,19 @@ def few_shot(sim: pd.DataFrame, real: pd.DataFrame, model: str, seed: int, k: in
             est.fit(X, y, **{f"{est.steps[-1][0]}__sample_weight": w})
         else:
             est.fit(X, y, sample_weight=w)
-        test = real[te]
         m = _metrics(test, est.predict_proba(test[cols])[:, 1], "test_")
         m.update(_metrics(test, base.predict_proba(test[cols])[:, 1], "unadapted_"))
-        thr = ThresholdDetector(("time_rms", "time_kurtosis")).fit(real[tr], real.label[tr])
-        m.update(_metrics(test, thr.predict_proba(test)[:, 1], "baseline_threshold_"))
-        m.update(_metrics(test, np.full(len(test), 0.5), "baseline_majority_"))
-        for key, v in m.items():
-            acc.setdefault(key, []).append(float(v))
+        _few_shot_baselines(real, tr, test, m, acc)
     return {key: float(np.nanmean(v)) for key, v in acc.items()}
+
+
+def _few_shot_baselines(real, tr, test, m: dict, acc: dict) -> None:
+    """Add the baselines fitted on the k real files and accumulate the draw's metrics."""
+    thr = ThresholdDetector(("time_rms", "time_kurtosis")).fit(real[tr], real.label[tr])
+    m.update(_metrics(test, thr.predict_proba(test)[:, 1], "baseline_threshold_"))
+    m.update(_metrics(test, np.full(len(test), 0.5), "baseline_majority_"))
+    for key, v in m.items():
+        acc.setdefault(key, []).append(float(v))
 
 
 def run(cfg: dict) -> dict:
@@ -191,7 +427,16 @@ def run(cfg: dict) -> dict:
     folder = folder if folder.is_absolute() else cwd / folder
     kw = {"revs_per_window": int(cfg["features"]["revs_per_window"]),
           "max_order": int(cfg["features"]["max_order"])}
-    real = real_windows(folder, cfg["data"]["channel"], tuple(cfg["data"]["spr_range"]), **kw)
+    models = list(cfg["models"])
+    for model in models:
+        if model != "cnn":
+            make_model(model, 0)           # unknown names fail before any work
+    cnn = _cnn_cfg(cfg.get("cnn"))
+    want_img = "cnn" in models
+    image_kw = dict(cfg.get("image") or {})
+    real = real_windows(folder, cfg["data"]["channel"], tuple(cfg["data"]["spr_range"]),
+                        with_images=want_img, image_kw=image_kw, **kw)
+    real, real_img = real if want_img else (real, None)
     uri = cfg["logger"].get("tracking_uri") or default_tracking_uri(cfg["data_root"], cfg.get("_cwd"))
     setup_mlflow(uri, cfg["logger"]["experiment"], cfg["data_root"], cfg.get("_cwd"))
     results = {}
@@ -200,34 +445,45 @@ def run(cfg: dict) -> dict:
         sp = Path(cfg["data"]["sim_dataset"])
         sp = sp if sp.is_absolute() else cwd / sp
         try:
-            sim = sim_windows(sp, **kw)
+            sim = sim_windows(sp, with_images=want_img, image_kw=image_kw, **kw)
         except FileNotFoundError as exc:
             raise RigConfigError(f"data.sim_dataset = {str(sp)!r}: {exc}") from None
+        sim, sim_img = sim if want_img else (sim, None)
+    sim_net = None
     for exp in cfg["experiments"]:
-        for model in cfg["models"]:
+        for model in models:
+            if model == "cnn" and sim is not None and sim_net is None \
+                    and exp.startswith(("sim_to_real", "few_shot")):
+                sim_net = cnn_fit_sim(sim, sim_img, cnn, int(cfg["seed"]))   # shared by 2-4
+            cnn_kw = {"net": sim_net, "real_images": real_img} if model == "cnn" else {}
             tags = {"experiment": exp, "model": model, "git.commit": git_commit(),
                     "real.folder": str(folder), "real.channel": cfg["data"]["channel"]}
             with mlflow.start_run(run_name=f"{exp}|{model}", tags=tags) as r:
                 mlflow.log_params({"revs_per_window": kw["revs_per_window"],
                                    "max_order": kw["max_order"], "channel": cfg["data"]["channel"],
                                    "n_real_windows": len(real), "seed": cfg["seed"]})
+                if model == "cnn":
+                    mlflow.log_params({f"cnn.{k}": v for k, v in cnn.items()}
+                                      | {f"image.{k}": v for k, v in image_kw.items()})
                 if exp == "real_to_real":
-                    m, p, cols = leave_load_out(real, model, int(cfg["seed"]))
-                    imp = None
+                    m, p, cols, imp = leave_load_out(real, model, int(cfg["seed"]), real_img, cnn,
+                                                     return_importances=True)
                 elif exp in ("sim_to_real", "sim_to_real_adapted"):
                     m, p, cols, imp = sim_to_real(sim, real, model, int(cfg["seed"]),
-                                                  adapt=exp.endswith("adapted"))
+                                                  adapt=exp.endswith("adapted"), **cnn_kw)
                     mlflow.log_params({"n_sim_windows": len(sim), "sim_dataset": str(cfg["data"]["sim_dataset"])})
                 elif exp.startswith("few_shot_k"):
                     k = int(exp[len("few_shot_k"):])
-                    m = few_shot(sim, real, model, int(cfg["seed"]), k)
+                    m = few_shot(sim, real, model, int(cfg["seed"]), k, cnn=cnn, **cnn_kw)
                     mlflow.log_params({"k_real_per_class": k, "n_draws": 5, "real_weight": 10.0})
                     mlflow.log_metrics({kk: float(v) for kk, v in m.items()})
                     results[f"{exp}|{model}"] = m
+                    extra = (f" | AdaBN {m['adabn_recording_balanced_accuracy']:.3f} / "
+                             f"{m['adabn_recording_auroc']:.3f}") if model == "cnn" else ""
                     print(f"{exp:<13} {model:<7} per recording (mean of 5 draws): balanced acc "
                           f"{m['test_recording_balanced_accuracy']:.3f}, AUROC {m['test_recording_auroc']:.3f} | "
                           f"unadapted {m['unadapted_recording_balanced_accuracy']:.3f} / "
-                          f"{m['unadapted_recording_auroc']:.3f} | threshold on the k files "
+                          f"{m['unadapted_recording_auroc']:.3f}{extra} | threshold on the k files "
                           f"{m['baseline_threshold_recording_balanced_accuracy']:.3f}")
                     continue
                 else:
@@ -242,8 +498,16 @@ def run(cfg: dict) -> dict:
                     per_rec.to_csv(Path(tmp) / "recording_predictions.csv", index=False)
                     mlflow.log_artifact(str(Path(tmp) / "recording_predictions.csv"), "tables")
                     if imp is not None:
-                        imp.to_csv(Path(tmp) / "feature_weights.csv", index=False)
-                        mlflow.log_artifact(str(Path(tmp) / "feature_weights.csv"), "tables")
+                        name = "order_band_occlusion.csv" if model == "cnn" else "feature_weights.csv"
+                        imp.to_csv(Path(tmp) / name, index=False)
+                        mlflow.log_artifact(str(Path(tmp) / name), "tables")
+                        if model == "cnn":
+                            what = ", ".join(f"orders {b.order_low:g}-{b.order_high:g}: AUROC drop "
+                                             f"{b.window_auroc_drop:+.3f}, alone "
+                                             f"{b.window_auroc_band_only:.3f}" for b in imp.head(3).itertuples())
+                        else:
+                            what = ", ".join(f"{f.feature} {f.weight:+.3f}" for f in imp.head(5).itertuples())
+                        print(f"{'':<13} {model:<7} relies most on (per window, real files): {what}")
                 results[f"{exp}|{model}"] = m
                 print(f"{exp:<13} {model:<7} per recording: balanced acc "
                       f"{m['test_recording_balanced_accuracy']:.3f}, AUROC {m['test_recording_auroc']:.3f} | "
