@@ -78,7 +78,7 @@ def deflections(specs: list[dict], dynamics: dict, batch_size: int = 16,
     Returns one row per spec with ``rms_m_s2``, ``diff_rms_m_s2``, ``sigma_m_s2`` and
     ``deflection`` (healthy specs are skipped: they have no twin to differ from).
     """
-    from .data.design import spec_faults, spec_sensor, spec_speed
+    from .data.design import spec_dynamics, spec_faults, spec_sensor, spec_speed
     from .physics.dynamics import dynamic_preset
     from .physics.geometry import gear_pair_preset
     from .physics.stiffness import mesh_stiffness
@@ -102,7 +102,7 @@ def deflections(specs: list[dict], dynamics: dict, batch_size: int = 16,
             sensor = dataclasses.replace(spec_sensor(s), snr_db=None)
             for faults in (spec_faults(s), ()):
                 items.append(SimulationInput(pair=pair, speed=spec_speed(s), torque_nm=s["torque_nm"],
-                                             faults=faults, sensor=sensor, dynamics=params,
+                                             faults=faults, sensor=sensor, dynamics=spec_dynamics(s, params),
                                              seed=s["seed"]))
         recs = simulate_batch(items, chunk[0]["duration_s"], chunk[0]["fs_hz"],
                               method=dynamics["method"], step_s=dynamics.get("step_s"))

@@ -96,3 +96,36 @@ def test_second_stage_tone_is_drawn_only_where_configured(compose):
     with pytest.raises(ConfigError, match="sensor.second_stage.amplitude_ratio_range"):
         build_design(compose("generate", ["experiment=rig_sim",
                                           "sensor.second_stage.amplitude_ratio_range=[0.2,0.1]"]))
+
+
+def test_bearing_stiffness_nuisance_moves_the_lateral_mode_only_where_configured(compose):
+    import dataclasses
+    from gearml.data.design import spec_dynamics
+    from gearml.physics.dynamics import dynamic_preset, modal_analysis
+    from gearml.physics.geometry import gear_pair_preset
+    from gearml.physics.stiffness import mesh_stiffness
+    base = compose("generate", ["experiment=ci"])
+    _, plain = build_design(base)
+    cfg = compose("generate", ["experiment=ci", "+dynamics.bearing_stiffness_scale_range=[0.25,4.0]"])
+    _, scaled = build_design(cfg)
+    # drawn last: everything else about each recording is unchanged
+    for a, b in zip(plain, scaled):
+        assert {k: v for k, v in b.items() if k not in ("bearing_stiffness_scale", "recording_id")} == \
+               {k: v for k, v in a.items() if k != "recording_id"}
+        assert 0.25 <= b["bearing_stiffness_scale"] <= 4.0 and "bearing_stiffness_scale" not in a
+    pair = gear_pair_preset("seed_19_48")
+    p0 = dynamic_preset("physical", pair, mesh_stiffness(pair).mean_n_per_m)
+    assert spec_dynamics(plain[0], p0) is p0
+    p4 = spec_dynamics({"bearing_stiffness_scale": 4.0}, p0)
+    assert p4.kb1_n_per_m == 4 * p0.kb1_n_per_m and p4.cb2_n_s_per_m == pytest.approx(2 * p0.cb2_n_s_per_m)
+    assert dataclasses.replace(p4, kb1_n_per_m=p0.kb1_n_per_m, kb2_n_per_m=p0.kb2_n_per_m,
+                               cb1_n_s_per_m=p0.cb1_n_s_per_m, cb2_n_s_per_m=p0.cb2_n_s_per_m) == p0
+    # the lateral modes move (4x stiffness: up to 2x in frequency), the gear pair does not
+    f0 = modal_analysis(p0, pair).natural_frequency_hz
+    f4 = modal_analysis(p4, pair).natural_frequency_hz
+    assert (f4 / f0).max() > 1.3 and (f4 / f0).max() <= 2.0 + 1e-9
+    # heavier gears: the mesh mode drops by about the inverse square root of the factor
+    m4 = modal_analysis(spec_dynamics({"gear_mass_scale": 4.0}, p0), pair).natural_frequency_hz
+    assert (m4 / f0).min() < 0.6
+    with pytest.raises(ConfigError, match="bearing_stiffness_scale_range"):
+        build_design(compose("generate", ["experiment=ci", "+dynamics.bearing_stiffness_scale_range=[0.0,2.0]"]))

@@ -12,6 +12,7 @@ key and the offending value.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import json
@@ -26,8 +27,12 @@ from ..physics.geometry import GEAR_PAIR_PRESETS, GearPair, gear_pair_preset
 from ..physics.speed import SpeedProfile
 from ..signals.sensor import SensorModel, ShaftLockedTone
 
-__all__ = ["ConfigError", "build_design", "spec_faults", "spec_speed", "spec_sensor",
+__all__ = ["ConfigError", "build_design", "spec_dynamics", "spec_faults", "spec_speed", "spec_sensor",
            "validate_config"]
+
+
+#: dynamics.<key>_range: per-recording log-uniform factors on the preset (see spec_dynamics)
+_DYNAMIC_NUISANCE = ("bearing_stiffness_scale", "gear_mass_scale")
 
 
 class ConfigError(ValueError):
@@ -80,6 +85,11 @@ def validate_config(cfg: dict) -> GearPair:
         _fail("dynamics.method", dyn.get("method"), f"unknown; choose one of {list(METHODS)}")
     if dyn.get("step_s") is not None:
         _num("dynamics.step_s", dyn["step_s"], 0, allow_equal_lo=False)
+    for key in _DYNAMIC_NUISANCE:
+        if dyn.get(key + "_range") is not None:
+            lo, hi = _range(f"dynamics.{key}_range", dyn[key + "_range"], 0.0)
+            if lo <= 0:
+                _fail(f"dynamics.{key}_range", dyn[key + "_range"], "must be a [low, high] range of positive factors")
 
     faults = cfg.get("faults", {}) or {}
     grades = _list("faults.grades", faults.get("grades"), nonempty=False)
@@ -306,6 +316,14 @@ def _spec(cfg: dict, pair: GearPair, index: int, cell: dict, replicate: int) -> 
             "second_stage_am_depth": tone.am_depth,
             "second_stage_am_phase_rad": tone.am_phase_rad,
         })
+    for key in _DYNAMIC_NUISANCE:
+        # Nuisance for sim -> real: bearing stiffness and gear masses set the modes a tooth
+        # fault rings, and a real gearbox's are unknown. Log-uniform factors, drawn last so
+        # the recording's other draws do not move (absent: nothing drawn, ids unchanged).
+        scale_range = (cfg.get("dynamics") or {}).get(key + "_range")
+        if scale_range is not None:
+            lo, hi = (math.log(float(v)) for v in scale_range)
+            spec[key] = float(math.exp(rng.uniform(lo, hi)))
     spec["recording_id"] = _recording_id(spec)
     return spec
 
@@ -344,6 +362,31 @@ def spec_speed(spec: dict) -> SpeedProfile:
                         end_rpm=spec["end_speed_rpm"] if kind == "ramp" else None,
                         duration_s=spec["duration_s"], initial_angle_rad=spec["initial_angle_rad"],
                         fluctuation_rel=spec["speed_fluctuation_rel"], seed=spec["seed"])
+
+
+def _factor(spec: dict, key: str) -> float | None:
+    v = spec.get(key)
+    return None if v is None or (isinstance(v, float) and math.isnan(v)) else float(v)
+
+
+def spec_dynamics(spec: dict, params):
+    """The dynamic parameters of one recording: ``params`` (the dataset's preset) with the
+    spec's nuisance factors applied when it has them: ``bearing_stiffness_scale`` on both
+    bearing stiffnesses (their damping by its square root: the same damping ratio) and
+    ``gear_mass_scale`` on both gears' masses and polar inertias (the mesh mode moves by
+    about its inverse square root)."""
+    k, m = _factor(spec, "bearing_stiffness_scale"), _factor(spec, "gear_mass_scale")
+    if k is None and m is None:
+        return params
+    out = params
+    if k is not None:
+        out = dataclasses.replace(out, kb1_n_per_m=out.kb1_n_per_m * k, kb2_n_per_m=out.kb2_n_per_m * k,
+                                  cb1_n_s_per_m=out.cb1_n_s_per_m * math.sqrt(k),
+                                  cb2_n_s_per_m=out.cb2_n_s_per_m * math.sqrt(k))
+    if m is not None:
+        out = dataclasses.replace(out, m1_kg=out.m1_kg * m, m2_kg=out.m2_kg * m,
+                                  j1_kg_m2=out.j1_kg_m2 * m, j2_kg_m2=out.j2_kg_m2 * m)
+    return out
 
 
 def spec_sensor(spec: dict) -> SensorModel:
