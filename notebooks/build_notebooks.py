@@ -109,6 +109,34 @@ for c, r in runs.items():
     if c == "pitted":
         display(Image(filename=str(plot_tsa(t.tsa, pair.pinion.teeth, WORK / "tsa.png"))))
 pd.DataFrame(rows).loc[["fm0", "fm4", "na4", "m6a", "energy_ratio", "ser"]]'''),
+        ("md", "## Where a pit shows: the TSA angle reference and noise-normalised sector statistics\n\n"
+               "A pit makes its tooth ring the system's modes once per revolution, at high orders. A "
+               "0.4 % speed wobble between once-per-revolution tach pulses smears those orders in the "
+               "TSA; an encoder-grade speed channel (`tsa_angle='speed'`, 64 marks a revolution) does "
+               "not. The sector statistics are z-scores against the noise left in the average: about "
+               "0 for a healthy gear at any speed, load or SNR. The whitened residual image is the "
+               "input of `experiment=tsa_cnn` (columns: pinion angle)."),
+        ("code", '''from gearml.features.tsa import reference_marks, tooth_sector_statistics, tsa_residual_image
+wobble = SpeedProfile.constant(300, duration_s=dur, fluctuation_rel=0.004, seed=5)
+stats, images = {}, {}
+for c, f in (("healthy", []), ("pitted", [tooth])):
+    r = simulate_recording(pair, f, speed=wobble, duration_s=dur, snr_db=20, seed=3)
+    for ref in ("tach", "speed"):
+        marks, ppr = reference_marks(r.fs_hz, tach_v=r.signals["tach_v"], rpm=r.signals["speed_rpm"],
+                                     tsa_angle=ref)
+        t = time_synchronous_average(r.signals["acceleration_m_s2"], r.fs_hz, rev_times_s=marks,
+                                     pulses_per_rev=ppr)
+        stats[f"{c}, {ref} angle"] = tooth_sector_statistics(t, pair.pinion.teeth)
+        if ref == "speed":
+            images[c] = tsa_residual_image(t, pair.pinion.teeth)
+fig, axes = plt.subplots(1, 2, figsize=(9, 3.5), sharey=True)
+for ax, (c, im) in zip(axes, images.items()):
+    h = ax.imshow(im, origin="lower", aspect="auto", vmin=-10, vmax=25, cmap="magma")
+    ax.set(title=f"{c}: whitened TSA residual", xlabel="pinion angle (column)", ylabel="order band (row)")
+fig.colorbar(h, ax=axes, label="dB re noise")
+fig.savefig(WORK / "tsa_residual.png", dpi=80)
+display(Image(filename=str(WORK / "tsa_residual.png")))
+pd.DataFrame(stats).round(2)'''),
     ],
     "03_train_and_review.ipynb": [
         ("md", "# 03 Generate, train both model families, review the runs in MLflow\n\n"
