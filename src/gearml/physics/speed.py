@@ -271,7 +271,7 @@ class SpeedProfile:
 
 @njit(cache=True)
 def profile_workspace(coef, dt):
-    """Per-component constants for :func:`profile_step` with time step ``dt``.
+    """Per-component constants for :func:`profile_fill` with time step ``dt``.
 
     Returns ``(wk, sf0, sfe)``; ``wk`` rows: A/w, A/w^2, A w, A, cos(w dt), sin(w dt).
     """
@@ -311,13 +311,12 @@ def profile_sync(coef, t, c, s):
         s[i] = math.sin(arg)
 
 
-@njit(cache=True)
-def profile_step(coef, t, c, s, wk, sf0, sfe, advance, resync):
-    """(phi, omega, alpha) at time t >= 0.
+@njit(cache=True, inline="always")
+def _profile_at(coef, t, c, s, wk, sf0, sfe):
+    """(phi, omega, alpha) at time t >= 0 with the phasors c, s already at time t.
 
-    The phasors c, s hold time t - dt on entry when ``advance`` is true (they are
-    rotated by dt, or recomputed exactly at t when ``resync`` is true) and time t
-    otherwise; they hold time t on exit.
+    Inlined into its callers (numba IR inlining), so :func:`profile_fill` compiles it under
+    its own fastmath flags and the per-sample loop pays no call.
     """
     phi0 = coef[0]
     w0 = coef[1]
@@ -338,14 +337,6 @@ def profile_step(coef, t, c, s, wk, sf0, sfe, advance, resync):
         al = 0.0
     if nc == 0:
         return phi, om, al
-    if advance:
-        if resync:
-            profile_sync(coef, t, c, s)
-        else:
-            for i in range(nc):
-                ci = c[i] * wk[4, i] - s[i] * wk[5, i]
-                s[i] = s[i] * wk[4, i] + c[i] * wk[5, i]
-                c[i] = ci
     sum_s = 0.0
     sum_dc = 0.0
     sum_cw = 0.0
@@ -371,7 +362,7 @@ def profile_state_exact(coef, t):
     s = np.empty(nc)
     wk, sf0, sfe = profile_workspace(coef, 0.0)
     profile_sync(coef, t, c, s)
-    return profile_step(coef, t, c, s, wk, sf0, sfe, False, False)
+    return _profile_at(coef, t, c, s, wk, sf0, sfe)
 
 
 @njit(cache=True, fastmath={"reassoc", "contract", "nsz"})
@@ -382,47 +373,15 @@ def profile_fill(coef, t0, dt, count, c, s, wk, sf0, sfe, phi_out, al_out):
     workspace of :func:`profile_workspace` built for the same ``dt``.
     """
     nc = int(coef[6])
-    phi0 = coef[0]
-    w0 = coef[1]
-    w1 = coef[2]
-    a = coef[3]
-    d = coef[4]
-    eps = coef[5]
-    dphi_d = w0 * d + 0.5 * a * d * d
     if nc > 0:
         profile_sync(coef, t0, c, s)
     for j in range(count):
-        t = t0 + j * dt
-        ramp = t < d
-        if ramp:
-            tc = t if t > 0.0 else 0.0
-            phi = phi0 + w0 * tc + 0.5 * a * tc * tc
-            om = w0 + a * tc
-            al = a
-        else:
-            phi = phi0 + dphi_d + w1 * (t - d)
-            om = w1
-            al = 0.0
-        if nc > 0:
-            if j > 0:
-                for i in range(nc):
-                    ci = c[i] * wk[4, i] - s[i] * wk[5, i]
-                    s[i] = s[i] * wk[4, i] + c[i] * wk[5, i]
-                    c[i] = ci
-            sum_s = 0.0
-            sum_dc = 0.0
-            sum_cw = 0.0
-            sum_sw2 = 0.0
+        if nc > 0 and j > 0:
+            # rotate the phasors by dt (exact up to rounding; resynchronised per block)
             for i in range(nc):
-                sum_s += wk[3, i] * s[i]
-                sum_dc += wk[2, i] * c[i]
-                sum_cw += wk[0, i] * c[i]
-                sum_sw2 += wk[1, i] * s[i]
-            if ramp:
-                integral = -(w0 + a * t) * sum_cw + a * sum_sw2 - sf0
-            else:
-                integral = sfe - w1 * sum_cw
-            phi += eps * integral
-            al = al * (1.0 + eps * sum_s) + eps * om * sum_dc
+                ci = c[i] * wk[4, i] - s[i] * wk[5, i]
+                s[i] = s[i] * wk[4, i] + c[i] * wk[5, i]
+                c[i] = ci
+        phi, _, al = _profile_at(coef, t0 + j * dt, c, s, wk, sf0, sfe)
         phi_out[j] = phi
         al_out[j] = al
