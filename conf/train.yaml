@@ -37,6 +37,8 @@ hydra:
         python -m gearml.train model=cnn
         python -m gearml.train --multirun model=hgb,lightgbm,xgboost,cnn
         python -m gearml.train data=paper_full model=lightgbm
+        python -m gearml.train data=paper_full features.tsa_angle=speed   # TSA angle from an encoder-grade speed channel
+        python -m gearml.train data=paper_full experiment=tsa_cnn         # CNN on the whitened TSA residual
     footer: |
       Config groups live in conf/ (data, features, model, trainer, logger, experiment).
       Promote a model:  python -m gearml.registry promote gearml-detector VERSION

@@ -156,3 +156,11 @@ def test_multirun_sweeps_models_into_one_store(root, tmp_path):
     for x in runs:  # each sweep job logs its own .hydra folder and overrides
         assert any(a.path == ".hydra" for a in client.list_artifacts(x.info.run_id))
         assert "model=" in x.data.tags["hydra.overrides"]
+
+
+def test_tsa_cnn_experiment_composes(compose):
+    cfg = compose("train", ["experiment=tsa_cnn", "data=paper_full"])
+    assert cfg["model"]["family"] == "cnn" and cfg["model"]["standardize"] is False
+    assert cfg["model"]["global_pool"] == "max"
+    assert cfg["features"]["image"]["kind"] == "tsa_residual" and cfg["features"]["tsa_angle"] == "speed"
+    assert cfg["features"]["image"]["n_freq"] == 64          # the rest of the group is kept
