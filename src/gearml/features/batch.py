@@ -114,9 +114,10 @@ def _tsa_images(acc, fs_hz: float, cfg: dict, bounds, teeth, tach_v, rpm) -> np.
     out = []
     for a, b in bounds:
         rw, tw = _window(rpm, a, b), _window(tach_v, a, b)
-        if rw is not None and np.ndim(rw) == 0:
-            rw = np.full(b - a, float(rw))
-        marks, ppr = reference_marks(fs_hz, tach_v=tw, rpm=rw, tsa_angle=cfg.get("tsa_angle", "tach"))
+        # a scalar (nominal) speed is integrated over the window's n samples; it is refused
+        # as an encoder angle (tsa_angle="speed"), as in the scalar features
+        marks, ppr = reference_marks(fs_hz, tach_v=tw, rpm=rw, tsa_angle=cfg.get("tsa_angle", "tach"),
+                                     n=b - a)
         if marks.size < 2 * ppr + 1:
             raise ValueError(f"window of {(b - a) / fs_hz:g} s holds fewer than 2 pinion revolutions: "
                              "no TSA image")

@@ -44,6 +44,7 @@ from gearml.features.tach import rpm_from_tach
 from gearml.features.tsa import (
     _envelope_band_hz,
     gear_condition_metrics,
+    TOOTH_SECTOR_KEYS,
     reference_marks,
     time_synchronous_average,
     tooth_sector_statistics,
@@ -84,7 +85,7 @@ def _nan_metrics(teeth, **kw):
     n = max(64, 4 * teeth + 16)
     a = 2 * np.pi * np.arange(n) / n
     keys = list(gear_condition_metrics(np.sin(teeth * a) + 0.1 * np.sin(3 * a), teeth, **kw))
-    keys += ["nonmesh_z", "sector_z_max", "sector_band_z_max", "noise_db"]
+    keys += TOOTH_SECTOR_KEYS
     return {k: float("nan") for k in keys}
 
 
@@ -126,10 +127,6 @@ def scalar_features(
     nmh = _positive_int("n_mesh_harmonics", n_mesh_harmonics)
     if rpm is None and tach_v is None:
         raise ValueError("give rpm or tach_v (or both): the shaft speed is needed")
-    if tsa_angle not in ("tach", "speed"):
-        raise ValueError(f"tsa_angle = {tsa_angle!r}: must be 'tach' or 'speed'")
-    if tsa_angle == "speed" and np.ndim(rpm) != 1:
-        raise ValueError("tsa_angle = 'speed' needs rpm with one value per sample (a speed channel)")
     n = xx.size
     tv = None
     if tach_v is not None:
@@ -140,6 +137,9 @@ def scalar_features(
         r = _rpm_per_sample(rpm, n)
     else:
         r = rpm_from_tach(tv, fs, pulses_per_rev).rpm
+    # the TSA's angle reference, resolved (and tsa_angle checked) before any other work
+    marks, ppr = reference_marks(fs, tach_v=tv, rpm=rpm, tsa_angle=tsa_angle,
+                                 pulses_per_rev=pulses_per_rev, n=n)
     out: dict[str, float] = {}
     out.update(_time_stats(xx))
     out.update({"speed_rpm_mean": float(r.mean()), "speed_rpm_std": float(r.std()),
@@ -186,7 +186,6 @@ def scalar_features(
         out["env_mesh_amp"] = float("nan")
 
     # --- TSA metrics
-    marks, ppr = reference_marks(fs, tach_v=tv, rpm=r, tsa_angle=tsa_angle, pulses_per_rev=pulses_per_rev)
     ref_kw = dict(reference_residual_variance=reference_residual_variance,
                   reference_envelope_variance=reference_envelope_variance)
     shafts = [("tsa_", 1.0, z, ref_kw)]

@@ -76,6 +76,7 @@ from gearml.features.spectral import (
 from gearml.features.tach import tach_edge_times
 
 __all__ = [
+    "TOOTH_SECTOR_KEYS",
     "TSAResult",
     "angle_marks_from_rpm",
     "reference_marks",
@@ -555,10 +556,14 @@ def tsa_residual_image(result: TSAResult, teeth: int, *, n_freq: int = 64, n_tim
     img = spectrogram_image(wrapped, float(spr), n_freq=n_freq, n_time=n_time, window_len=wl,
                             hop=max(1, spr // (2 * n_time)), scale="db", dynamic_range_db=None,
                             workers=1)
-    # the STFT of unit-variance white noise has mean power window energy / ... : reference
-    # the image to the median cell, which is noise for any fault confined to a few teeth
+    # the level of whitened noise in the image depends on the STFT's window and hop, so the
+    # image is referenced to its median cell, which is noise for a fault confined to a few teeth
     img = img - np.median(img)
     return np.maximum(img, -float(dynamic_range_db)).astype(np.float32)
+
+
+#: keys of :func:`tooth_sector_statistics`, in order
+TOOTH_SECTOR_KEYS = ("nonmesh_z", "sector_z_max", "sector_band_z_max", "noise_db")
 
 
 def tooth_sector_statistics(result: TSAResult, teeth: int) -> dict[str, float]:
@@ -585,10 +590,9 @@ def tooth_sector_statistics(result: TSAResult, teeth: int) -> dict[str, float]:
     NaN when fewer than 2 revolutions were averaged (no noise estimate).
     """
     z = _positive_int("teeth", teeth, 1)
-    keys = ("nonmesh_z", "sector_z_max", "sector_band_z_max", "noise_db")
     spec = _tsa_noise_spectrum(result, z)
     if spec is None:
-        return {k: float("nan") for k in keys}
+        return {k: float("nan") for k in TOOTH_SECTOR_KEYS}
     Y, noise, nonmesh = spec
     spr = result.samples_per_rev
     k = np.arange(Y.size)
@@ -612,7 +616,7 @@ def tooth_sector_statistics(result: TSAResult, teeth: int) -> dict[str, float]:
         c = np.fft.irfft(noise * nonmesh * gain ** 2, n=spr) / spr
         e = np.sum(r[: n_sec * z].reshape(z, n_sec) ** 2, axis=1)
         out[name] = float(np.max((e - n_sec * c[0]) / np.sqrt(2.0 * n_sec * np.sum(c ** 2))))
-    return {k: out[k] for k in keys}
+    return {k: out[k] for k in TOOTH_SECTOR_KEYS}
 
 
 # --------------------------------------------------------------------------------------------
