@@ -1,6 +1,5 @@
 """Execute the tutorial notebooks on small configs (fails on any cell error)."""
 
-import os
 from pathlib import Path
 
 import pytest

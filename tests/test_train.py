@@ -1,6 +1,5 @@
 """python -m gearml.train on a tiny generated dataset, tracked in a temporary MLflow store."""
 
-import json
 import subprocess
 import sys
 from pathlib import Path

@@ -10,7 +10,6 @@ with the model URI, version and dataset hash as tags.
 
 from __future__ import annotations
 
-import json
 import tempfile
 from pathlib import Path
 

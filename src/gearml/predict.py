@@ -17,7 +17,6 @@ Exit codes: 0 every file processed; 1 some files failed (their rows are written)
 
 from __future__ import annotations
 
-import math
 import os
 import sys
 import time

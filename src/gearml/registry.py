@@ -32,7 +32,6 @@ def main(argv=None) -> int:
     client = MlflowClient(default_tracking_uri(args.data_root))
     if args.cmd == "list":
         for rm in client.search_registered_models():
-            aliases = {v: k for k, v in (rm.aliases or {}).items()}
             print(rm.name)
             for mv in sorted(client.search_model_versions(f"name='{rm.name}'"), key=lambda m: int(m.version)):
                 run = client.get_run(mv.run_id)

@@ -33,7 +33,6 @@ Splits are by file; a recording's verdict is the mean window probability (vote).
 
 from __future__ import annotations
 
-import json
 import re
 import tempfile
 from pathlib import Path
@@ -458,7 +457,7 @@ def run(cfg: dict) -> dict:
             cnn_kw = {"net": sim_net, "real_images": real_img} if model == "cnn" else {}
             tags = {"experiment": exp, "model": model, "git.commit": git_commit(),
                     "real.folder": str(folder), "real.channel": cfg["data"]["channel"]}
-            with mlflow.start_run(run_name=f"{exp}|{model}", tags=tags) as r:
+            with mlflow.start_run(run_name=f"{exp}|{model}", tags=tags):
                 mlflow.log_params({"revs_per_window": kw["revs_per_window"],
                                    "max_order": kw["max_order"], "channel": cfg["data"]["channel"],
                                    "n_real_windows": len(real), "seed": cfg["seed"]})

@@ -268,7 +268,6 @@ def _log_eval_artifacts(mlflow, ev: dict, grade_names: list[str], baseline_roc=N
 def train(cfg: dict) -> dict:
     """Run one training job from a resolved config; returns metrics and run ids."""
     import mlflow
-    from omegaconf import OmegaConf
 
     from .tracking import default_tracking_uri, flatten, git_commit, register_model, setup_mlflow
 

@@ -102,7 +102,6 @@ def test_bearing_stiffness_nuisance_moves_the_lateral_mode_only_where_configured
     import dataclasses
     from gearml.data.design import spec_dynamics
     from gearml.physics.dynamics import dynamic_preset, modal_analysis
-    from gearml.physics.geometry import gear_pair_preset
     from gearml.physics.stiffness import mesh_stiffness
     base = compose("generate", ["experiment=ci"])
     _, plain = build_design(base)
