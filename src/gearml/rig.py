@@ -188,32 +188,10 @@ def fine_tune(net, images, y, cnn: dict | None, seed: int):
     epochs (``cnn.fine_tune_epochs`` at ``cnn.fine_tune_lr``, class-weighted cross-entropy
     on the detection head). Fixed, not early-stopped: with k = 1 there is no real file to
     spare for validation, and the test files must not be used."""
-    import copy
-
-    import torch
+    from .models.cnn import fine_tune_detector
     c = _cnn_cfg(cnn)
-    torch.manual_seed(seed)
-    rng = np.random.default_rng(seed)
-    out = copy.deepcopy(net)
-    y = np.asarray(y, int)
-    counts = np.bincount(y, minlength=2).astype(float)
-    w = torch.tensor(np.where(counts > 0, counts.sum() / (2 * np.maximum(counts, 1)), 0.0),
-                     dtype=torch.float32)
-    opt = torch.optim.AdamW(out.parameters(), lr=float(c["fine_tune_lr"]), weight_decay=1e-4)
-    bs = int(c["batch_size"])
-    out.train()
-    for _ in range(int(c["fine_tune_epochs"])):
-        order = rng.permutation(len(y))
-        for i in range(0, len(y), bs):
-            idx = np.sort(order[i:i + bs])
-            if len(idx) < 2:       # BatchNorm needs two samples in training mode
-                continue
-            opt.zero_grad()
-            det = out(torch.from_numpy(np.ascontiguousarray(images[idx], dtype=np.float32)))[0]
-            torch.nn.functional.cross_entropy(det, torch.from_numpy(y[idx]), weight=w).backward()
-            opt.step()
-    out.eval()
-    return out
+    return fine_tune_detector(net, images, y, epochs=int(c["fine_tune_epochs"]), lr=float(c["fine_tune_lr"]),
+                              batch_size=int(c["batch_size"]), seed=seed)
 
 
 def _split_recordings(df: pd.DataFrame, fraction: float, seed: int) -> np.ndarray:

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 from torch import nn
 
-__all__ = ["GearCNN", "CNNHistory", "TaskHead", "fit_cnn", "predict_cnn"]
+__all__ = ["GearCNN", "CNNHistory", "TaskHead", "fine_tune_detector", "fit_cnn", "predict_cnn"]
 
 
 class _Standardize(nn.Module):
@@ -178,6 +178,31 @@ def _evaluate(net, images, y, wd, wg, area_weight, batch_size):
                              torch.from_numpy(ya[idx]), wd, wg, area_weight)) * len(idx)
         correct += int((out[0].argmax(-1).numpy() == yd[idx]).sum())
     return total / len(yd), correct / len(yd)
+
+
+def fine_tune_detector(net: GearCNN, images, y, *, epochs: int, lr: float, batch_size: int = 64,
+                       seed: int = 0, weight_decay: float = 1e-4) -> GearCNN:
+    """A copy of ``net`` trained further on labelled ``images`` for exactly ``epochs`` epochs
+    (class-weighted cross-entropy on the detection head only, AdamW), e.g. to adapt a
+    simulation-trained detector to a few real recordings. No early stopping: the caller
+    decides what data it may spend. Batches of one are skipped (BatchNorm needs two)."""
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    out = copy.deepcopy(net)
+    y = np.asarray(y, int)
+    w = _class_weights(y, 2)
+    opt = torch.optim.AdamW(out.parameters(), lr=lr, weight_decay=weight_decay)
+    out.train()
+    for _ in range(int(epochs)):
+        for idx in _batches(len(y), batch_size, rng):
+            if len(idx) < 2:
+                continue
+            opt.zero_grad()
+            det = out(_tensor(images, idx))[0]
+            nn.functional.cross_entropy(det, torch.from_numpy(y[idx]), weight=w).backward()
+            opt.step()
+    out.eval()
+    return out
 
 
 @torch.no_grad()
