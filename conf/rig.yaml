@@ -13,8 +13,21 @@ data:
 features:
   revs_per_window: 16
   max_order: 120
-experiments: [real_to_real, sim_to_real, sim_to_real_adapted, few_shot_k1, few_shot_k3]
+experiments: [indicators, real_to_real, sim_to_real, sim_to_real_adapted, few_shot_k1, few_shot_k3]
 models: [hgb, logreg, cnn]      # hgb, logreg: order-domain feature rows; cnn: order spectrogram images
+# indicators (gearml.rig_indicators): whole-recording TSA fault indicators per shaft of the
+# 32/80 stage on every accelerometer, read in the direction the physics gives, and models
+# on them alone. Orders are of the input shaft; teeth = the gear on that shaft in the mesh
+# analysed. Which gear is broken is undocumented, so all four gears of the 32/80 -> 48/64
+# train are read; the simulator models the first stage only (models use its two shafts).
+indicators:
+  channels: [a1, a2, a3, a4]
+  shafts:
+    - {name: input, order: 1.0, teeth: 32, samples_per_rev: 512}
+    - {name: intermediate, order: 0.4, teeth: 80, samples_per_rev: 1024}
+    - {name: intermediate_stage2, order: 0.4, teeth: 48, samples_per_rev: 1024}
+    - {name: output, order: 0.3, teeth: 64, samples_per_rev: 2048}
+  model_shafts: [input, intermediate]
 # cnn: gearml.models.cnn.GearCNN (detection head), trained on 2 CPU threads, deterministic
 # for a seed. Early stopping on training-side files only; few-shot fine-tuning runs a fixed
 # number of epochs (no spare real file to stop on). Chosen before looking at real results.
@@ -46,10 +59,12 @@ hydra:
   help:
     app_name: gearml.rig
     header: |
-      python -m gearml.rig [experiments=[real_to_real,sim_to_real]] [models=[hgb,logreg,cnn]] [KEY=VALUE ...]
+      python -m gearml.rig [experiments=[indicators,real_to_real,sim_to_real]] [models=[hgb,logreg,cnn]] [KEY=VALUE ...]
 
       Validation on the SpectraQuest recordings in data.real_folder (healthy vs broken
-      tooth, 7 loads): real_to_real = leave-one-load-out; sim_to_real = trained on the
+      tooth, 7 loads): indicators = do the real files carry a broken tooth's TSA
+      signature (per shaft, per accelerometer, beside the simulated fault), and models on
+      those indicators alone; real_to_real = leave-one-load-out; sim_to_real = trained on the
       rig-matched simulated dataset data.sim_dataset only (make it first with
       `python -m gearml.generate experiment=rig_sim`). Order-domain windows (speed from the
       32x mesh line: the sampling rate is undocumented), splits by file, per-window and

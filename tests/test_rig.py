@@ -3,6 +3,7 @@
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from gearml.rig import leave_load_out, real_windows
@@ -67,3 +68,96 @@ def test_cnn_family_real_to_real_sim_to_real_and_few_shot_on_tiny_settings(compo
     # the images describe the same revolutions as the feature rows
     x = np.random.default_rng(0).normal(size=256 * 40)
     assert order_spectrogram_images(x, 256.0).shape == (2, 1, 60, 63)
+
+
+def _indicator_frames(seed=0):
+    """Sim: the fault raises x_fm4 on the pinion and y_fm4 on the wheel; real: x_fm4 raised
+    by the fault on channel a1, lowered on a2 (a session/sensor effect, not a fault)."""
+    rng = np.random.default_rng(seed)
+    n = 60
+    gear = np.array(["none"] * n + ["pinion"] * n + ["wheel"] * n)
+    lab = (gear != "none").astype(int)
+    sim = pd.DataFrame({"recording": [f"s{i}" for i in range(3 * n)], "label": lab, "faulty_gear": gear,
+                        "x_fm4": rng.normal(3, 0.2, 3 * n) + 5.0 * (gear == "pinion"),
+                        "y_fm4": rng.normal(3, 0.2, 3 * n) + 5.0 * (gear == "wheel")})
+    rows = []
+    for ch, sign in (("a1", 1.0), ("a2", -1.0)):
+        for i, (lab_i, load) in enumerate([(y, ld) for y in (0, 1) for ld in range(0, 70, 10)]):
+            rows.append({"recording": f"{'hb'[lab_i]}30hz{load}.csv.gz", "channel": ch, "label": lab_i,
+                         "load_percent": load, "x_fm4": 3.0 + sign * lab_i + 0.01 * i,
+                         "y_fm4": 3.0 + 0.1 * rng.normal()})
+    return sim, pd.DataFrame(rows)
+
+
+def test_indicator_table_reads_the_physics_direction_per_channel():
+    from gearml.rig_indicators import indicator_auroc_table
+    sim, real = _indicator_frames()
+    t = indicator_auroc_table(real, sim, ["x_fm4", "y_fm4"], "a1").set_index("indicator")
+    assert t.loc["x_fm4", "sim_pinion_auroc"] == 1.0 and t.loc["x_fm4", "sim_wheel_auroc"] < 0.75
+    assert t.loc["y_fm4", "sim_wheel_auroc"] == 1.0
+    # the fault must raise an indicator on every channel: a2 runs the other way
+    assert t.loc["x_fm4", "real_a1_auroc"] == 1.0 and t.loc["x_fm4", "real_a2_auroc"] == 0.0
+    assert t.loc["x_fm4", "real_min_channel_auroc"] == 0.0
+    # sim threshold (~5.5) lies above every real value: all real files called healthy
+    assert t.loc["x_fm4", "real_a1_balanced_accuracy_at_sim_threshold"] == 0.5
+    assert t.loc["x_fm4", "sim_threshold_direction"] == "higher = faulty"
+
+
+def test_indicator_models_report_both_directions_beside_baselines():
+    from gearml.rig_indicators import indicator_models
+    sim, real = _indicator_frames()
+    a1 = real[real.channel == "a1"].reset_index(drop=True)
+    m = indicator_models(sim, a1, ["x_fm4", "y_fm4"], ["logreg"], seed=0)
+    for k in ("sim_to_real_logreg_recording_auroc", "real_to_real_logreg_recording_auroc",
+              "sim_to_real_baseline_threshold_recording_balanced_accuracy",
+              "real_to_real_baseline_majority_recording_balanced_accuracy"):
+        assert 0.0 <= m[k] <= 1.0, k
+    # a1's fault raises x_fm4 as in the simulation: the sim-trained ranking transfers
+    assert m["sim_to_real_logreg_recording_auroc"] == 1.0
+    assert m["real_to_real_logreg_recording_auroc"] == 1.0
+    assert m["real_to_real_baseline_majority_recording_balanced_accuracy"] == 0.5
+
+
+def test_unknown_experiment_fails_before_any_work(compose, tmp_path):
+    from gearml.rig import RigConfigError, run
+    cfg = compose("rig", [f"data_root={tmp_path}", "experiments=[indicators,bogus]"])
+    with pytest.raises(RigConfigError, match="experiments entry 'bogus'"):
+        run(cfg)
+
+
+@needs_real
+@pytest.mark.slow
+def test_indicators_experiment_end_to_end(compose, tmp_path):
+    """gearml.rig experiments=[indicators] on the real files and a small rig_sim set; the
+    real recordings' speed (data README) and the simulated fault's FM4 are checked."""
+    import mlflow
+
+    import gearml.generate
+    from gearml.rig import run
+    g = compose("generate", ["experiment=rig_sim", f"data_root={tmp_path}", "replicates=1",
+                             "sensor.duration_s=3.0", "operating.speeds_rpm=[1800.0]",
+                             "operating.torques_nm=[3.0,7.0]", "sensor.snr_db=[20.0]",
+                             "executor.n_jobs=1", "plots=false"])
+    gearml.generate.generate(g, show_progress=False)
+    cfg = compose("rig", [f"data_root={tmp_path}", f"data.real_folder={REAL}",
+                          "experiments=[indicators]", "models=[logreg]"])
+    res = run(cfg)
+    m = res["indicators|physics"]
+    assert 0.0 <= m["sim_to_real_logreg_recording_auroc"] <= 1.0
+    assert 0.0 <= m["indicators_best_min_channel_auroc"] <= 1.0
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    r = mlflow.search_runs(experiment_names=["rig-validation"]).iloc[0]
+    assert r["tags.mlflow.runName"] == "indicators|physics"
+    table = pd.read_csv(mlflow.artifacts.download_artifacts(run_id=r.run_id,
+                                                            artifact_path="tables/indicator_auroc.csv"))
+    assert len(table) == 56 and {"real_a1_auroc", "real_a4_auroc", "sim_pinion_auroc"} <= set(table.columns)
+    # physics: the simulated broken tooth (either gear) raises the input shaft's FM4
+    sim = pd.read_csv(mlflow.artifacts.download_artifacts(run_id=r.run_id,
+                                                          artifact_path="tables/sim_indicators.csv"))
+    assert sim.label.nunique() == 2
+    assert sim[sim.label == 1].input_fm4.median() > 1.5 * sim[sim.label == 0].input_fm4.median()
+    real = pd.read_csv(mlflow.artifacts.download_artifacts(run_id=r.run_id,
+                                                           artifact_path="tables/real_indicators.csv"))
+    assert len(real) == 14 * 4
+    spr = real.groupby("load_percent").samples_per_rev.mean()
+    assert spr[0] == pytest.approx(430.2, abs=0.3)

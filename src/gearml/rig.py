@@ -3,6 +3,9 @@
 Experiments (experiment ``rig-validation``), each a run with per-window and per-recording
 metrics beside the majority-class and RMS/kurtosis-threshold baselines:
 
+0. ``indicators`` (:mod:`gearml.rig_indicators`): whole-recording TSA fault indicators per
+   shaft and accelerometer, read in the direction a tooth fault gives them, beside the
+   simulated fault, and models on those indicators alone (no windows).
 1. ``real_to_real``: leave-one-load-out over the 7 loads (train on six loads' files, test
    on the healthy and broken file of the seventh), for each model.
 2. ``sim_to_real``: trained only on a rig-matched simulated dataset
@@ -46,6 +49,7 @@ from .models import metrics as M
 from .models.baselines import MajorityClassifier, ThresholdDetector
 
 FILE_RE = re.compile(r"^([hb])30hz(\d+)\.csv\.gz$")
+EXPERIMENTS = ("indicators", "real_to_real", "sim_to_real", "sim_to_real_adapted")
 
 
 class RigConfigError(ValueError):
@@ -409,25 +413,36 @@ def run(cfg: dict) -> dict:
         if model != "cnn":
             make_model(model, 0)           # unknown names fail before any work
     cnn = _cnn_cfg(cfg.get("cnn"))
+    sp = Path(cfg["data"]["sim_dataset"])
+    sp = sp if sp.is_absolute() else cwd / sp
+    exps = list(cfg["experiments"])
+    for e in exps:                               # unknown names fail before any work
+        if e not in EXPERIMENTS and not re.fullmatch(r"few_shot_k[1-9]\d*", str(e)):
+            raise RigConfigError(f"experiments entry {e!r}: {', '.join(EXPERIMENTS)} or few_shot_k<N>")
+    uri = cfg["logger"].get("tracking_uri") or default_tracking_uri(cfg["data_root"], cfg.get("_cwd"))
+    setup_mlflow(uri, cfg["logger"]["experiment"], cfg["data_root"], cfg.get("_cwd"))
+    results = {}
+    if "indicators" in exps:                     # whole-recording physics indicators, no windows
+        from .rig_indicators import run_indicators
+        results["indicators|physics"] = run_indicators(cfg, folder, sp)
+        exps = [e for e in exps if e != "indicators"]
+    if not exps:
+        print(f"MLflow experiment {cfg['logger']['experiment']!r}: {ui_command(uri)}")
+        return results
     want_img = "cnn" in models
     image_kw = dict(cfg.get("image") or {})
     real = real_windows(folder, cfg["data"]["channel"], tuple(cfg["data"]["spr_range"]),
                         with_images=want_img, image_kw=image_kw, **kw)
     real, real_img = real if want_img else (real, None)
-    uri = cfg["logger"].get("tracking_uri") or default_tracking_uri(cfg["data_root"], cfg.get("_cwd"))
-    setup_mlflow(uri, cfg["logger"]["experiment"], cfg["data_root"], cfg.get("_cwd"))
-    results = {}
     sim = None
-    if any(e.startswith(("sim_to_real", "few_shot")) for e in cfg["experiments"]):
-        sp = Path(cfg["data"]["sim_dataset"])
-        sp = sp if sp.is_absolute() else cwd / sp
+    if any(e.startswith(("sim_to_real", "few_shot")) for e in exps):
         try:
             sim = sim_windows(sp, with_images=want_img, image_kw=image_kw, **kw)
         except FileNotFoundError as exc:
             raise RigConfigError(f"data.sim_dataset = {str(sp)!r}: {exc}") from None
         sim, sim_img = sim if want_img else (sim, None)
     sim_net = None
-    for exp in cfg["experiments"]:
+    for exp in exps:
         for model in models:
             if model == "cnn" and sim is not None and sim_net is None \
                     and exp.startswith(("sim_to_real", "few_shot")):
@@ -464,8 +479,8 @@ def run(cfg: dict) -> dict:
                           f"{m['baseline_threshold_recording_balanced_accuracy']:.3f}")
                     continue
                 else:
-                    raise RigConfigError(f"experiments entry {exp!r}: real_to_real, sim_to_real, "
-                                         "sim_to_real_adapted or few_shot_k<N>")
+                    raise RigConfigError(f"experiments entry {exp!r}: indicators, real_to_real, "
+                                         "sim_to_real, sim_to_real_adapted or few_shot_k<N>")
                 mlflow.log_metrics({k: float(v) for k, v in m.items()})
                 with tempfile.TemporaryDirectory() as tmp:
                     pr = real[["recording", "label", "load_percent", "window"]].assign(p_faulty=p)

@@ -53,7 +53,7 @@ def estimate_samples_per_rev(x, mesh_order: float, spr_range=(250.0, 700.0)) -> 
 
 def to_angle_domain(x, samples_per_rev_in: float, samples_per_rev_out: int = 256) -> np.ndarray:
     """Resample ``x`` (constant shaft speed) to ``samples_per_rev_out`` per revolution."""
-    ratio = Fraction(samples_per_rev_out / samples_per_rev_in).limit_denominator(2000)
+    ratio = Fraction(float(samples_per_rev_out) / float(samples_per_rev_in)).limit_denominator(2000)
     return _sig.resample_poly(np.asarray(x, dtype=float), ratio.numerator, ratio.denominator)
 
 
