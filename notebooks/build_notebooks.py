@@ -207,6 +207,23 @@ for adapt in (False, True):
           if k in ("test_recording_balanced_accuracy", "test_recording_auroc")})'''),
         ("md", "Sim -> real does not work here: the real files separate along a direction opposite "
                "to the simulated broken-tooth signature (a session effect); see the README."),
+        ("md", "## Do the real broken-tooth files show a broken tooth's signature?\n\n"
+               "Whole-recording TSA indicators per shaft (`gearml.features.shaft_indicators`) on "
+               "every accelerometer, each read as a detector in the direction a tooth fault "
+               "moves it (higher = broken), beside the simulated fault. What "
+               "`python -m gearml.rig experiments=[indicators]` logs, here for the first stage."),
+        ("code", '''from gearml.features.shaft_indicators import Shaft, indicator_names
+from gearml.rig_indicators import indicator_auroc_table, real_indicator_rows, sim_indicator_rows
+shafts = [Shaft("input", 1.0, 32, 512), Shaft("intermediate", 0.4, 80, 1024)]
+ri = real_indicator_rows(REAL, ["a1", "a2", "a3", "a4"], "a1", (400.0, 470.0), shafts)
+si = sim_indicator_rows(WORK / "datasets" / "rig_sim", shafts)
+t = indicator_auroc_table(ri, si, indicator_names(shafts), "a1").set_index("indicator")
+t[[c for c in t.columns if c.endswith("_auroc")]].round(2).sort_values("real_min_channel_auroc",
+                                                                       ascending=False).head(12)'''),
+        ("md", "In the simulation every indicator rises with the broken tooth; on the real files "
+               "none does on all four accelerometers (the worst channel of the best one stays near "
+               "0.6, and FM4/NA4 point the wrong way on a1): the recordings do not show the "
+               "signature a sim-trained model could transfer."),
     ],
 }
 
