@@ -78,17 +78,13 @@ def deflections(specs: list[dict], dynamics: dict, batch_size: int = 16,
     Returns one row per spec with ``rms_m_s2``, ``diff_rms_m_s2``, ``sigma_m_s2`` and
     ``deflection`` (healthy specs are skipped: they have no twin to differ from).
     """
-    from .data.design import spec_dynamics, spec_faults, spec_sensor, spec_speed
-    from .physics.dynamics import dynamic_preset
-    from .physics.geometry import gear_pair_preset
-    from .physics.stiffness import mesh_stiffness
-    from .simulate import SimulationInput, simulate_batch
+    from .data.design import spec_input, spec_pair_and_dynamics, spec_sensor
+    from .simulate import simulate_batch
 
     faulty = [s for s in specs if s["fault_type"] != "healthy"]
     if not faulty:
         raise ValueError("no faulty recordings in the selection: nothing to bound")
-    pair = gear_pair_preset(faulty[0]["gear_pair"])
-    params = dynamic_preset(dynamics["preset"], pair, mesh_stiffness(pair).mean_n_per_m)
+    pair, params = spec_pair_and_dynamics(faulty[0]["gear_pair"], dynamics)
     rows = []
     it = range(0, len(faulty), batch_size)
     if progress:
@@ -100,10 +96,8 @@ def deflections(specs: list[dict], dynamics: dict, batch_size: int = 16,
         for s in chunk:
             # the same sensor without noise: the noise is what the bound is taken against
             sensor = dataclasses.replace(spec_sensor(s), snr_db=None)
-            for faults in (spec_faults(s), ()):
-                items.append(SimulationInput(pair=pair, speed=spec_speed(s), torque_nm=s["torque_nm"],
-                                             faults=faults, sensor=sensor, dynamics=spec_dynamics(s, params),
-                                             seed=s["seed"]))
+            items += [spec_input(s, pair, params, sensor=sensor),               # faulty
+                      spec_input(s, pair, params, faults=(), sensor=sensor)]    # its healthy twin
         recs = simulate_batch(items, chunk[0]["duration_s"], chunk[0]["fs_hz"],
                               method=dynamics["method"], step_s=dynamics.get("step_s"))
         for i, s in enumerate(chunk):

@@ -22,7 +22,7 @@ import pandas as pd
 
 from .data.dataset import (CHANNELS, atomic_save_npy, atomic_write_json, atomic_write_parquet,
                            content_hash, shard_name)
-from .data.design import ConfigError, build_design, spec_dynamics, spec_faults, spec_sensor, spec_speed
+from .data.design import ConfigError, build_design, spec_input, spec_pair_and_dynamics
 
 log = logging.getLogger("gearml.generate")
 
@@ -35,16 +35,10 @@ def simulate_shard(specs: list[dict], dynamics: dict, out_path: str | None = Non
 
     Returns a small summary when writing (so workers ship no signals back), else the array.
     """
-    from .physics.dynamics import dynamic_preset
-    from .physics.geometry import gear_pair_preset
-    from .physics.stiffness import mesh_stiffness
-    from .simulate import SimulationInput, simulate_batch
+    from .simulate import simulate_batch
 
-    pair = gear_pair_preset(specs[0]["gear_pair"])
-    params = dynamic_preset(dynamics["preset"], pair, mesh_stiffness(pair).mean_n_per_m)
-    items = [SimulationInput(pair=pair, speed=spec_speed(s), torque_nm=s["torque_nm"],
-                             faults=spec_faults(s), sensor=spec_sensor(s), dynamics=spec_dynamics(s, params),
-                             seed=s["seed"]) for s in specs]
+    pair, params = spec_pair_and_dynamics(specs[0]["gear_pair"], dynamics)
+    items = [spec_input(s, pair, params) for s in specs]
     recs = simulate_batch(items, specs[0]["duration_s"], specs[0]["fs_hz"],
                           method=dynamics["method"], step_s=dynamics.get("step_s"))
     arr = np.stack([r.as_array(CHANNELS) for r in recs])

@@ -168,23 +168,9 @@ def cnn_predict(net, images) -> np.ndarray:
 
 
 def adabn(net, images, batch_size: int = 256):
-    """A copy of ``net`` whose BatchNorm running statistics are recomputed on ``images``
-    (unlabelled target-domain windows), all weights unchanged: AdaBN (Li et al. 2018)."""
-    import copy
-
-    import torch
-    out = copy.deepcopy(net)
-    bns = [m for m in out.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
-    out.eval()
-    for m in bns:
-        m.reset_running_stats()
-        m.momentum = None          # cumulative average over all batches
-        m.train()
-    with torch.no_grad():
-        for i in range(0, len(images), batch_size):
-            out(torch.from_numpy(np.ascontiguousarray(images[i:i + batch_size], dtype=np.float32)))
-    out.eval()
-    return out
+    """AdaBN of ``net`` on unlabelled ``images`` (:func:`gearml.models.cnn.adapt_batchnorm`)."""
+    from .models.cnn import adapt_batchnorm
+    return adapt_batchnorm(net, images, batch_size)
 
 
 def fine_tune(net, images, y, cnn: dict | None, seed: int):

@@ -67,6 +67,13 @@ def test_image_cache_shape_and_parallel_equals_serial(ci_dataset):
     shutil.rmtree(ci_dataset.root / "features")
     again, _ = image_cache(ci_dataset, cfg, n_jobs=2, progress=False)
     np.testing.assert_array_equal(np.asarray(again), np.asarray(images))
+    # STFT images ignore the TSA angle reference: one cache entry for both; TSA images don't
+    image_cache(ci_dataset, {**cfg, "tsa_angle": "speed"}, n_jobs=1, progress=False)
+    assert len(list((ci_dataset.root / "features").iterdir())) == 1
+    tsa = {"window_s": None, "image": {"kind": "tsa_residual", "n_freq": 32, "n_time": 38}}
+    image_cache(ci_dataset, {**tsa, "tsa_angle": "speed"}, n_jobs=1, progress=False)
+    image_cache(ci_dataset, {**tsa, "tsa_angle": "tach"}, n_jobs=1, progress=False)
+    assert len(list((ci_dataset.root / "features").iterdir())) == 3
 
 
 def test_tsa_residual_images_need_a_speed_reference_and_find_the_pit():

@@ -389,6 +389,25 @@ def spec_dynamics(spec: dict, params):
     return out
 
 
+def spec_pair_and_dynamics(gear_pair: str, dynamics: dict):
+    """``(GearPair, DynamicParams)`` of a dataset: the ``gear_pair`` preset and the
+    ``dynamics`` group's preset at that pair's mean mesh stiffness."""
+    from ..physics.dynamics import dynamic_preset
+    from ..physics.stiffness import mesh_stiffness
+    pair = gear_pair_preset(gear_pair)
+    return pair, dynamic_preset(dynamics["preset"], pair, mesh_stiffness(pair).mean_n_per_m)
+
+
+def spec_input(spec: dict, pair: GearPair, params, *, faults=None, sensor: SensorModel | None = None):
+    """The :class:`gearml.simulate.SimulationInput` of one design row; ``faults`` and
+    ``sensor`` replace the spec's own (e.g. a healthy, noiseless twin)."""
+    from ..simulate import SimulationInput
+    return SimulationInput(pair=pair, speed=spec_speed(spec), torque_nm=spec["torque_nm"],
+                           faults=spec_faults(spec) if faults is None else tuple(faults),
+                           sensor=spec_sensor(spec) if sensor is None else sensor,
+                           dynamics=spec_dynamics(spec, params), seed=spec["seed"])
+
+
 def spec_sensor(spec: dict) -> SensorModel:
     tone = None
     if spec.get("second_stage_order") is not None:

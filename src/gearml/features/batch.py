@@ -242,7 +242,10 @@ def image_cache(dataset: Dataset, cfg: dict | None = None, n_jobs: int | None = 
                 progress: bool = True) -> tuple[np.ndarray, pd.DataFrame]:
     """Spectrogram images (memory-mapped float32) and their index table, cached."""
     cfg = _merged(cfg)
-    key = feature_key(dataset, {k: cfg[k] for k in ("window_s", "hop_s", "image", "tsa_angle")}, "image")
+    # STFT images do not use the TSA angle reference: leave it out of their key, so a
+    # tsa_angle change does not recompute identical images
+    keyed = ("window_s", "hop_s", "image") + (("tsa_angle",) if cfg["image"].get("kind", "stft") != "stft" else ())
+    key = feature_key(dataset, {k: cfg[k] for k in keyed}, "image")
     folder = dataset.root / "features" / key
     img_path, idx_path = folder / "images.npy", folder / "index.parquet"
     if img_path.is_file() and idx_path.is_file():

@@ -21,7 +21,8 @@ import numpy as np
 import torch
 from torch import nn
 
-__all__ = ["GearCNN", "CNNHistory", "TaskHead", "fine_tune_detector", "fit_cnn", "predict_cnn"]
+__all__ = ["GearCNN", "CNNHistory", "TaskHead", "adapt_batchnorm", "fine_tune_detector", "fit_cnn",
+           "predict_cnn"]
 
 
 class _Standardize(nn.Module):
@@ -201,6 +202,25 @@ def fine_tune_detector(net: GearCNN, images, y, *, epochs: int, lr: float, batch
             det = out(_tensor(images, idx))[0]
             nn.functional.cross_entropy(det, torch.from_numpy(y[idx]), weight=w).backward()
             opt.step()
+    out.eval()
+    return out
+
+
+@torch.no_grad()
+def adapt_batchnorm(net: GearCNN, images, batch_size: int = 256) -> GearCNN:
+    """A copy of ``net`` whose BatchNorm running statistics are recomputed on ``images``
+    (unlabelled target-domain inputs), all weights unchanged: AdaBN (Li et al. 2018,
+    "Adaptive Batch Normalization for practical domain adaptation", Pattern Recognition 80).
+    The statistics are the cumulative average over all batches, not a running one."""
+    out = copy.deepcopy(net)
+    bns = [m for m in out.modules() if isinstance(m, nn.modules.batchnorm._BatchNorm)]
+    out.eval()
+    for m in bns:
+        m.reset_running_stats()
+        m.momentum = None
+        m.train()
+    for idx in _batches(len(images), batch_size, None):
+        out(_tensor(images, idx))
     out.eval()
     return out
 
