@@ -1,6 +1,6 @@
 import os
 
-from gearml.tracking import default_tracking_uri, setup_mlflow
+from gearml.tracking import default_tracking_uri, setup_mlflow, use_tracking_uri
 
 
 def test_a_second_store_in_the_same_process_is_its_own(tmp_path, monkeypatch):
@@ -28,3 +28,11 @@ def test_a_user_set_tracking_uri_still_wins(tmp_path, monkeypatch):
     assert default_tracking_uri(tmp_path / "x") == user
     setup_mlflow(f"sqlite:///{(tmp_path / 'other.db').resolve()}", "exp", tmp_path)
     assert os.environ["MLFLOW_TRACKING_URI"] == user
+
+
+def test_use_tracking_uri_sets_mlflow_but_not_the_environment(tmp_path, monkeypatch):
+    import mlflow
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    uri = f"sqlite:///{(tmp_path / 'x.db').resolve()}"
+    use_tracking_uri(uri)
+    assert mlflow.get_tracking_uri() == uri and "MLFLOW_TRACKING_URI" not in os.environ

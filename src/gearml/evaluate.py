@@ -74,10 +74,10 @@ def evaluate(cfg: dict) -> dict:
     import mlflow
 
     from .plots_ml import confusion_figure, roc_figure
-    from .tracking import default_tracking_uri, git_commit, setup_mlflow, ui_command
+    from .tracking import default_tracking_uri, git_commit, setup_mlflow, ui_command, use_tracking_uri
 
     uri = cfg["logger"].get("tracking_uri") or default_tracking_uri(cfg["data_root"], cfg.get("_cwd"))
-    mlflow.set_tracking_uri(uri)
+    use_tracking_uri(uri)
     try:
         model = load_model(cfg["model_uri"])
     except ValueError as exc:

@@ -47,7 +47,8 @@ def load_model(model_uri: str, tracking_uri: str | None = None) -> LoadedModel:
     """``models:/name@alias``, ``models:/name/version``, ``runs:/id/detector`` or a folder."""
     import mlflow
     if tracking_uri:
-        mlflow.set_tracking_uri(tracking_uri)
+        from .tracking import use_tracking_uri
+        use_tracking_uri(tracking_uri)
     try:
         local = Path(mlflow.artifacts.download_artifacts(artifact_uri=model_uri)) \
             if not Path(model_uri).is_dir() else Path(model_uri)

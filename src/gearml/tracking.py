@@ -49,6 +49,23 @@ def git_commit() -> str:
         return "unknown"
 
 
+def use_tracking_uri(uri: str) -> None:
+    """``mlflow.set_tracking_uri(uri)`` without leaving ``$MLFLOW_TRACKING_URI`` behind.
+
+    MLflow 3's set_tracking_uri also exports the variable, which
+    :func:`default_tracking_uri` reads first: a second run in the same process with
+    another data_root would then log into the first run's store. Keep the caller's
+    environment (a user's own ``$MLFLOW_TRACKING_URI`` stays as it was).
+    """
+    import mlflow
+    before = os.environ.get("MLFLOW_TRACKING_URI")
+    mlflow.set_tracking_uri(uri)
+    if before is None:
+        os.environ.pop("MLFLOW_TRACKING_URI", None)
+    else:
+        os.environ["MLFLOW_TRACKING_URI"] = before
+
+
 def setup_mlflow(uri: str, experiment: str, data_root=None, cwd=None):
     """Point MLflow at ``uri`` and select ``experiment``, creating it if needed.
 
@@ -56,15 +73,7 @@ def setup_mlflow(uri: str, experiment: str, data_root=None, cwd=None):
     (absolute), not to MLflow's default ``./mlruns`` of whatever the working directory is.
     """
     import mlflow
-    # MLflow 3's set_tracking_uri also exports $MLFLOW_TRACKING_URI, which
-    # default_tracking_uri reads first: a second run in the same process with another
-    # data_root would then log into the first run's store. Keep the caller's environment.
-    before = os.environ.get("MLFLOW_TRACKING_URI")
-    mlflow.set_tracking_uri(uri)
-    if before is None:
-        os.environ.pop("MLFLOW_TRACKING_URI", None)
-    else:
-        os.environ["MLFLOW_TRACKING_URI"] = before
+    use_tracking_uri(uri)
     client = mlflow.MlflowClient(uri)
     if client.get_experiment_by_name(experiment) is None and uri.startswith("sqlite:"):
         root = Path(data_root or Path(uri[len("sqlite:///"):]).parent)
