@@ -397,3 +397,86 @@ def test_large_file_is_streamed_with_bounded_memory(trained, cnn, fmt, reps, lim
     assert rss_big - rss_small < limit_mib, (rss_small, rss_big, rss_read)
     assert rss_read - rss_small > whole_min_mib, (rss_small, rss_big, rss_read)
     assert list(spool.iterdir()) == [], "the spool was not deleted"
+
+
+def test_evaluate_on_a_public_dataset_in_its_published_layout(trained):
+    """data=phm2023: simulated recordings written as the PHM 2023 challenge publishes its
+    data (level folders, V<rpm>_<torque>N_<rep>.txt, 4 whitespace columns at 20480 Hz),
+    evaluated with the layout's config, resampled to the model's rate, levels mapped."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+    from scipy.signal import resample_poly
+
+    from gearml.evaluate import EvaluateConfigError, evaluate
+    root, res, folder = trained
+    ds = open_dataset(root / "datasets" / "ci")
+    phm, plain = root / "phm2023", root / "phm2023_plain"
+    plain.mkdir()
+    man = ds.manifest
+    pick = list(man.index[man.grade == 0][:2]) + list(man.index[man.grade != 0][:2])
+    m = man.loc[pick]
+    for i, r in zip(pick, m.itertuples()):
+        x = ds.signals(int(i))
+        up = [resample_poly(np.asarray(x[c], float), 256, 125) for c in (0, 0, 0, 1)]  # 10 kHz -> 20480 Hz
+        d = phm / (f"Pitting_degradation_level_{int(r.grade)}" + (" (Healthy)" if r.grade == 0 else ""))
+        d.mkdir(parents=True, exist_ok=True)
+        np.savetxt(d / f"V{int(r.speed_rpm)}_{int(r.torque_nm)}N_{i}.txt", np.column_stack(up), fmt="%.6g")
+        pd.DataFrame({"accel": x[0], "tach": x[1]}).to_csv(plain / f"rec{i}.csv", index=False)
+    levels = sorted({int(g) for g in m.grade})
+    with initialize_config_dir(version_base="1.3", config_dir=str(REPO / "conf")):
+        cfg = OmegaConf.to_container(compose("evaluate", [
+            "data=phm2023", f"data.root={phm}", "data.resample=true", "data.channels.tach=3",
+            f"data.grade_map={{{','.join(f'{g}:{g}' for g in levels)}}}", f"data_root={root}",
+            f"logger.tracking_uri={res['tracking_uri']}", "trainer.n_jobs=1", "trainer.progress=false"]),
+            resolve=True)
+    cfg["_cwd"] = str(root)
+    ev_d = evaluate({**cfg, "model_uri": "models:/gearml-detector@candidate"})
+    ev_g = evaluate({**cfg, "model_uri": "models:/gearml-grader@candidate"})
+    assert ev_d["n"] == ev_g["n"] == 4
+    assert 0.0 <= ev_d["metrics"]["balanced_accuracy"] <= 1.0 and "grade_mae" in ev_g["metrics"]
+    # the same recordings at the model's own rate (plain CSV copies): same verdicts
+    pd.DataFrame({"file": [f"rec{i}.csv" for i in pick], "fault_type": m.fault_type.to_numpy(),
+                  "grade": m.grade.to_numpy(), "fs_hz": 10_000.0}).to_csv(plain / "manifest.csv", index=False)
+    same = {**cfg, "model_uri": "models:/gearml-detector@candidate",
+            "data": {"manifest": str(plain / "manifest.csv"), "fs_hz": None, "speed_rpm": None,
+                     "resample": False, "channels": {"acceleration": 0, "tach": 1, "speed": None}}}
+    ev_same = evaluate(same)
+    assert np.isfinite(ev_same["metrics"]["auroc"])                  # both classes present
+    for k in ("balanced_accuracy", "auroc"):
+        assert ev_d["metrics"][k] == pytest.approx(ev_same["metrics"][k]), k
+    bad = {**cfg, "data": {**cfg["data"], "grade_map": {0: 0}}, "model_uri": "models:/gearml-grader@candidate"}
+    with pytest.raises(EvaluateConfigError, match=r"data.grade_map = \{0: 0\}: no entry for the dataset's grades"):
+        evaluate(bad)
+    with pytest.raises(EvaluateConfigError, match="needs data.root"):
+        evaluate({**cfg, "data": {**cfg["data"], "root": None}, "model_uri": "models:/gearml-detector@candidate"})
+
+
+def test_predict_manifest_entries_are_matched_by_path_when_names_repeat(trained):
+    """Published layouts repeat file names across folders (PHM 2023: one
+    V<rpm>_<torque>N_<rep>.txt per level): each file gets its own manifest row."""
+    from gearml.data.public import main as write_manifest
+    from gearml.predict import predict
+    root, res, folder = trained
+    ds = open_dataset(root / "datasets" / "ci")
+    layout = root / "phm_same_names"
+    for level, i in ((0, 0), (3, 1)):
+        d = layout / f"Pitting_degradation_level_{level}"
+        d.mkdir(parents=True)
+        x = ds.signals(i)
+        # same name in both folders; the speed in the name differs per folder below
+        np.savetxt(d / "V300_200N_1.txt", np.column_stack([x[0], x[0], x[0], x[1]]), fmt="%.6g")
+    man_path = root / "phm_same_names.csv"
+    assert write_manifest(["phm2023", str(layout), str(man_path)]) == 0
+    man = pd.read_csv(man_path)
+    man.loc[man.file.str.contains("level_3"), "speed_rpm"] = 500.0
+    man["fs_hz"] = 10_000.0                  # these copies are at the model's rate
+    man.to_csv(man_path, index=False)
+    out = root / "pred_same_names.parquet"
+    predict(_cfg(root, res, str(layout), out, manifest=str(man_path), fs_hz=None,
+                 channels={"acceleration": 0, "tach": None, "speed": None}))
+    t = pd.read_parquet(out)
+    t["level"] = t.file.str.extract(r"level_(\d)")[0].astype(int)
+    t = t.set_index("level")
+    assert (t.status == "ok").all(), t.error.tolist()
+    assert t.loc[0, "speed_rpm"] == 300.0 and t.loc[3, "speed_rpm"] == 500.0
+    assert (t.speed_source == "manifest").all()

@@ -37,37 +37,72 @@ def _rows_and_inputs(model, ds, cfg):
     return index, images
 
 
-def _manifest_rows(model, cfg: dict) -> tuple[pd.DataFrame, np.ndarray]:
-    """Labelled real recordings listed in ``data.manifest``: read each file, build the
-    model's inputs exactly as ``gearml.predict`` does, and return one row per recording
-    (labels from the manifest) with the model's class probabilities."""
+def _labelled_table(cfg: dict) -> tuple[pd.DataFrame, Path, str, str]:
+    """``(manifest, folder its files are relative to, source, name)`` from ``data.layout``
+    + ``data.root`` (a public dataset in its published layout, :mod:`gearml.data.public`)
+    or ``data.manifest``; ``data.grade_map`` applied."""
+    d = cfg["data"]
+    cwd = Path(cfg.get("_cwd", "."))
+    if d.get("layout"):
+        from .data.public import PublicLayoutError, build_manifest
+        if not d.get("root"):
+            raise EvaluateConfigError(f"data.layout = {d['layout']!r} needs data.root (the dataset's folder)")
+        root = Path(d["root"])
+        root = root if root.is_absolute() else cwd / root
+        try:
+            m = build_manifest(d["layout"], root)
+        except PublicLayoutError as exc:
+            raise EvaluateConfigError(str(exc)) from None
+        if m.skipped:
+            print(f"{len(m.skipped)} files under {root} are not {d['layout']} recordings and are not "
+                  f"evaluated, e.g. {m.skipped[0][0]}: {m.skipped[0][1]}")
+        man, base, source, name = m.table, root, str(root), d["layout"]
+    else:
+        mpath = Path(d["manifest"])
+        mpath = mpath if mpath.is_absolute() else cwd / mpath
+        if not mpath.is_file():
+            raise EvaluateConfigError(f"data.manifest = {str(mpath)!r}: no such file")
+        man = pd.read_csv(mpath) if mpath.suffix.lower() == ".csv" else pd.read_parquet(mpath)
+        base, source, name = mpath.parent, str(mpath), "manifest"
+    gm = d.get("grade_map")
+    if gm and "grade" in man.columns:
+        gm = {int(k): int(v) for k, v in dict(gm).items()}
+        g = pd.to_numeric(man["grade"], errors="coerce")
+        unmapped = sorted({int(v) for v in g.dropna()} - set(gm))
+        if unmapped:
+            raise EvaluateConfigError(f"data.grade_map = {gm}: no entry for the dataset's grades {unmapped}")
+        man = man.assign(dataset_grade=man["grade"], grade=g.map(gm).astype("Int64"))
+    return man, base, source, name
+
+
+def _manifest_rows(model, cfg: dict) -> tuple[pd.DataFrame, np.ndarray, str, str]:
+    """Labelled real recordings (:func:`_labelled_table`): read each file, build the model's
+    inputs exactly as ``gearml.predict`` does, and return one row per recording (labels
+    from the manifest) with the model's class probabilities, the source and its name."""
     from .data.readers import RecordingReadError, read_recording
     from .predict import _FileError, _channel_specs, predict_file
     d = cfg["data"]
-    mpath = Path(d["manifest"])
-    if not mpath.is_absolute():
-        mpath = Path(cfg.get("_cwd", ".")) / mpath
-    if not mpath.is_file():
-        raise EvaluateConfigError(f"data.manifest = {str(mpath)!r}: no such file")
-    man = pd.read_csv(mpath) if mpath.suffix.lower() == ".csv" else pd.read_parquet(mpath)
+    man, base, source, name = _labelled_table(cfg)
     need = {"file", "fault_type"} | ({"grade"} if model.task == "grade" else set())
     if not need <= set(man.columns):
-        raise EvaluateConfigError(f"data.manifest = {str(mpath)!r}: needs columns {sorted(need)}, "
+        raise EvaluateConfigError(f"data.manifest = {source!r}: needs columns {sorted(need)}, "
                                   f"has {list(man.columns)}")
     pcfg = {"channels": d.get("channels", {"acceleration": 0}), "fs_hz": d.get("fs_hz"),
             "resample": d.get("resample", False), "speed_rpm": d.get("speed_rpm")}
     rows, probas = [], []
     for rec_meta in man.to_dict("records"):
         f = Path(str(rec_meta["file"]))
-        f = f if f.is_absolute() else mpath.parent / f
+        f = f if f.is_absolute() else base / f
+        fs = rec_meta.get("fs_hz")
+        fs = d.get("fs_hz") if fs is None or pd.isna(fs) else fs
         try:
-            rec = read_recording(f, channels=_channel_specs(pcfg), fs_hz=rec_meta.get("fs_hz") or d.get("fs_hz"))
+            rec = read_recording(f, channels=_channel_specs(pcfg), fs_hz=fs)
             row = predict_file(rec, model, None, pcfg, rec_meta)
         except (RecordingReadError, _FileError) as exc:
             raise EvaluateConfigError(f"data.manifest entry {str(f)!r}: {exc}") from None
         probas.append(row.pop("_proba"))
         rows.append({"recording_id": str(f), **{k: rec_meta[k] for k in man.columns if k != "file"}, **row})
-    return pd.DataFrame(rows), np.stack(probas)
+    return pd.DataFrame(rows), np.stack(probas), source, name
 
 
 def evaluate(cfg: dict) -> dict:
@@ -85,9 +120,9 @@ def evaluate(cfg: dict) -> dict:
     split = cfg.get("split", "test")
     if split not in ("test", "all"):
         raise EvaluateConfigError(f"split = {split!r}: must be test or all")
-    if cfg["data"].get("manifest"):
-        rows, proba = _manifest_rows(model, cfg)
-        split, ds_path, ds_name, ds_hash = "all", Path(cfg["data"]["manifest"]), "manifest", "n/a"
+    if cfg["data"].get("manifest") or cfg["data"].get("layout"):
+        rows, proba, source, ds_name = _manifest_rows(model, cfg)
+        split, ds_path, ds_hash = "all", Path(source), "n/a"
     else:
         ds_path = Path(cfg["data"]["dataset"])
         if not ds_path.is_absolute():
@@ -110,6 +145,7 @@ def evaluate(cfg: dict) -> dict:
     ids, agg = M.aggregate_by_recording(rows.recording_id.to_numpy(), proba)
     rec = rows.drop_duplicates("recording_id").set_index("recording_id").loc[ids].reset_index()
     grades = model.card["grades"]
+    n_unscored = 0
     if model.task == "detect":
         y = (rec.fault_type != "healthy").to_numpy().astype(int)
         thr = float(model.card.get("detect_threshold", 0.5))
@@ -118,11 +154,16 @@ def evaluate(cfg: dict) -> dict:
         labels = ["healthy", "faulty"]
     else:
         gi = {g: i for i, g in enumerate(grades)}
-        y = rec.grade.astype(int).map(gi)
+        y = pd.to_numeric(rec.grade, errors="coerce").map(gi)
         ok = y.notna().to_numpy()
         if not ok.any():
             raise EvaluateConfigError("the dataset has none of the model's grades "
                                       f"{model.card['grade_names']}")
+        n_unscored = int((~ok).sum())
+        if n_unscored:
+            # ungraded recordings (no severity, or a level the model lacks): reported, not scored
+            print(f"grading: {int((~ok).sum())} of {len(ok)} recordings have no grade among the "
+                  f"model's {list(grades)} (data.grade_map maps a dataset's levels) and are not scored")
         y = y[ok].to_numpy().astype(int)
         agg, rec = agg[ok], rec[ok]
         pred = agg.argmax(1)
@@ -138,7 +179,7 @@ def evaluate(cfg: dict) -> dict:
     name = f"eval|{cfg['model_uri']}|{ds_name}|{split}"
     with mlflow.start_run(run_name=name, tags=tags) as run:
         mlflow.log_params({"model_uri": cfg["model_uri"], "dataset": str(ds_path), "split": split,
-                           "n_recordings": len(rec)})
+                           "n_recordings": len(rec), "n_recordings_not_scored": n_unscored})
         mlflow.log_metrics({f"{model.task}_{k}": float(v) for k, v in metrics.items()})
         mlflow.log_figure(confusion_figure(cm, labels, f"{model.task}, {split} recordings"),
                           f"plots/confusion_{model.task}.png")

@@ -55,7 +55,22 @@ def _manifest(cfg: dict) -> dict[str, dict]:
     df = _read_table(p)
     if "file" not in df.columns:
         raise PredictConfigError(f"manifest = {m!r}: needs a 'file' column (and fs_hz, speed_rpm, torque_nm)")
-    return {Path(str(f)).name: row for f, row in zip(df.file, df.to_dict("records"))}
+    # Keyed by resolved path (relative entries: to the manifest's folder) and, where unique,
+    # by file name: published layouts repeat names across folders (PHM 2023 levels), and a
+    # name shared by two entries must not silently pick one of them.
+    out: dict[str, dict] = {}
+    names: dict[str, list] = {}
+    for f, row in zip(df.file, df.to_dict("records")):
+        fp = Path(str(f))
+        out[str((fp if fp.is_absolute() else p.parent / fp).resolve())] = row
+        names.setdefault(fp.name, []).append(row)
+    out.update({n: rows[0] for n, rows in names.items() if len(rows) == 1 and n not in out})
+    return out
+
+
+def _manifest_entry(cfg: dict, path) -> dict | None:
+    m = cfg["_manifest"]
+    return m.get(str(Path(path).resolve())) or m.get(Path(path).name)
 
 
 def _channel_specs(cfg: dict) -> list:
@@ -244,7 +259,7 @@ def _file_row(path: str, rec, model, grader, cfg: dict) -> dict:
         return row
     row["sha256"] = rec.metadata.get("sha256", "")
     try:
-        res = predict_file(rec, model, grader, cfg, cfg["_manifest"].get(Path(path).name))
+        res = predict_file(rec, model, grader, cfg, _manifest_entry(cfg, path))
         res.pop("_proba")
         row.update(status="ok", error_reason="", error="", **res)
     except _FileError as exc:
