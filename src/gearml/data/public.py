@@ -32,6 +32,12 @@ Layouts (:data:`LAYOUTS`), as published (sources in each entry):
     columns (1 motor vibration; 2-4 planetary gearbox x, y, z, the effective ones per the
     publisher; 5 motor torque; 6-8 parallel gearbox x, y, z); speed-load setting 20 Hz-0 V
     or 30 Hz-2 V. The sampling rate is not in the files: state it (``data.fs_hz``).
+
+Not supported: the UoC gear set (``DataForClassification_TimeDomain.mat``, variable
+``AccTimeDomain``: 936 columns of 3600 samples, 104 per class in a documented order) holds
+0.18 s segments at 20 kHz with no speed reference, shorter than any gearml model's input
+and without the revolutions a TSA needs; its MAT file reads with
+:func:`gearml.data.readers.read_recording` for other uses.
 """
 
 from __future__ import annotations
