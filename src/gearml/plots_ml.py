@@ -8,7 +8,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 __all__ = ["confusion_figure", "roc_figure", "condition_heatmap_figure", "learning_curve_figure",
-           "importance_figure", "examples_figure"]
+           "importance_figure", "examples_figure", "indicator_auroc_figure"]
 
 
 def _fig(w=5.0, h=4.0) -> Figure:
@@ -103,5 +103,22 @@ def examples_figure(images: np.ndarray, rows: pd.DataFrame, pred_labels, title: 
         ax.set_xticks([])
         ax.set_yticks([])
     fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def indicator_auroc_figure(table: pd.DataFrame) -> Figure:
+    """``table``: one row per ``indicator``, AUROC columns ending in ``_auroc`` (gearml.rig_indicators)."""
+    show = [c for c in table.columns if c.endswith("_auroc")]
+    v = table[show].to_numpy(float)
+    fig = _fig(1.6 + 0.8 * len(show), 1.0 + 0.22 * len(table))
+    ax = fig.add_subplot()
+    ax.imshow(v, cmap="RdYlGn", vmin=0, vmax=1, aspect="auto")
+    for (i, j), x in np.ndenumerate(v):
+        ax.text(j, i, f"{x:.2f}", ha="center", va="center", fontsize=6)
+    ax.set_xticks(range(len(show)), [c.removesuffix("_auroc") for c in show], rotation=35,
+                  ha="right", fontsize=7)
+    ax.set_yticks(range(len(table)), table.indicator, fontsize=6)
+    ax.set_title("fault-indicator AUROC (fault raises every indicator)", fontsize=8)
     fig.tight_layout()
     return fig

@@ -165,28 +165,12 @@ def indicator_models(sim: pd.DataFrame, real: pd.DataFrame, cols, models, seed: 
     return out
 
 
-def _heatmap(table: pd.DataFrame):
-    from .plots_ml import _fig
-    show = [c for c in table.columns if c.endswith("_auroc")]
-    v = table[show].to_numpy(float)
-    fig = _fig(1.6 + 0.8 * len(show), 1.0 + 0.22 * len(table))
-    ax = fig.add_subplot()
-    ax.imshow(v, cmap="RdYlGn", vmin=0, vmax=1, aspect="auto")
-    for (i, j), x in np.ndenumerate(v):
-        ax.text(j, i, f"{x:.2f}", ha="center", va="center", fontsize=6)
-    ax.set_xticks(range(len(show)), [c.removesuffix("_auroc") for c in show], rotation=35,
-                  ha="right", fontsize=7)
-    ax.set_yticks(range(len(table)), table.indicator, fontsize=6)
-    ax.set_title("fault-indicator AUROC (fault raises every indicator)", fontsize=8)
-    fig.tight_layout()
-    return fig
-
-
 def run_indicators(cfg: dict, folder: Path, sim_path: Path) -> dict:
     """The experiment, as one MLflow run ``indicators|physics`` in the active experiment;
     returns its metrics (the AUROC table is logged under ``tables/``)."""
     import mlflow
 
+    from .plots_ml import indicator_auroc_figure
     from .rig import RigConfigError
     from .tracking import git_commit
     ic = cfg.get("indicators") or {}
@@ -233,7 +217,7 @@ def run_indicators(cfg: dict, folder: Path, sim_path: Path) -> dict:
                              ("sim_indicators.csv", sim)):
                 df.to_csv(Path(tmp) / name, index=False)
                 mlflow.log_artifact(str(Path(tmp) / name), "tables")
-            mlflow.log_figure(_heatmap(table), "plots/indicator_auroc.png")
+            mlflow.log_figure(indicator_auroc_figure(table), "plots/indicator_auroc.png")
     print(f"indicators    physics  {len(cols)} indicators x {len(channels)} channels, 14 real files, "
           f"{len(sim)} simulated")
     print(f"{'':<13} {'':<8} simulated fault: median AUROC {m['indicators_sim_median_auroc']:.3f} | real, "
