@@ -7,6 +7,7 @@ import pandas as pd
 import pytest
 
 from gearml.rig import leave_load_out, real_windows
+from gearml.tracking import use_tracking_uri
 
 REAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "spectraquest-gfd"
 needs_real = pytest.mark.skipif(not REAL.is_dir(), reason=f"real recordings not found at {REAL} "
@@ -34,7 +35,8 @@ def test_real_windows_speed_and_leave_load_out():
 @needs_real
 @pytest.mark.slow
 def test_cnn_family_real_to_real_sim_to_real_and_few_shot_on_tiny_settings(compose, tmp_path):
-    """The cnn entry of gearml.rig end to end on a tiny simulated set and a 2-epoch CNN."""
+    """gearml.rig end to end (logistic regression and the CNN) on a tiny simulated set and a
+    2-epoch CNN; every run logs its tables."""
     import gearml.generate
     from gearml.features.order_images import order_spectrogram_images
     from gearml.rig import run
@@ -44,17 +46,28 @@ def test_cnn_family_real_to_real_sim_to_real_and_few_shot_on_tiny_settings(compo
                              "operating.torques_nm=[1.0,9.0]", "sensor.snr_db=[20.0]",
                              "executor.n_jobs=1", "plots=false"])
     gearml.generate.generate(g, show_progress=False)
-    cfg = compose("rig", [f"data_root={tmp_path}", f"data.real_folder={REAL}", "models=[cnn]",
+    cfg = compose("rig", [f"data_root={tmp_path}", f"data.real_folder={REAL}", "models=[logreg,cnn]",
                           "features.max_order=60", "image.max_order=60.0",
                           "cnn.epochs=2", "cnn.channels=[4,8]", "cnn.fine_tune_epochs=1",
                           "experiments=[real_to_real,sim_to_real,sim_to_real_adapted,few_shot_k1]"])
     res = run(cfg)
-    assert set(res) == {"real_to_real|cnn", "sim_to_real|cnn", "sim_to_real_adapted|cnn", "few_shot_k1|cnn"}
+    assert set(res) == {f"{e}|{m}" for e in ("real_to_real", "sim_to_real", "sim_to_real_adapted", "few_shot_k1")
+                        for m in ("logreg", "cnn")}
     for name, m in res.items():
         for k in ("test_recording_balanced_accuracy", "test_recording_auroc", "test_window_auroc",
                   "baseline_majority_recording_balanced_accuracy",
                   "baseline_threshold_recording_balanced_accuracy"):
             assert 0.0 <= m[k] <= 1.0, (name, k)
+    import mlflow
+    use_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")     # leaves $MLFLOW_TRACKING_URI alone
+    runs = mlflow.search_runs(experiment_names=["rig-validation"]).set_index("tags.mlflow.runName")
+    assert set(runs.index) == set(res)
+    client = mlflow.MlflowClient()
+    logged = {p.path for p in client.list_artifacts(runs.loc["sim_to_real|logreg", "run_id"], "tables")}
+    assert logged == {"tables/window_predictions.csv", "tables/recording_predictions.csv",
+                      "tables/feature_weights.csv"}
+    assert {p.path for p in client.list_artifacts(runs.loc["real_to_real|cnn", "run_id"], "tables")} >= {
+        "tables/order_band_occlusion.csv"}
     fs = res["few_shot_k1|cnn"]
     assert {"unadapted_recording_auroc", "adabn_recording_auroc"} <= set(fs)
     # deterministic for a seed: the same fold gives the same probabilities
@@ -145,7 +158,7 @@ def test_indicators_experiment_end_to_end(compose, tmp_path):
     m = res["indicators|physics"]
     assert 0.0 <= m["sim_to_real_logreg_recording_auroc"] <= 1.0
     assert 0.0 <= m["indicators_best_min_channel_auroc"] <= 1.0
-    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    use_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")     # leaves $MLFLOW_TRACKING_URI alone
     r = mlflow.search_runs(experiment_names=["rig-validation"]).iloc[0]
     assert r["tags.mlflow.runName"] == "indicators|physics"
     table = pd.read_csv(mlflow.artifacts.download_artifacts(run_id=r.run_id,

@@ -10,6 +10,7 @@ import pytest
 
 from gearml.data.dataset import open_dataset
 from gearml.generate import generate
+from gearml.tracking import use_tracking_uri
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -60,7 +61,7 @@ def test_boosting_run_is_tracked_registered_and_loadable(compose, root, model):
     preds = pd.read_parquet(Path(local) / "test_predictions.parquet")
     assert set(preds.speed_rpm) == {500.0} and preds.recording_id.is_unique
     # registered under the alias and loadable with its signature
-    mlflow.set_tracking_uri(res["tracking_uri"])
+    use_tracking_uri(res["tracking_uri"])
     mv = client.get_model_version_by_alias("gearml-detector", "candidate")
     assert mv.run_id == res["run_id"]
     det = mlflow.pyfunc.load_model("models:/gearml-detector@candidate")
@@ -81,7 +82,7 @@ def test_cnn_run_logs_epochs_and_a_pt2_model(compose, root):
     assert 2 <= len(hist) <= 3
     arts = {a.path for a in client.list_artifacts(res["run_id"], "plots")}
     assert {"plots/learning_curves.png", "plots/example_spectrograms.png"} <= arts
-    mlflow.set_tracking_uri(res["tracking_uri"])
+    use_tracking_uri(res["tracking_uri"])
     grader = mlflow.pyfunc.load_model(f"runs:/{res['run_id']}/grader")
     x = np.zeros((2, 1, 32, 32), np.float32) + np.random.default_rng(0).standard_normal((2, 1, 32, 32)).astype(np.float32)
     out = np.asarray(grader.predict(x))

@@ -385,6 +385,44 @@ def _few_shot_baselines(real, tr, test, m: dict, acc: dict) -> None:
         acc.setdefault(key, []).append(float(v))
 
 
+def _log_window_tables(real: pd.DataFrame, p: np.ndarray, imp, model: str) -> str | None:
+    """Log the window and recording predictions (and importances) of a run under
+    ``tables/``; returns the top importances as text, if any."""
+    import mlflow
+    with tempfile.TemporaryDirectory() as tmp:
+        pr = real[["recording", "label", "load_percent", "window"]].assign(p_faulty=p)
+        pr.to_csv(Path(tmp) / "window_predictions.csv", index=False)
+        mlflow.log_artifact(str(Path(tmp) / "window_predictions.csv"), "tables")
+        per_rec = pr.groupby(["recording", "label", "load_percent"]).p_faulty.mean().reset_index()
+        per_rec.to_csv(Path(tmp) / "recording_predictions.csv", index=False)
+        mlflow.log_artifact(str(Path(tmp) / "recording_predictions.csv"), "tables")
+        if imp is None:
+            return None
+        name = "order_band_occlusion.csv" if model == "cnn" else "feature_weights.csv"
+        imp.to_csv(Path(tmp) / name, index=False)
+        mlflow.log_artifact(str(Path(tmp) / name), "tables")
+    if model == "cnn":
+        return ", ".join(f"orders {b.order_low:g}-{b.order_high:g}: AUROC drop {b.window_auroc_drop:+.3f}, "
+                         f"alone {b.window_auroc_band_only:.3f}" for b in imp.head(3).itertuples())
+    return ", ".join(f"{f.feature} {f.weight:+.3f}" for f in imp.head(5).itertuples())
+
+
+def _summary(exp: str, model: str, m: dict) -> str:
+    """One printed line per run: per-recording (and per-window or few-shot) figures beside
+    the baselines."""
+    head = (f"{exp:<13} {model:<7} per recording{' (mean of 5 draws)' if exp.startswith('few_shot') else ''}: "
+            f"balanced acc {m['test_recording_balanced_accuracy']:.3f}, AUROC {m['test_recording_auroc']:.3f} | ")
+    if not exp.startswith("few_shot"):
+        return (head + f"per window: balanced acc {m['test_window_balanced_accuracy']:.3f}, AUROC "
+                f"{m['test_window_auroc']:.3f} | threshold baseline (recording) "
+                f"{m['baseline_threshold_recording_balanced_accuracy']:.3f}")
+    extra = (f" | AdaBN {m['adabn_recording_balanced_accuracy']:.3f} / {m['adabn_recording_auroc']:.3f}"
+             if model == "cnn" else "")
+    return (head + f"unadapted {m['unadapted_recording_balanced_accuracy']:.3f} / "
+            f"{m['unadapted_recording_auroc']:.3f}{extra} | threshold on the k files "
+            f"{m['baseline_threshold_recording_balanced_accuracy']:.3f}")
+
+
 def run(cfg: dict) -> dict:
     import mlflow
 
@@ -444,54 +482,24 @@ def run(cfg: dict) -> dict:
                     mlflow.log_params({f"cnn.{k}": v for k, v in cnn.items()}
                                       | {f"image.{k}": v for k, v in image_kw.items()})
                 if exp == "real_to_real":
-                    m, p, cols, imp = leave_load_out(real, model, int(cfg["seed"]), real_img, cnn,
-                                                     return_importances=True)
-                elif exp in ("sim_to_real", "sim_to_real_adapted"):
-                    m, p, cols, imp = sim_to_real(sim, real, model, int(cfg["seed"]),
-                                                  adapt=exp.endswith("adapted"), **cnn_kw)
+                    m, p, _, imp = leave_load_out(real, model, int(cfg["seed"]), real_img, cnn,
+                                                  return_importances=True)
+                elif exp.startswith("sim_to_real"):
+                    m, p, _, imp = sim_to_real(sim, real, model, int(cfg["seed"]),
+                                               adapt=exp.endswith("adapted"), **cnn_kw)
                     mlflow.log_params({"n_sim_windows": len(sim), "sim_dataset": str(cfg["data"]["sim_dataset"])})
-                elif exp.startswith("few_shot_k"):
+                else:                                                  # few_shot_k<N>
                     k = int(exp[len("few_shot_k"):])
                     m = few_shot(sim, real, model, int(cfg["seed"]), k, cnn=cnn, **cnn_kw)
                     mlflow.log_params({"k_real_per_class": k, "n_draws": 5, "real_weight": 10.0})
-                    mlflow.log_metrics({kk: float(v) for kk, v in m.items()})
-                    results[f"{exp}|{model}"] = m
-                    extra = (f" | AdaBN {m['adabn_recording_balanced_accuracy']:.3f} / "
-                             f"{m['adabn_recording_auroc']:.3f}") if model == "cnn" else ""
-                    print(f"{exp:<13} {model:<7} per recording (mean of 5 draws): balanced acc "
-                          f"{m['test_recording_balanced_accuracy']:.3f}, AUROC {m['test_recording_auroc']:.3f} | "
-                          f"unadapted {m['unadapted_recording_balanced_accuracy']:.3f} / "
-                          f"{m['unadapted_recording_auroc']:.3f}{extra} | threshold on the k files "
-                          f"{m['baseline_threshold_recording_balanced_accuracy']:.3f}")
-                    continue
-                else:
-                    raise RigConfigError(f"experiments entry {exp!r}: indicators, real_to_real, "
-                                         "sim_to_real, sim_to_real_adapted or few_shot_k<N>")
-                mlflow.log_metrics({k: float(v) for k, v in m.items()})
-                with tempfile.TemporaryDirectory() as tmp:
-                    pr = real[["recording", "label", "load_percent", "window"]].assign(p_faulty=p)
-                    pr.to_csv(Path(tmp) / "window_predictions.csv", index=False)
-                    mlflow.log_artifact(str(Path(tmp) / "window_predictions.csv"), "tables")
-                    per_rec = pr.groupby(["recording", "label", "load_percent"]).p_faulty.mean().reset_index()
-                    per_rec.to_csv(Path(tmp) / "recording_predictions.csv", index=False)
-                    mlflow.log_artifact(str(Path(tmp) / "recording_predictions.csv"), "tables")
-                    if imp is not None:
-                        name = "order_band_occlusion.csv" if model == "cnn" else "feature_weights.csv"
-                        imp.to_csv(Path(tmp) / name, index=False)
-                        mlflow.log_artifact(str(Path(tmp) / name), "tables")
-                        if model == "cnn":
-                            what = ", ".join(f"orders {b.order_low:g}-{b.order_high:g}: AUROC drop "
-                                             f"{b.window_auroc_drop:+.3f}, alone "
-                                             f"{b.window_auroc_band_only:.3f}" for b in imp.head(3).itertuples())
-                        else:
-                            what = ", ".join(f"{f.feature} {f.weight:+.3f}" for f in imp.head(5).itertuples())
-                        print(f"{'':<13} {model:<7} relies most on (per window, real files): {what}")
+                    p = imp = None
+                mlflow.log_metrics({kk: float(v) for kk, v in m.items()})
+                if p is not None:
+                    relies = _log_window_tables(real, p, imp, model)
+                    if relies:
+                        print(f"{'':<13} {model:<7} relies most on (per window, real files): {relies}")
                 results[f"{exp}|{model}"] = m
-                print(f"{exp:<13} {model:<7} per recording: balanced acc "
-                      f"{m['test_recording_balanced_accuracy']:.3f}, AUROC {m['test_recording_auroc']:.3f} | "
-                      f"per window: balanced acc {m['test_window_balanced_accuracy']:.3f}, AUROC "
-                      f"{m['test_window_auroc']:.3f} | threshold baseline (recording) "
-                      f"{m['baseline_threshold_recording_balanced_accuracy']:.3f}")
+                print(_summary(exp, model, m))
     print(f"MLflow experiment {cfg['logger']['experiment']!r}: {ui_command(uri)}")
     return results
 
