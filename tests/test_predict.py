@@ -480,3 +480,31 @@ def test_predict_manifest_entries_are_matched_by_path_when_names_repeat(trained)
     assert (t.status == "ok").all(), t.error.tolist()
     assert t.loc[0, "speed_rpm"] == 300.0 and t.loc[3, "speed_rpm"] == 500.0
     assert (t.speed_source == "manifest").all()
+
+
+def test_layout_configs_compose_and_name_the_missing_setting(trained, compose):
+    """data=seu_gearset / mcc5_thu compose from conf/ with the layout's channels; what the
+    layout cannot know (SEU's sampling rate) is asked for by its data.* key."""
+    from gearml.evaluate import EvaluateConfigError, evaluate
+    root, res, folder = trained
+    ds = open_dataset(root / "datasets" / "ci")
+    x = ds.signals(0)
+    seu = root / "seu"
+    seu.mkdir()
+    cols = np.column_stack([x[0]] * 5 + [x[1]] + [x[0]] * 2)       # 8 columns, tach in column 6
+    body = "\n".join("\t".join(f"{v:.6g}" for v in row) + "\t" for row in cols)
+    (seu / "Health_20_0.csv").write_text("Data File Name: Health_20_0\nChannel Number: 8\n\n" + body + "\n")
+    over = [f"data_root={root}", f"logger.tracking_uri={res['tracking_uri']}", "trainer.n_jobs=1",
+            "trainer.progress=false", "model_uri=models:/gearml-detector@candidate"]
+    cfg = compose("evaluate", ["data=seu_gearset", f"data.root={seu}", *over])
+    assert cfg["data"]["channels"] == {"acceleration": 1, "tach": None, "speed": None}
+    cfg["_cwd"] = str(root)
+    with pytest.raises(EvaluateConfigError, match=r"no sampling rate.*\(set data.fs_hz\)"):
+        evaluate(cfg)
+    cfg = compose("evaluate", ["data=seu_gearset", f"data.root={seu}", "data.fs_hz=10000",
+                               "data.channels.tach=5", *over])
+    cfg["_cwd"] = str(root)
+    assert evaluate(cfg)["n"] == 1
+    m = compose("evaluate", ["data=mcc5_thu", "data.root=/x", *over])["data"]
+    assert m["channels"] == {"acceleration": "gearbox_vibration_x", "tach": "speed", "speed": None}
+    assert m["fs_hz"] == 12800.0 and m["layout"] == "mcc5_thu"

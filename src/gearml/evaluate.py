@@ -99,7 +99,11 @@ def _manifest_rows(model, cfg: dict) -> tuple[pd.DataFrame, np.ndarray, str, str
             rec = read_recording(f, channels=_channel_specs(pcfg), fs_hz=fs)
             row = predict_file(rec, model, None, pcfg, rec_meta)
         except (RecordingReadError, _FileError) as exc:
-            raise EvaluateConfigError(f"data.manifest entry {str(f)!r}: {exc}") from None
+            # predict's messages name its own keys; say which data.* key sets it here
+            hint = {"missing_fs": " (set data.fs_hz)", "fs_mismatch": " (set data.resample=true)",
+                    "missing_speed": " (set data.speed_rpm or data.channels.tach/speed)"}.get(
+                getattr(exc, "reason", ""), "")
+            raise EvaluateConfigError(f"{source}: entry {str(f)!r}: {exc}{hint}") from None
         probas.append(row.pop("_proba"))
         rows.append({"recording_id": str(f), **{k: rec_meta[k] for k in man.columns if k != "file"}, **row})
     return pd.DataFrame(rows), np.stack(probas), source, name
