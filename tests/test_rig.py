@@ -68,6 +68,11 @@ def test_cnn_family_real_to_real_sim_to_real_and_few_shot_on_tiny_settings(compo
                       "tables/feature_weights.csv"}
     assert {p.path for p in client.list_artifacts(runs.loc["real_to_real|cnn", "run_id"], "tables")} >= {
         "tables/order_band_occlusion.csv"}
+    assert {p.path for p in client.list_artifacts(runs.loc["sim_to_real|cnn", "run_id"], "plots")} == {
+        "plots/confusion_recording.png", "plots/confusion_window.png"}
+    s2r = res["sim_to_real|logreg"]                       # 14 real files: 7 healthy, 7 broken
+    assert s2r["test_recording_tn"] + s2r["test_recording_fp"] == 7
+    assert s2r["test_recording_fn"] + s2r["test_recording_tp"] == 7
     fs = res["few_shot_k1|cnn"]
     assert {"unadapted_recording_auroc", "adabn_recording_auroc"} <= set(fs)
     # deterministic for a seed: the same fold gives the same probabilities

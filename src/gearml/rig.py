@@ -231,10 +231,12 @@ def order_band_occlusion(predict, images, test: pd.DataFrame, band_orders: float
 
 
 def _metrics(test: pd.DataFrame, p: np.ndarray, prefix: str) -> dict:
-    out = {f"{prefix}window_{k}": v for k, v in M.detection_metrics(test.label, p).items()}
+    out = {f"{prefix}window_{k}": v for k, v in (M.detection_metrics(test.label, p)
+                                                 | M.confusion_counts(test.label, p)).items()}
     ids, agg = M.aggregate_by_recording(test.recording.to_numpy(), p[:, None])
     y = test.drop_duplicates("recording").set_index("recording").loc[ids, "label"].to_numpy()
-    out.update({f"{prefix}recording_{k}": v for k, v in M.detection_metrics(y, agg[:, 0]).items()})
+    out.update({f"{prefix}recording_{k}": v for k, v in (M.detection_metrics(y, agg[:, 0])
+                                                         | M.confusion_counts(y, agg[:, 0])).items()})
     return out
 
 
@@ -387,8 +389,11 @@ def _few_shot_baselines(real, tr, test, m: dict, acc: dict) -> None:
 
 def _log_window_tables(real: pd.DataFrame, p: np.ndarray, imp, model: str) -> str | None:
     """Log the window and recording predictions (and importances) of a run under
-    ``tables/``; returns the top importances as text, if any."""
+    ``tables/`` and their confusion matrices under ``plots/``; returns the top importances
+    as text, if any."""
     import mlflow
+
+    from .plots_ml import confusion_figure
     with tempfile.TemporaryDirectory() as tmp:
         pr = real[["recording", "label", "load_percent", "window"]].assign(p_faulty=p)
         pr.to_csv(Path(tmp) / "window_predictions.csv", index=False)
@@ -396,6 +401,11 @@ def _log_window_tables(real: pd.DataFrame, p: np.ndarray, imp, model: str) -> st
         per_rec = pr.groupby(["recording", "label", "load_percent"]).p_faulty.mean().reset_index()
         per_rec.to_csv(Path(tmp) / "recording_predictions.csv", index=False)
         mlflow.log_artifact(str(Path(tmp) / "recording_predictions.csv"), "tables")
+        for name, d in (("recording", per_rec), ("window", pr)):
+            c = M.confusion_counts(d.label, d.p_faulty)
+            cm = np.array([[c["tn"], c["fp"]], [c["fn"], c["tp"]]])
+            mlflow.log_figure(confusion_figure(cm, ["healthy", "broken"], f"{name}s, threshold 0.5"),
+                              f"plots/confusion_{name}.png")
         if imp is None:
             return None
         name = "order_band_occlusion.csv" if model == "cnn" else "feature_weights.csv"
@@ -413,8 +423,9 @@ def _summary(exp: str, model: str, m: dict) -> str:
     head = (f"{exp:<13} {model:<7} per recording{' (mean of 5 draws)' if exp.startswith('few_shot') else ''}: "
             f"balanced acc {m['test_recording_balanced_accuracy']:.3f}, AUROC {m['test_recording_auroc']:.3f} | ")
     if not exp.startswith("few_shot"):
-        return (head + f"per window: balanced acc {m['test_window_balanced_accuracy']:.3f}, AUROC "
-                f"{m['test_window_auroc']:.3f} | threshold baseline (recording) "
+        cm = "[[{tn} {fp}] [{fn} {tp}]]".format(**{k: m[f"test_recording_{k}"] for k in ("tn", "fp", "fn", "tp")})
+        return (head + f"confusion {cm} | per window: balanced acc {m['test_window_balanced_accuracy']:.3f}, "
+                f"AUROC {m['test_window_auroc']:.3f} | threshold baseline (recording) "
                 f"{m['baseline_threshold_recording_balanced_accuracy']:.3f}")
     extra = (f" | AdaBN {m['adabn_recording_balanced_accuracy']:.3f} / {m['adabn_recording_auroc']:.3f}"
              if model == "cnn" else "")

@@ -130,7 +130,7 @@ def indicator_auroc_table(real: pd.DataFrame, sim: pd.DataFrame, cols, channel: 
 
 
 def _recording_metrics(y, p, prefix: str) -> dict:
-    return {f"{prefix}recording_{k}": v for k, v in M.detection_metrics(y, p).items()}
+    return {f"{prefix}recording_{k}": v for k, v in (M.detection_metrics(y, p) | M.confusion_counts(y, p)).items()}
 
 
 def indicator_models(sim: pd.DataFrame, real: pd.DataFrame, cols, models, seed: int) -> dict:

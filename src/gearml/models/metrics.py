@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 from sklearn import metrics as skm
 
-__all__ = ["classification_metrics", "detection_metrics", "grading_metrics",
+__all__ = ["classification_metrics", "confusion_counts", "detection_metrics", "grading_metrics",
            "per_group_accuracy", "regression_metrics", "aggregate_by_recording"]
 
 
@@ -30,6 +30,14 @@ def detection_metrics(y_true, p_faulty, threshold: float = 0.5) -> dict:
     out = classification_metrics(y_true, (p >= threshold).astype(int))
     out["auroc"] = float(skm.roc_auc_score(y_true, p)) if len(np.unique(y_true)) == 2 else float("nan")
     return out
+
+
+def confusion_counts(y_true, p_faulty, threshold: float = 0.5) -> dict:
+    """Binary confusion matrix at ``threshold`` as counts: ``tn, fp, fn, tp`` (1 = faulty)."""
+    y = np.asarray(y_true).astype(int)
+    pred = (np.asarray(p_faulty, dtype=float) >= threshold).astype(int)
+    return {"tn": int(np.sum((y == 0) & (pred == 0))), "fp": int(np.sum((y == 0) & (pred == 1))),
+            "fn": int(np.sum((y == 1) & (pred == 0))), "tp": int(np.sum((y == 1) & (pred == 1)))}
 
 
 def grading_metrics(y_true, y_pred) -> dict:
