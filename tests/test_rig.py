@@ -179,3 +179,13 @@ def test_indicators_experiment_end_to_end(compose, tmp_path):
     assert len(real) == 14 * 4
     spr = real.groupby("load_percent").samples_per_rev.mean()
     assert spr[0] == pytest.approx(430.2, abs=0.3)
+
+
+def test_a_missing_or_empty_real_folder_is_named(compose, tmp_path):
+    from gearml.rig import RigConfigError, run
+    (tmp_path / "empty").mkdir()
+    for folder, what in ((tmp_path / "missing", "not found"), (tmp_path / "empty", "no SpectraQuest files")):
+        cfg = compose("rig", [f"data_root={tmp_path}", f"data.real_folder={folder}",
+                              "experiments=[real_to_real]", "models=[logreg]"])
+        with pytest.raises(RigConfigError, match=f"data.real_folder = .*{folder.name}.*{what}"):
+            run(cfg)

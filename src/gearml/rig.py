@@ -48,7 +48,6 @@ from .features.order_images import order_spectrogram_images
 from .models import metrics as M
 from .models.baselines import MajorityClassifier, ThresholdDetector
 
-FILE_RE = re.compile(r"^([hb])30hz(\d+)\.csv\.gz$")
 EXPERIMENTS = ("indicators", "real_to_real", "sim_to_real", "sim_to_real_adapted")
 
 
@@ -72,21 +71,29 @@ def _result(rows: list, images: list | None):
     return df if images is None else (df, np.concatenate(images))
 
 
+def real_recordings(folder, channels) -> list:
+    """The SpectraQuest files in ``folder`` with ``channels``, through
+    :func:`gearml.data.readers.read_spectraquest` (every file validated; a bad one or a
+    missing folder is a :class:`RigConfigError` naming it). The absolute rate the reader
+    assumes is never used here: everything downstream is per revolution."""
+    from .data.readers import RecordingReadError, read_spectraquest
+    try:
+        return read_spectraquest(folder, channels=list(channels))
+    except RecordingReadError as exc:
+        raise RigConfigError(f"data.real_folder = {str(folder)!r}: {exc}") from None
+
+
 def real_windows(folder, channel: str = "a1", spr_range=(400.0, 470.0), with_images: bool = False,
                  image_kw: dict | None = None, **kw):
     """Order-domain feature rows of every ``{h|b}30hz{load}.csv.gz`` in ``folder``;
     with ``with_images`` also their order spectrogram images, ``(rows, images)``."""
-    folder = Path(folder)
-    files = sorted(p for p in folder.glob("*.csv.gz") if FILE_RE.match(p.name)) if folder.is_dir() else []
-    if not files:
-        raise RigConfigError(f"data.real_folder = {str(folder)!r}: no {{h|b}}30hz{{load}}.csv.gz files")
     rows: list = []
     images: list | None = [] if with_images else None
-    for p in files:
-        kind, load = FILE_RE.match(p.name).groups()
-        x = pd.read_csv(p, usecols=[channel])[channel].to_numpy(dtype=float)
+    for rec in real_recordings(folder, [channel]):
+        x = rec.channels[channel]
         spr = estimate_samples_per_rev(x, 32, spr_range)
-        meta = {"recording": p.name, "label": int(kind == "b"), "load_percent": int(load), "source": "real"}
+        meta = {"recording": rec.path.name, "label": int(rec.metadata["label"] != "healthy"),
+                "load_percent": int(rec.metadata["load_percent"]), "source": "real"}
         _windows_of(x, spr, meta, rows, images, image_kw, kw)
     return _result(rows, images)
 

@@ -58,24 +58,15 @@ def shafts_from_config(items) -> list[Shaft]:
 def real_indicator_rows(folder, channels, speed_channel: str, spr_range, shafts) -> pd.DataFrame:
     """One row per real file and channel. The speed (samples per input revolution) is a
     property of the file: estimated once, from ``speed_channel``'s 32x mesh line."""
-    from .rig import FILE_RE, RigConfigError
-    folder = Path(folder)
-    files = sorted(p for p in folder.glob("*.csv.gz") if FILE_RE.match(p.name)) if folder.is_dir() else []
-    if not files:
-        raise RigConfigError(f"data.real_folder = {str(folder)!r}: no {{h|b}}30hz{{load}}.csv.gz files")
-    cols = list(dict.fromkeys([speed_channel, *channels]))
+    from .rig import real_recordings
     rows = []
-    for p in files:
-        kind, load = FILE_RE.match(p.name).groups()
-        try:
-            df = pd.read_csv(p, usecols=cols)
-        except ValueError as exc:
-            raise RigConfigError(f"{p}: indicators.channels / data.channel = {cols}: {exc}") from None
-        spr = estimate_samples_per_rev(df[speed_channel].to_numpy(float), 32, spr_range)
+    for rec in real_recordings(folder, list(dict.fromkeys([speed_channel, *channels]))):
+        spr = estimate_samples_per_rev(rec.channels[speed_channel], 32, spr_range)
         for ch in channels:
-            rows.append({"recording": p.name, "channel": ch, "label": int(kind == "b"),
-                         "load_percent": int(load), "samples_per_rev": spr,
-                         **shaft_indicators(df[ch].to_numpy(float), spr, shafts)})
+            rows.append({"recording": rec.path.name, "channel": ch,
+                         "label": int(rec.metadata["label"] != "healthy"),
+                         "load_percent": int(rec.metadata["load_percent"]), "samples_per_rev": spr,
+                         **shaft_indicators(rec.channels[ch], spr, shafts)})
     return pd.DataFrame(rows)
 
 
