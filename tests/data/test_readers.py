@@ -698,3 +698,46 @@ def test_read_spectraquest_labels_loads_and_assumed_rate(tmp_path):
     again = read_spectraquest(tmp_path, channels=None, fs_hz=12_800.0)
     assert again[0].fs_hz == 12_800.0 and again[0].channel_names == ["a1", "a2", "a3", "a4"]
     assert again[0].metadata["fs_assumed"] is True
+    # in the simulated form, with label, load, channel and the assumed rate in its metadata
+    from gearml.data.readers import to_recording
+    sim_form = to_recording(again[1], "a3", speed_rpm=60.0 * again[1].metadata["nominal_speed_hz"])
+    assert set(sim_form.signals) == {"acceleration_m_s2", "speed_rpm"} and sim_form.fs_hz == 12_800.0
+    assert (sim_form.metadata["label"], sim_form.metadata["load_percent"], sim_form.metadata["channel"],
+            sim_form.metadata["fs_assumed"]) == ("healthy", 0, "a3", True)
+    np.testing.assert_array_equal(sim_form.signals["acceleration_m_s2"], again[1].channels["a3"])
+
+
+def test_to_recording_gives_the_simulated_form(tmp_path):
+    """A simulated recording written to CSV and read back comes out in the simulator's
+    form: the same channel names, samples and rate, with the file's provenance."""
+    import pandas as pd
+
+    from gearml.data.readers import RecordingReadError, read_recording, to_recording
+    from gearml.physics.geometry import gear_pair_preset
+    from gearml.simulate import simulate_recording
+    from gearml.physics.speed import SpeedProfile
+    run_up = SpeedProfile.ramp(300.0, 360.0, duration_s=0.3)     # a varying speed channel (a constant one is refused)
+    sim = simulate_recording(gear_pair_preset("seed_19_48"), speed=run_up, duration_s=0.3, snr_db=20, seed=0)
+    path = tmp_path / "rec.csv"
+    pd.DataFrame({"acc": sim.signals["acceleration_m_s2"], "tach": sim.signals["tach_v"],
+                  "rpm": sim.signals["speed_rpm"]}).to_csv(path, index=False, float_format="%.17g")
+    raw = read_recording(path, fs_hz=sim.fs_hz)
+    rec = to_recording(raw, "acc", tach=1, speed="rpm")
+    assert set(rec.signals) == set(sim.signals) and rec.fs_hz == sim.fs_hz
+    for k in sim.signals:
+        np.testing.assert_allclose(rec.signals[k], sim.signals[k], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(rec.as_array(), sim.as_array())
+    assert rec.metadata["channel"] == "acc" and rec.metadata["tach_channel"] == "tach"
+    assert rec.metadata["file"] == str(path) and rec.metadata["sha256"] == raw.metadata["sha256"]
+    nominal = to_recording(raw, 0, speed_rpm=300.0)
+    assert set(nominal.signals) == {"acceleration_m_s2", "speed_rpm"}
+    assert np.all(nominal.signals["speed_rpm"] == 300.0) and nominal.metadata["speed_channel"] == "nominal"
+    with pytest.raises(RecordingReadError, match=r"tach = 'tacho'.*\['acc', 'tach', 'rpm'\]") as e:
+        to_recording(raw, "acc", tach="tacho")
+    assert e.value.reason == "unknown_channel"
+    with pytest.raises(RecordingReadError, match="acceleration = 5") as e:
+        to_recording(raw, 5)
+    assert e.value.reason == "channel_count"
+    with pytest.raises(RecordingReadError, match="no sampling rate") as e:
+        to_recording(read_recording(path), "acc")
+    assert e.value.reason == "missing_fs"

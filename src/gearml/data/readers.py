@@ -63,6 +63,7 @@ __all__ = [
     "iter_recordings",
     "read_recording",
     "read_spectraquest",
+    "to_recording",
 ]
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -1537,6 +1538,51 @@ def read_spectraquest(
         })
         out.append(rec)
     return out
+
+
+def to_recording(raw: RawRecording, acceleration: ChannelSpec, *, tach: ChannelSpec | None = None,
+                 speed: ChannelSpec | None = None, speed_rpm: float | None = None):
+    """A read recording in the form of a simulated one (:class:`gearml.simulate.Recording`):
+    channels under the simulator's names ``acceleration_m_s2``, ``tach_v``, ``speed_rpm``.
+
+    ``acceleration``, ``tach``, ``speed``: channel names (or positions) of ``raw``;
+    ``speed_rpm``: a nominal constant speed for a file without a speed channel (filled in
+    as a constant ``speed_rpm`` channel). Channels not given are absent, not invented. The
+    names are the simulator's, the values are the file's: the unit stays what the file
+    holds (``metadata["units"]``). ``metadata`` is ``raw.metadata`` plus ``file`` and the
+    source channel of each role (``channel``, ``tach_channel``, ``speed_channel``).
+    """
+    from ..simulate import Recording
+    if raw.fs_hz is None:
+        raise _fail(raw.path, "missing_fs", "no sampling rate in the file: read it with fs_hz=...",
+                    field="fs_hz")
+    names = raw.channel_names
+
+    def pick(role: str, spec: ChannelSpec) -> tuple[str, np.ndarray]:
+        if _is_int(spec):
+            if not 0 <= int(spec) < len(names):
+                raise _fail(raw.path, "channel_count", f"{role} = {spec!r}: the recording has channels "
+                            f"{_list(names)}", field=role, value=spec)
+            spec = names[int(spec)]
+        if spec not in raw.channels:
+            raise _fail(raw.path, "unknown_channel", f"{role} = {spec!r}: the recording has channels "
+                        f"{_list(names)}", field=role, value=spec)
+        return str(spec), raw.channels[spec]
+
+    meta = {**raw.metadata, "file": str(raw.path)}
+    acc_name, acc = pick("acceleration", acceleration)
+    signals = {"acceleration_m_s2": acc}
+    meta["channel"] = acc_name
+    if tach is not None:
+        meta["tach_channel"], signals["tach_v"] = pick("tach", tach)
+    if speed is not None:
+        meta["speed_channel"], signals["speed_rpm"] = pick("speed", speed)
+    elif speed_rpm is not None:
+        if not (math.isfinite(float(speed_rpm)) and float(speed_rpm) > 0):
+            raise ValueError(f"speed_rpm = {speed_rpm!r}: must be finite and > 0")
+        signals["speed_rpm"] = np.full(acc.size, float(speed_rpm))
+        meta["speed_channel"] = "nominal"
+    return Recording(signals, float(raw.fs_hz), meta)
 
 
 def iter_recordings(
