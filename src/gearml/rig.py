@@ -98,26 +98,28 @@ def real_windows(folder, channel: str = "a1", spr_range=(400.0, 470.0), with_ima
     return _result(rows, images)
 
 
-def sim_windows(dataset_path, with_images: bool = False, image_kw: dict | None = None, **kw):
-    """The same rows for a generated dataset (acceleration channel; label = not healthy).
-
-    Samples per revolution come from the recording's ``speed_rpm`` channel (mean over the
-    recording) and its sampling rate: the simulated 32x line is too weak for the
-    mesh-line estimate used on the real files (see the module docstring).
-    """
+def sim_recordings(dataset_path):
+    """``(manifest row, acceleration, samples per revolution)`` for each recording of a
+    generated dataset. Samples per revolution come from the recording's ``speed_rpm``
+    channel (mean over the recording) and its sampling rate: the simulated 32x line is too
+    weak for the mesh-line estimate used on the real files (see the module docstring)."""
     from .data.dataset import open_dataset
     ds = open_dataset(dataset_path)
     fs_hz = float(ds.card["fs_hz"])
     speed_ch = list(ds.card["channels"]).index("speed_rpm")
-    rows: list = []
-    images: list | None = [] if with_images else None
     for rows_m, arr in ds.iter_shards():
         for (_, m), sig in zip(rows_m.iterrows(), arr):
-            x = np.asarray(sig[0], dtype=float)
-            spr = fs_hz * 60.0 / float(np.mean(sig[speed_ch], dtype=float))
-            meta = {"recording": m.recording_id, "label": int(m.fault_type != "healthy"),
-                    "load_percent": float(m.torque_nm), "source": "sim"}
-            _windows_of(x, spr, meta, rows, images, image_kw, kw)
+            yield m, np.asarray(sig[0], dtype=float), fs_hz * 60.0 / float(np.mean(sig[speed_ch], dtype=float))
+
+
+def sim_windows(dataset_path, with_images: bool = False, image_kw: dict | None = None, **kw):
+    """The same rows for a generated dataset (:func:`sim_recordings`; label = not healthy)."""
+    rows: list = []
+    images: list | None = [] if with_images else None
+    for m, x, spr in sim_recordings(dataset_path):
+        meta = {"recording": m.recording_id, "label": int(m.fault_type != "healthy"),
+                "load_percent": float(m.torque_nm), "source": "sim"}
+        _windows_of(x, spr, meta, rows, images, image_kw, kw)
     return _result(rows, images)
 
 

@@ -71,20 +71,12 @@ def real_indicator_rows(folder, channels, speed_channel: str, spr_range, shafts)
 
 
 def sim_indicator_rows(dataset_path, shafts) -> pd.DataFrame:
-    """One row per simulated recording (acceleration channel; speed from its speed channel)."""
-    from .data.dataset import open_dataset
-    ds = open_dataset(dataset_path)
-    fs_hz = float(ds.card["fs_hz"])
-    speed_ch = list(ds.card["channels"]).index("speed_rpm")
-    rows = []
-    for meta, arr in ds.iter_shards():
-        for (_, m), sig in zip(meta.iterrows(), arr):
-            spr = fs_hz * 60.0 / float(np.mean(sig[speed_ch], dtype=float))
-            rows.append({"recording": m.recording_id, "label": int(m.fault_type != "healthy"),
-                         "faulty_gear": str(m.faulty_gear or "none"), "torque_nm": float(m.torque_nm),
-                         "snr_db": float(m.snr_db), "samples_per_rev": spr,
-                         **shaft_indicators(np.asarray(sig[0], dtype=float), spr, shafts)})
-    return pd.DataFrame(rows)
+    """One row per simulated recording (:func:`gearml.rig.sim_recordings`)."""
+    from .rig import sim_recordings
+    return pd.DataFrame([{"recording": m.recording_id, "label": int(m.fault_type != "healthy"),
+                          "faulty_gear": str(m.faulty_gear or "none"), "torque_nm": float(m.torque_nm),
+                          "snr_db": float(m.snr_db), "samples_per_rev": spr,
+                          **shaft_indicators(x, spr, shafts)} for m, x, spr in sim_recordings(dataset_path)])
 
 
 def _auroc(y, v) -> float:
