@@ -396,10 +396,10 @@ def _few_shot_baselines(real, tr, test, m: dict, acc: dict) -> None:
         acc.setdefault(key, []).append(float(v))
 
 
-def _log_window_tables(real: pd.DataFrame, p: np.ndarray, imp, model: str) -> str | None:
+def _log_window_tables(real: pd.DataFrame, p: np.ndarray, imp, model: str, m: dict) -> str | None:
     """Log the window and recording predictions (and importances) of a run under
-    ``tables/`` and their confusion matrices under ``plots/``; returns the top importances
-    as text, if any."""
+    ``tables/`` and its confusion matrices (``m``'s ``test_*_tn/fp/fn/tp``) under
+    ``plots/``; returns the top importances as text, if any."""
     import mlflow
 
     from .plots_ml import confusion_figure
@@ -410,9 +410,9 @@ def _log_window_tables(real: pd.DataFrame, p: np.ndarray, imp, model: str) -> st
         per_rec = pr.groupby(["recording", "label", "load_percent"]).p_faulty.mean().reset_index()
         per_rec.to_csv(Path(tmp) / "recording_predictions.csv", index=False)
         mlflow.log_artifact(str(Path(tmp) / "recording_predictions.csv"), "tables")
-        for name, d in (("recording", per_rec), ("window", pr)):
-            c = M.confusion_counts(d.label, d.p_faulty)
-            cm = np.array([[c["tn"], c["fp"]], [c["fn"], c["tp"]]])
+        for name in ("recording", "window"):
+            cm = np.array([[m[f"test_{name}_tn"], m[f"test_{name}_fp"]],
+                           [m[f"test_{name}_fn"], m[f"test_{name}_tp"]]])
             mlflow.log_figure(confusion_figure(cm, ["healthy", "broken"], f"{name}s, threshold 0.5"),
                               f"plots/confusion_{name}.png")
         if imp is None:
@@ -515,7 +515,7 @@ def run(cfg: dict) -> dict:
                     p = imp = None
                 mlflow.log_metrics({kk: float(v) for kk, v in m.items()})
                 if p is not None:
-                    relies = _log_window_tables(real, p, imp, model)
+                    relies = _log_window_tables(real, p, imp, model, m)
                     if relies:
                         print(f"{'':<13} {model:<7} relies most on (per window, real files): {relies}")
                 results[f"{exp}|{model}"] = m

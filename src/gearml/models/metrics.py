@@ -34,10 +34,9 @@ def detection_metrics(y_true, p_faulty, threshold: float = 0.5) -> dict:
 
 def confusion_counts(y_true, p_faulty, threshold: float = 0.5) -> dict:
     """Binary confusion matrix at ``threshold`` as counts: ``tn, fp, fn, tp`` (1 = faulty)."""
-    y = np.asarray(y_true).astype(int)
     pred = (np.asarray(p_faulty, dtype=float) >= threshold).astype(int)
-    return {"tn": int(np.sum((y == 0) & (pred == 0))), "fp": int(np.sum((y == 0) & (pred == 1))),
-            "fn": int(np.sum((y == 1) & (pred == 0))), "tp": int(np.sum((y == 1) & (pred == 1)))}
+    cm = skm.confusion_matrix(np.asarray(y_true).astype(int), pred, labels=[0, 1])
+    return dict(zip(("tn", "fp", "fn", "tp"), (int(v) for v in cm.ravel())))
 
 
 def grading_metrics(y_true, y_pred) -> dict:
