@@ -62,7 +62,8 @@ def _labelled_table(cfg: dict) -> tuple[pd.DataFrame, Path, str, str]:
         mpath = mpath if mpath.is_absolute() else cwd / mpath
         if not mpath.is_file():
             raise EvaluateConfigError(f"data.manifest = {str(mpath)!r}: no such file")
-        man = pd.read_csv(mpath) if mpath.suffix.lower() == ".csv" else pd.read_parquet(mpath)
+        from .predict import _read_table
+        man = _read_table(mpath)
         base, source, name = mpath.parent, str(mpath), "manifest"
     gm = d.get("grade_map")
     if gm and "grade" in man.columns:
@@ -166,7 +167,7 @@ def evaluate(cfg: dict) -> dict:
         n_unscored = int((~ok).sum())
         if n_unscored:
             # ungraded recordings (no severity, or a level the model lacks): reported, not scored
-            print(f"grading: {int((~ok).sum())} of {len(ok)} recordings have no grade among the "
+            print(f"grading: {n_unscored} of {len(ok)} recordings have no grade among the "
                   f"model's {list(grades)} (data.grade_map maps a dataset's levels) and are not scored")
         y = y[ok].to_numpy().astype(int)
         agg, rec = agg[ok], rec[ok]

@@ -50,9 +50,6 @@ import pandas as pd
 
 __all__ = ["LAYOUTS", "Manifest", "PublicLayoutError", "build_manifest", "main"]
 
-MANIFEST_COLUMNS = ("file", "fault_type", "grade", "severity", "fs_hz", "speed_rpm", "torque_nm")
-
-
 class PublicLayoutError(ValueError):
     """The folder does not hold the named layout (message names the folder and layout)."""
 
@@ -75,7 +72,7 @@ _PHM_TRAIN = re.compile(r"^V(\d+)_(\d+)N_(\d+)\.txt$", re.IGNORECASE)
 _PHM_TEST = re.compile(r"^(\d+)_V(\d+)_(\d+)N\.txt$", re.IGNORECASE)
 
 
-def _phm2023(path: Path, rel: str) -> dict | str:
+def _phm2023(path: Path) -> dict | str:
     m = _PHM_TRAIN.match(path.name)
     if m:
         lv = _PHM_LEVEL.match(path.parent.name)
@@ -104,7 +101,7 @@ _NUM_UNIT = re.compile(r"(\d+(?:\.\d+)?)\s*(rpm|Nm)", re.IGNORECASE)
 _MCC5_GRADE = {"L": 1, "M": 2, "H": 3}
 
 
-def _mcc5_thu(path: Path, rel: str) -> dict | str:
+def _mcc5_thu(path: Path) -> dict | str:
     m = _MCC5.match(path.name)
     if not m:
         return ("not <state>[_<L|M|H>]_<speed|torque>_circulation_<settings>.csv with state one of "
@@ -131,7 +128,7 @@ _SEU_FAULT = {"Health": "healthy", "Chipped": "chipped_tooth", "Miss": "missing_
               "Root": "root_crack", "Surface": "surface_wear"}
 
 
-def _seu_gearset(path: Path, rel: str) -> dict | str:
+def _seu_gearset(path: Path) -> dict | str:
     m = _SEU.match(path.name)
     if not m:
         if _SEU_BEARING.match(path.name):
@@ -169,7 +166,7 @@ def build_manifest(layout: str, root, *, labelled_only: bool = True) -> Manifest
         if p.suffix.lower() not in _SUFFIXES[layout]:
             skipped.append((rel, f"not a {'/'.join(_SUFFIXES[layout])} file"))
             continue
-        r = LAYOUTS[layout](p, rel)
+        r = LAYOUTS[layout](p)
         if isinstance(r, str):
             skipped.append((rel, r))
         elif labelled_only and pd.isna(r["fault_type"]):
