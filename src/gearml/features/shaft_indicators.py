@@ -108,13 +108,17 @@ def shaft_indicators(x, samples_per_rev: float, shafts) -> dict[str, float]:
         raise ValueError("x: constant recording, no vibration to analyse")
     x = (x - x.mean()) / sd
     out: dict[str, float] = {}
+    angle: dict[tuple[float, int], np.ndarray] = {}   # two gears on one shaft share the resampling
     for s in shafts:
         spr_in = float(samples_per_rev) / s.order
         n_rev = int(x.size // spr_in)
         if n_rev < 8:
             raise ValueError(f"shaft {s.name!r}: {x.size} samples hold {n_rev} revolutions "
                              f"({spr_in:.1f} samples each); need at least 8")
-        a = to_angle_domain(x, spr_in, s.samples_per_rev)
+        key = (s.order, s.samples_per_rev)
+        if key not in angle:
+            angle[key] = to_angle_domain(x, spr_in, s.samples_per_rev)
+        a = angle[key]
         n_rev = min(n_rev, a.size // s.samples_per_rev)
         A = a[: n_rev * s.samples_per_rev].reshape(n_rev, s.samples_per_rev)
         tsa = A.mean(axis=0)
