@@ -176,12 +176,6 @@ def cnn_predict(net, images) -> np.ndarray:
     return predict_cnn(net, images)["p_faulty"]
 
 
-def adabn(net, images, batch_size: int = 256):
-    """AdaBN of ``net`` on unlabelled ``images`` (:func:`gearml.models.cnn.adapt_batchnorm`)."""
-    from .models.cnn import adapt_batchnorm
-    return adapt_batchnorm(net, images, batch_size)
-
-
 def fine_tune(net, images, y, cnn: dict | None, seed: int):
     """A copy of ``net`` trained further on labelled ``images`` for a fixed number of
     epochs (``cnn.fine_tune_epochs`` at ``cnn.fine_tune_lr``, class-weighted cross-entropy
@@ -310,7 +304,8 @@ def sim_to_real(sim: pd.DataFrame, real: pd.DataFrame, model: str, seed: int, ad
     on the unlabelled real windows, and the importances are order-band occlusions."""
     cols = [c for c in _features(sim) if c in _features(real)]
     if model == "cnn":
-        net = adabn(net, real_images) if adapt else net
+        from .models.cnn import adapt_batchnorm
+        net = adapt_batchnorm(net, real_images) if adapt else net
         p = cnn_predict(net, real_images)
         importances = order_band_occlusion(lambda im: cnn_predict(net, im), real_images, real)
     else:
@@ -356,8 +351,9 @@ def few_shot(sim: pd.DataFrame, real: pd.DataFrame, model: str, seed: int, k: in
     rng = np.random.default_rng(seed)
     acc: dict[str, list[float]] = {}
     if model == "cnn":
+        from .models.cnn import adapt_batchnorm
         p_base = cnn_predict(net, real_images)
-        p_adabn = cnn_predict(adabn(net, real_images), real_images)
+        p_adabn = cnn_predict(adapt_batchnorm(net, real_images), real_images)
     else:
         base = make_model(model, seed).fit(sim[cols], sim.label)
     for _ in range(n_draws):
