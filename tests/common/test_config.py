@@ -74,3 +74,4 @@ def test_bad_values_name_field_and_value(data, message):
 def test_closest():
     assert closest("acceleraton", ["acceleration", "tach"]) == "acceleration"
     assert closest("qqq", ["acceleration", "tach"]) is None
+

@@ -8,6 +8,8 @@ Data flows design -> generation -> store -> splits:
   content hash (``generate``, ``simulate_shard``); the job of ``python -m gearml.generate``.
 - :mod:`gearml.datasets.store`: the on-disk layout, atomic writes, ``content_hash``,
   ``open_dataset`` / ``Dataset`` (memory-mapped shards).
+- :mod:`gearml.datasets.config`: the ``data`` config group as typed objects (``DataConfig``,
+  ``SplitConfig``).
 - :mod:`gearml.datasets.splits`: splits that cannot leak (``assign_splits``,
   ``check_no_leak``, ``split_by_file``).
 """

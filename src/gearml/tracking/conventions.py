@@ -3,11 +3,27 @@
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 import subprocess
 from pathlib import Path
 
-__all__ = ["default_tracking_uri", "flatten", "git_commit", "setup_mlflow", "register_model",
+__all__ = ["LoggerConfig", "default_tracking_uri", "flatten", "git_commit", "setup_mlflow", "register_model",
            "ui_command"]
+
+
+@dataclass(frozen=True)
+class LoggerConfig:
+    """The ``logger`` config group (``conf/shared/logger/mlflow.yaml``): where runs go."""
+
+    tracking_uri: str | None = None     # None: $MLFLOW_TRACKING_URI, else the data_root sqlite store
+    experiment: str = "gearml-pitting"
+    register: bool = True               # register gearml-detector / gearml-grader versions
+    alias: str = "candidate"            # the alias the new versions receive
+    eval_experiment: str = "gearml-evaluation"
+
+    def uri(self, data_root, cwd=None) -> str:
+        """The tracking URI: ``tracking_uri``, else :func:`default_tracking_uri`."""
+        return self.tracking_uri or default_tracking_uri(data_root, cwd)
 
 
 def default_tracking_uri(data_root, cwd=None) -> str:
