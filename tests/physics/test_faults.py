@@ -64,3 +64,56 @@ def test_broken_tooth_validation():
         BrokenTooth(0, "pinion", 1.2)
     with pytest.raises(ValueError, match="PittedTooth.tooth = -1"):
         PittedTooth(-1)
+
+
+def _xz(pair, pit):
+    from gearml.physics.faults import flank_x_at_radius_m
+    return float(flank_x_at_radius_m(pair.pinion, pit.center_radius_m)), pit.center_z_m
+
+
+def test_growing_tooth_meets_each_area_and_only_grows():
+    """Every state's area is met exactly; each pit of a state is in the next at the same
+    place, no smaller and no shallower; pits never overlap (validate_faults passes)."""
+    from gearml.physics.faults import growing_pitted_tooth, pitted_area_fraction
+    pair = gear_pair_preset("seed_19_48")
+    fractions = [0.005, 0.02, 0.05, 0.10, 0.18, 0.30]
+    states = growing_pitted_tooth(pair, fractions, radius_m=0.5e-3, depth_m=(0.1e-3, 0.4e-3), seed=3, tooth=7)
+    assert [pitted_area_fraction(pair, s.pits) for s in states] == pytest.approx(fractions, rel=1e-9)
+    assert all(s.tooth == 7 for s in states)
+    assert [s.pits[0].depth_m for s in states] == pytest.approx(np.interp(fractions, [0.005, 0.30], [0.1e-3, 0.4e-3]))
+    for before, after in zip(states, states[1:]):
+        assert len(after.pits) >= len(before.pits)
+        for p, q in zip(before.pits, after.pits):
+            assert _xz(pair, q) == pytest.approx(_xz(pair, p), abs=1e-12)
+            assert q.radius_m >= p.radius_m * (1 - 1e-12) and q.depth_m >= p.depth_m
+    assert len(states[0].pits) == 1 and len(states[-1].pits) > 3       # a nucleus that spreads
+
+
+def test_growing_tooth_spreads_from_its_nucleus():
+    """New pits appear next to existing ones: the grown layout is more compact than a
+    random layout of the same area (mean distance of the pits from their centroid)."""
+    from gearml.physics.faults import growing_pitted_tooth
+    pair = gear_pair_preset("seed_19_48")
+
+    def spread(pits):
+        xz = np.array([_xz(pair, p) for p in pits])
+        return np.mean(np.hypot(*(xz - xz.mean(0)).T))
+    grown = [spread(growing_pitted_tooth(pair, [0.01, 0.04, 0.10], 0.4e-3, 0.3e-3, seed=s)[-1].pits)
+             for s in range(8)]
+    rand = [spread(random_pitted_tooth(pair, 0.10, 0.4e-3, 0.3e-3, seed=s).pits) for s in range(8)]
+    assert np.median(grown) < 0.8 * np.median(rand)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"area_fractions": [0.1, 0.05]}, "non-decreasing"),
+    ({"area_fractions": []}, "non-empty"),
+    ({"depth_m": (0.3e-3, 0.1e-3)}, "first <= last"),
+    ({"growth": 0.9}, "growth"),
+    ({"area_fractions": [0.1, 0.7]}, r"area_fractions\[1\] = 0.7: could not place"),
+])
+def test_growing_tooth_refuses_what_cannot_grow(kwargs, match):
+    from gearml.physics.faults import growing_pitted_tooth
+    pair = gear_pair_preset("seed_19_48")
+    args = {"area_fractions": [0.05, 0.1], "radius_m": 0.5e-3, "depth_m": 0.2e-3, "seed": 0} | kwargs
+    with pytest.raises(ValueError, match=match):
+        growing_pitted_tooth(pair, **args)

@@ -30,6 +30,7 @@ __all__ = [
     "BrokenTooth",
     "active_flank_x_range_m",
     "flank_x_at_radius_m",
+    "growing_pitted_tooth",
     "pitted_area_fraction",
     "random_pitted_tooth",
     "validate_faults",
@@ -246,3 +247,94 @@ def random_pitted_tooth(pair: GearPair, severity: float, radius_m: float, depth_
     result = PittedTooth(tooth=tooth, pits=pits)
     validate_faults(pair, [result])
     return result
+
+
+def _growth_room(placed: list[list[float]], x0: float, x1: float, width: float) -> float:
+    """The largest common factor every pit radius of ``placed`` ([x, z, r] each) can grow by
+    while every pit stays on the flank and no two overlap."""
+    f = math.inf
+    for i, (x, z, r) in enumerate(placed):
+        f = min(f, (x - x0) / r, (x1 - x) / r, z / r, (width - z) / r)
+        for xo, zo, ro in placed[:i]:
+            f = min(f, math.hypot(x - xo, z - zo) / (r + ro))
+    return f
+
+
+def _fits(x: float, z: float, r: float, placed, x0: float, x1: float, width: float) -> bool:
+    return (x0 + r <= x <= x1 - r and r <= z <= width - r
+            and all(math.hypot(x - px, z - pz) >= r + pr for px, pz, pr in placed))
+
+
+def growing_pitted_tooth(pair: GearPair, area_fractions, radius_m: float, depth_m, seed: int,
+                         tooth: int = 0, radius_jitter: float = 0.25, growth: float = 1.25,
+                         max_tries: int = 20000) -> list[PittedTooth]:
+    """The pit layouts of one tooth over its life: one :class:`PittedTooth` per entry of
+    ``area_fractions`` (non-decreasing, each in (0, 1)), each met exactly.
+
+    Pitting spreads from a nucleus (Ding & Rieger 2003, "Spalling formation mechanism for
+    gears", Wear 254; the seed's Fig. 4 growth from one pit to a pitted band): a first pit at
+    a seeded random place; at each later state every existing pit widens (its radius times
+    up to ``growth``, less where it would touch a neighbour or the flank's edge) and, where
+    widening does not reach the state's area, new pits of radius ``radius_m * (1 +-
+    radius_jitter)`` appear next to existing ones. So a state's pits contain the previous
+    state's (same centres, radii and depths never smaller) and the pitted area rises
+    monotonically. ``depth_m = (first, last)``: the pit depth rises linearly with the area
+    from the first to the last state (all pits of a state share it); a number keeps it fixed.
+    Raises ValueError when the flank cannot hold the area (random packing saturates near
+    50 %) or the fractions are not non-decreasing in (0, 1).
+    """
+    fr = [float(a) for a in area_fractions]
+    if not fr or any(not (0.0 < a < 1.0) for a in fr) or any(b < a for a, b in zip(fr, fr[1:])):
+        raise ValueError(f"area_fractions = {fr!r}: must be a non-empty, non-decreasing list in (0, 1)")
+    if not (0.0 <= radius_jitter < 1.0):
+        raise ValueError(f"radius_jitter = {radius_jitter!r}: must lie in [0, 1)")
+    if not (growth >= 1.0 and math.isfinite(growth)):
+        raise ValueError(f"growth = {growth!r}: must be a finite factor >= 1")
+    d0, d1 = (float(depth_m), float(depth_m)) if np.ndim(depth_m) == 0 else map(float, depth_m)
+    if not (0.0 < d0 <= d1 and math.isfinite(d1)):
+        raise ValueError(f"depth_m = {depth_m!r}: must be a positive depth or (first, last) with first <= last")
+    rng = np.random.default_rng(seed)
+    x0, x1 = active_flank_x_range_m(pair)
+    width = pair.pinion.face_width_m
+    flank = (x1 - x0) * width
+    if 2 * radius_m * (1.0 + radius_jitter) > min(x1 - x0, width):
+        raise ValueError(f"radius_m = {radius_m!r}: a pit this size does not fit on the active "
+                         f"flank ({x1 - x0:.4g} m x {width:.4g} m)")
+    placed: list[list[float]] = []      # [x, z, r] of every pit so far
+    states = []
+    for k, frac in enumerate(fr):
+        target = frac * flank
+        area = sum(math.pi * r * r for _, _, r in placed)
+        if placed and area < target:
+            # widen: one common factor, at most `growth`, at most what the neighbours allow
+            f = min(growth, _growth_room(placed, x0, x1, width) * (1.0 - 1e-9),
+                    math.sqrt(target / area))
+            for p in placed:
+                p[2] *= f
+            area *= f * f
+        while area < target * (1.0 - 1e-12):
+            r = radius_m * (1.0 + radius_jitter * rng.uniform(-1.0, 1.0))
+            r = min(r, math.sqrt((target - area) / math.pi))
+            for _ in range(max_tries):
+                if placed and rng.uniform() < 0.98:    # next to a random existing pit
+                    px, pz, pr = placed[int(rng.integers(len(placed)))]
+                    theta = rng.uniform(0.0, 2.0 * math.pi)
+                    dist = (pr + r) * (1.0 + 0.1 * rng.uniform())
+                    x, z = px + dist * math.cos(theta), pz + dist * math.sin(theta)
+                else:                                   # the nucleus, or a new site on the flank
+                    x, z = rng.uniform(x0 + r, x1 - r), rng.uniform(r, width - r)
+                if _fits(x, z, r, placed, x0, x1, width):
+                    placed.append([x, z, r])
+                    area += math.pi * r * r
+                    break
+            else:
+                raise ValueError(
+                    f"area_fractions[{k}] = {frac!r}: could not place non-overlapping pits of "
+                    f"radius_m = {radius_m!r} beyond {area / flank:.3f} of the flank; use smaller pits")
+        depth = d0 if len(fr) == 1 or fr[-1] == fr[0] else d0 + (d1 - d0) * (frac - fr[0]) / (fr[-1] - fr[0])
+        pits = tuple(Pit(radius_m=r, depth_m=depth, center_radius_m=_radius_at_x_m(pair.pinion, x),
+                         center_z_m=z) for x, z, r in placed)
+        state = PittedTooth(tooth=tooth, pits=pits)
+        validate_faults(pair, [state])
+        states.append(state)
+    return states
