@@ -1,10 +1,12 @@
 """Features: STFT and spectrogram images, RPM-frequency / order maps, speed from a tach,
-time-synchronous averaging with gear condition metrics, and flat scalar feature dicts.
+time-synchronous averaging with gear condition metrics, flat scalar feature dicts, and
+baseline-relative statistics of a TSA against its unit's healthy baseline (``baseline``).
 
 Plain functions on arrays (scipy.signal style), SI units in argument names; speeds in rpm,
 orders in multiples of the reference shaft's rotation frequency.
 """
 
+from gearml.features.baseline import BASELINE_KEYS, TSABaseline, baseline_statistics, tsa_baseline
 from gearml.features.scalar import scalar_features
 from gearml.features.spectral import (
     DEFAULT_KAISER_BETA,
@@ -40,6 +42,10 @@ from gearml.features.tsa import (
 )
 
 __all__ = [
+    "BASELINE_KEYS",
+    "TSABaseline",
+    "baseline_statistics",
+    "tsa_baseline",
     "DEFAULT_KAISER_BETA",
     "DEFAULT_WINDOW_LEN",
     "AngularSignal",

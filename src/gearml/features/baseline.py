@@ -1,0 +1,146 @@
+r"""Baseline-relative statistics: a recording's TSA against its own gearbox's healthy baseline.
+
+A monitored gearbox (a *unit*) is recorded healthy first. Everything that is the unit's own
+and does not change over its life -- its manufacturing deviations, housing resonances,
+sensor gain -- is in those baseline recordings as much as in every later one, so the
+difference between a new recording's time-synchronous average (TSA) and the mean TSA of the
+unit's baseline at the same operating point is, for a healthy unit, noise only; a growing pit
+adds its own signature to it. This is the classical baseline comparison of condition
+monitoring (the "NA4*" of Decker 2002, NASA/TM-2002-211492, normalises by the healthy run's
+residual variance; here every TSA order is referenced to its own noise).
+
+Conventions. Spectra are ``rfft(tsa) / samples_per_rev`` (independent of the TSA length), so
+TSAs of slightly different lengths (speed fluctuation) compare order by order up to the lower
+Nyquist order. The noise left in a TSA is measured from its own revolutions (the
+revolution-to-revolution scatter divided by the number averaged, ``M``); the noise in the
+difference ``D_k = Y_k - mean_b Y_{b,k}`` is ``N_k = N_{x,k} + Σ_b N_{b,k} / B²``. For a
+healthy unit ``|D_k|² / N_k`` is then about exponentially distributed with mean 1 in every
+order, at any speed, load or noise level, so the statistics below are z-scores (≈ N(0, 1)
+healthy) that need no calibration per unit.
+
+Statistics (:func:`baseline_statistics`, keys :data:`BASELINE_KEYS`):
+
+* ``rel_z``: all orders 1 .. Nyquist, ``Σ_k (|D_k|²/N_k - 1) / sqrt(K)``;
+* ``rel_mesh_z``: the same over the mesh orders m·Z and their first sidebands m·Z ± 1;
+* ``rel_nonmesh_z``: the same over the other orders;
+* ``rel_sector_z_max``: the whitened difference ``irfft(D / sqrt(N))`` split into Z equal
+  angular sectors (one per tooth of the averaged shaft); the largest sector energy as a
+  z-score against the whitened noise (mean ``n c(0)``, variance ``2 n Σ c(τ)²``, ``c`` its
+  autocovariance) -- a pit on one tooth concentrates its difference in one sector;
+* ``rel_sector_argmax``: the index of that sector (which tooth, for the tooth's angle in the
+  TSA's reference);
+* ``rel_excess_db``: ``10 log10(Σ_k max(|D_k|² - N_k, 0) / Σ_k |Ȳ_{b,k}|²)``: the size of the
+  change relative to the baseline's power (floored at -120 dB), a grading feature.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple, Sequence
+
+import numpy as np
+
+from gearml.common.checks import positive_int, require
+from gearml.features.tsa import TSAResult
+
+__all__ = ["BASELINE_KEYS", "TSABaseline", "baseline_statistics", "tsa_baseline", "tsa_noise_power",
+           "tsa_spectrum"]
+
+#: keys of :func:`baseline_statistics`, in order
+BASELINE_KEYS = ("rel_z", "rel_mesh_z", "rel_nonmesh_z", "rel_sector_z_max", "rel_sector_argmax",
+                 "rel_excess_db")
+_FLOOR_DB = -120.0
+
+
+class TSABaseline(NamedTuple):
+    """The healthy baseline of a unit at one operating point (:func:`tsa_baseline`)."""
+
+    spectrum: np.ndarray   #: (K,) mean of the baseline TSA spectra, orders 0 .. K-1
+    noise: np.ndarray      #: (K,) noise power left in that mean, per order
+    n_recordings: int      #: B, the baseline recordings averaged
+    noise_dof: np.ndarray  #: (K,) degrees of freedom of the noise estimate (Satterthwaite)
+
+
+def tsa_spectrum(result: TSAResult) -> np.ndarray:
+    """``rfft(tsa) / samples_per_rev``: order k of the averaged shaft in bin k."""
+    return np.fft.rfft(result.tsa) / result.samples_per_rev
+
+
+def tsa_noise_power(result: TSAResult) -> np.ndarray:
+    """Noise power left in each order of :func:`tsa_spectrum`: the revolution-to-revolution
+    scatter of that order divided by ``M`` (unbiased, ``M - 1`` degrees of freedom).
+
+    Raises ValueError for fewer than 2 revolutions (no scatter to measure)."""
+    M, spr = result.revolutions.shape
+    require(M >= 2, "", "result.n_averages", M, "must be at least 2 revolutions to measure the noise")
+    R = np.fft.rfft(result.revolutions - result.tsa, axis=1) / spr
+    return np.sum(np.abs(R) ** 2, axis=0) / ((M - 1) * M)
+
+
+def tsa_baseline(results: Sequence[TSAResult]) -> TSABaseline:
+    """The mean spectrum of baseline TSAs and the noise left in it, on their common orders."""
+    require(len(results) >= 1, "", "results", len(results), "must hold at least one baseline TSA")
+    k = min(r.samples_per_rev // 2 + 1 for r in results)
+    spectra = np.array([tsa_spectrum(r)[:k] for r in results])
+    noise = np.array([tsa_noise_power(r)[:k] for r in results]) / len(results) ** 2
+    dof = np.array([2.0 * (r.n_averages - 1) for r in results])[:, None]
+    total = noise.sum(axis=0)
+    return TSABaseline(spectra.mean(axis=0), total, len(results), _satterthwaite(noise, dof))
+
+
+def _satterthwaite(parts: np.ndarray, dof: np.ndarray) -> np.ndarray:
+    """Degrees of freedom of a sum of independent scaled chi-square variance estimates
+    (``parts``, rows with ``dof`` each): ``(Σ s)² / Σ (s² / ν)`` (Satterthwaite 1946)."""
+    den = np.sum(parts ** 2 / dof, axis=0)
+    return np.where(den > 0, np.sum(parts, axis=0) ** 2 / np.where(den > 0, den, 1.0), np.inf)
+
+
+def _z(ratio: np.ndarray) -> float:
+    return float(np.sum(ratio - 1.0) / math.sqrt(ratio.size)) if ratio.size else float("nan")
+
+
+def baseline_statistics(result: TSAResult, baseline: TSABaseline, teeth: int) -> dict[str, float]:
+    """Statistics of ``result``'s TSA minus the ``baseline`` (see the module docstring).
+
+    ``teeth``: teeth of the gear on the averaged shaft (sets the mesh orders and the sectors).
+    Orders above the lower of the two Nyquist orders are left out; the Nyquist order itself
+    is too (it has no phase).
+    """
+    z = positive_int("", "teeth", teeth, 1)
+    Y, N = tsa_spectrum(result), tsa_noise_power(result)
+    k = min(Y.size, baseline.spectrum.size) - 1
+    D = Y[1:k] - baseline.spectrum[1:k]
+    noise = N[1:k] + baseline.noise[1:k]
+    noise = np.where(noise > 0, noise, np.min(noise[noise > 0]) if np.any(noise > 0) else 1.0)
+    # |D|²/N̂ with an estimated N̂ has mean ν/(ν-2), not 1 (ν: the estimate's degrees of
+    # freedom, 2(M-1) per TSA for a complex order): scale it back so healthy z stay centred
+    m = result.n_averages
+    nu = _satterthwaite(np.array([N[1:k], baseline.noise[1:k]]),
+                        np.array([np.full(k - 1, 2.0 * (m - 1)), baseline.noise_dof[1:k]]))
+    ratio = np.abs(D) ** 2 / noise * np.where(nu > 2, (nu - 2) / nu, 1.0)
+    orders = np.arange(1, k)
+    near_mesh = np.isin(orders % z, (0, 1, z - 1))
+    # whitened difference, back in the angle domain: unit noise power in orders 1 .. k-1,
+    # on a grid of n = 2k angles (so none of them is the grid's Nyquist order)
+    n = 2 * k
+    white = np.zeros(k + 1, complex)
+    white[1:k] = D / np.sqrt(noise)
+    w = np.fft.irfft(white, n=n)
+    # E[w_t w_t+tau] = (2/n²) Σ_j cos(2π j tau / n) over the orders kept = irfft(mask) / n
+    mask = np.zeros(k + 1)
+    mask[1:k] = 1.0
+    c = np.fft.irfft(mask, n=n) / n
+    n_sec = n // z
+    if n_sec >= 1:
+        e = np.sum(w[: n_sec * z].reshape(z, n_sec) ** 2, axis=1)
+        sector_z = (e - n_sec * c[0]) / np.sqrt(2.0 * n_sec * np.sum(c ** 2))
+        best = int(np.argmax(sector_z))
+        sector_max = float(sector_z[best])
+    else:
+        best, sector_max = -1, float("nan")
+    excess = float(np.sum(np.maximum(np.abs(D) ** 2 - noise, 0.0)))
+    base_power = float(np.sum(np.abs(baseline.spectrum[1:k]) ** 2))
+    excess_db = 10.0 * math.log10(excess / base_power) if excess > 0 and base_power > 0 else _FLOOR_DB
+    return {"rel_z": _z(ratio), "rel_mesh_z": _z(ratio[near_mesh]), "rel_nonmesh_z": _z(ratio[~near_mesh]),
+            "rel_sector_z_max": sector_max, "rel_sector_argmax": float(best),
+            "rel_excess_db": max(excess_db, _FLOOR_DB)}
