@@ -1,12 +1,19 @@
-"""Batch features over a generated dataset: windows, cache reuse, labels kept."""
+"""Batch features over a generated dataset: windows, cache reuse, labels kept; the features
+config as a FeatureConfig, and the cache keys it gives (those of before it)."""
+
+from types import SimpleNamespace
 
 import numpy as np
+import pandas as pd
 import pytest
 
-from gearml._app import compose_config
+from gearml._app import compose_config, config_groups
+from gearml.common.config import to_dict
 from gearml.datasets.store import open_dataset
-from gearml.datasets.feature_cache import feature_table, image_cache, window_bounds
+from gearml.datasets.feature_cache import (DEFAULT_FEATURES, cache_key, feature_table, image_cache,
+                                           recording_images, recording_scalar_features, window_bounds)
 from gearml.datasets.generation import generate
+from gearml.features.config import FeatureConfig, FeatureConfigError, ImageConfig
 
 
 @pytest.fixture(scope="module")
@@ -92,3 +99,82 @@ def test_tsa_residual_images_need_a_speed_reference_and_find_the_pit():
         recording_images(np.ones(20_000), 1e4, cfg)
     with pytest.raises(ValueError, match="image.kind"):
         recording_images(np.ones(20_000), 1e4, _merged({"image": {"kind": "wavelet"}}))
+
+
+# --- the features config: typed, and the cache keys it gives ------------------------------
+
+# a dataset as feature_key sees it: its content hash
+STUB = SimpleNamespace(card={"content_hash": "0123456789abcdef"})
+
+
+@pytest.mark.parametrize("overrides", [[f"features={o}"] for o in config_groups("train")["features"]]
+                         + [[f"experiment={e}"] for e in config_groups("train")["experiment"]])
+def test_every_features_option_converts_without_loss(compose, overrides):
+    raw = compose("train", overrides)["features"]
+    feats = FeatureConfig.from_dict(raw)
+    assert to_dict(feats) == raw and feats.to_dict() == raw
+    assert isinstance(feats.image, ImageConfig)
+    # a dict and its FeatureConfig are one cache entry
+    for kind in ("scalar", "image"):
+        assert cache_key(STUB, raw, kind) == cache_key(STUB, feats, kind)
+
+
+def test_defaults_are_the_default_yaml(compose):
+    assert DEFAULT_FEATURES == compose("train")["features"] == FeatureConfig().to_dict()
+    partial = FeatureConfig.from_dict({"window_s": 0.5, "image": {"n_freq": 32}})
+    assert partial == FeatureConfig(window_s=0.5, image=ImageConfig(n_freq=32))
+
+
+@pytest.mark.parametrize("cfg, scalar, image", [
+    # computed by the code before FeatureConfig: existing feature caches stay valid
+    (None, "scalar-2d73a3b971a1570c", "image-1fec4a244d4b1c1e"),
+    ({"window_s": 0.5}, "scalar-7633959d0ad8693c", "image-9075eca41806aadb"),
+    ({"window_s": 2}, "scalar-5fc384c0c8692288", "image-f372916c256db93f"),      # an int stays an int
+    ({"tsa_angle": "speed", "image": {"kind": "tsa_residual", "dynamic_range_db": 40.0}},
+     "scalar-79ee75f28e0097c6", "image-820a685290cd98e8"),
+    ({"image": {"n_freq": 32, "n_time": 32}}, "scalar-2d73a3b971a1570c", "image-f064298b792a6f24"),
+])
+def test_cache_keys_are_those_of_before(cfg, scalar, image):
+    assert (cache_key(STUB, cfg, "scalar"), cache_key(STUB, cfg, "image")) == (scalar, image)
+    typed = FeatureConfig.from_dict(cfg or {})
+    if cfg != {"window_s": 2}:       # 2 as a FeatureConfig is 2.0: another (equally valid) key
+        assert (cache_key(STUB, typed, "scalar"), cache_key(STUB, typed, "image")) == (scalar, image)
+
+
+def test_the_cache_folder_is_the_cache_key(ci_dataset):
+    feature_table(ci_dataset, {"window_s": 0.5}, n_jobs=1, progress=False)
+    assert (ci_dataset.root / "features" / cache_key(ci_dataset, {"window_s": 0.5}, "scalar")
+            / "scalar.parquet").is_file()
+
+
+def test_mistyped_features_key_names_the_closest():
+    with pytest.raises(FeatureConfigError,
+                       match=r"^features\.windows_s = 1: unknown setting \(did you mean 'window_s'\?\)"):
+        feature_table(STUB, {"windows_s": 1})
+    with pytest.raises(FeatureConfigError,
+                       match=r"^features\.image\.nfreq = 32: unknown setting \(did you mean 'n_freq'\?\)"):
+        image_cache(STUB, {"image": {"nfreq": 32}})
+
+
+@pytest.mark.parametrize("cfg, message", [
+    ({"window_s": "long"}, r"^features\.window_s = 'long': must be a number"),
+    ({"tsa_angle": "encoder"}, r"^features\.tsa_angle = 'encoder': must be one of \['tach', 'speed'\]"),
+    ({"image": {"n_freq": 32.5}}, r"^features\.image\.n_freq = 32\.5: must be an integer"),
+    ({"image": None}, r"^features\.image = None: must be a mapping"),
+])
+def test_wrong_typed_features_value_names_field_and_value(cfg, message):
+    with pytest.raises(FeatureConfigError, match=message):
+        cache_key(STUB, cfg, "scalar")
+
+
+def test_dict_and_typed_config_compute_the_same_features():
+    rng = np.random.default_rng(0)
+    acc = rng.normal(size=20_000)
+    t = np.arange(acc.size) / 1e4
+    tach = (np.sin(2 * np.pi * 5.0 * t) > 0.99).astype(float)
+    raw = {"window_s": 1.0, "image": {"n_freq": 16, "n_time": 8}}
+    feats = FeatureConfig.from_dict(raw)
+    a = recording_scalar_features(acc, 1e4, raw, (19, 48), tach_v=tach, rpm=300.0)
+    b = recording_scalar_features(acc, 1e4, feats, (19, 48), tach_v=tach, rpm=300.0)
+    assert len(a) == 2 and pd.DataFrame(a).equals(pd.DataFrame(b))     # NaN where no TSA
+    np.testing.assert_array_equal(recording_images(acc, 1e4, raw), recording_images(acc, 1e4, feats))

@@ -10,6 +10,10 @@ Both are keyed by the dataset's content hash and a hash of the feature config an
 under ``<dataset>/features/<key>/``; a second call with the same inputs reads the cache.
 They stream shard by shard (memory bounded by one shard), run shards in parallel
 worker processes, show a progress bar, and write atomically.
+
+The feature config (the ``features`` group, :class:`gearml.features.config.FeatureConfig`)
+may be given as that object, as its mapping (a model card's ``features``, partial mappings
+take the defaults) or None (the defaults): each public function resolves it once.
 """
 
 from __future__ import annotations
@@ -23,27 +27,25 @@ import numpy as np
 import pandas as pd
 
 from gearml.common.atomic import atomic_save_npy, atomic_write_json, atomic_write_parquet
+from gearml.common.config import to_dict
 from gearml.datasets.store import Dataset
+from gearml.features.config import FeatureConfig
 from gearml.features.scalar import scalar_features
 from gearml.features.spectral import spectrogram_image
 from gearml.features.tsa import reference_marks, time_synchronous_average, tsa_residual_image
 from gearml.physics.geometry import gear_pair_preset
 
-__all__ = ["DEFAULT_FEATURES", "feature_key", "feature_table", "image_cache", "recording_images",
+__all__ = ["DEFAULT_FEATURES", "FeatureConfig", "cache_key", "feature_key", "feature_table", "image_cache", "recording_images",
            "recording_scalar_features", "iter_recording_images", "window_bounds"]
 
-DEFAULT_FEATURES = {
-    "window_s": None,      # None: the whole recording is one window
-    "hop_s": None,         # None: hop = window (no overlap)
-    "tsa_angle": "tach",   # TSA angle reference: "tach" (1/rev marks) or "speed" (encoder-grade channel)
-    "image": {"kind": "stft", "n_freq": 64, "n_time": 64, "f_min_hz": 0.0, "f_max_hz": None,
-              "window_len": 256, "beta": 5.0, "dynamic_range_db": 80.0},
-}
+#: The default ``features`` mapping (:class:`FeatureConfig`'s defaults).
+DEFAULT_FEATURES = to_dict(FeatureConfig())
 LABEL_COLUMNS = ("recording_id", "fault_type", "grade", "grade_name", "pitted_area_fraction",
                  "speed_rpm", "torque_nm", "snr_db", "replicate", "speed_profile")
 
 
 def _merged(cfg: dict | None) -> dict:
+    """A ``features`` mapping with the defaults filled in (its values as given)."""
     out = json.loads(json.dumps(DEFAULT_FEATURES))
     for k, v in (cfg or {}).items():
         if isinstance(v, dict) and isinstance(out.get(k), dict):
@@ -53,11 +55,27 @@ def _merged(cfg: dict | None) -> dict:
     return out
 
 
+def _resolve(cfg: FeatureConfig | dict | None) -> tuple[FeatureConfig, dict]:
+    """``cfg`` as a :class:`FeatureConfig`, and the full mapping the cache key hashes.
+
+    The mapping of a dict is the dict with the defaults filled in, its values as given (as
+    before FeatureConfig, so existing cache keys hold: ``window_s: 2`` keeps hashing ``2``,
+    not ``2.0``); that of a FeatureConfig is :meth:`FeatureConfig.to_dict`.
+    """
+    if isinstance(cfg, FeatureConfig):
+        return cfg, cfg.to_dict()
+    merged = _merged(cfg)
+    return FeatureConfig.from_dict(merged), merged
+
+
 # Bump when the feature code changes, so caches computed by older code are not reused.
 FEATURE_VERSION = 4
 
 
 def feature_key(dataset: Dataset, cfg: dict, kind: str) -> str:
+    """``<kind>-<16 hex>``: the cache folder of features of ``kind`` on ``dataset``, a hash of
+    its content hash, ``kind``, the feature settings ``cfg`` (a mapping, hashed as given:
+    only the settings that change these features) and :data:`FEATURE_VERSION`."""
     blob = json.dumps({"dataset": dataset.card.get("content_hash"), "kind": kind, "cfg": cfg,
                        "version": FEATURE_VERSION}, sort_keys=True)
     return f"{kind}-{hashlib.sha256(blob.encode()).hexdigest()[:16]}"
@@ -82,19 +100,20 @@ def _teeth(dataset: Dataset) -> tuple[int, int]:
     return pair.pinion.teeth, pair.wheel.teeth
 
 
-def recording_scalar_features(acc, fs_hz: float, cfg: dict, teeth: tuple[int, int], *,
-                              tach_v=None, rpm=None) -> list[dict]:
-    """Scalar features of every analysis window of one recording (``cfg``: window_s, hop_s).
+def recording_scalar_features(acc, fs_hz: float, cfg: FeatureConfig | dict | None,
+                              teeth: tuple[int, int], *, tach_v=None, rpm=None) -> list[dict]:
+    """Scalar features of every analysis window of one recording (``cfg``: the features
+    config; its window_s, hop_s and tsa_angle are used).
 
     Speed from ``tach_v`` (revolution marks) and/or ``rpm`` (per sample or a scalar).
     Arrays may be memory-mapped: only one window at a time is converted and held."""
+    feats, _ = _resolve(cfg)
     out = []
-    for w, (a, b) in enumerate(window_bounds(len(acc), fs_hz, cfg["window_s"], cfg["hop_s"])):
+    for w, (a, b) in enumerate(window_bounds(len(acc), fs_hz, feats.window_s, feats.hop_s)):
         rw, tw = _window(rpm, a, b), _window(tach_v, a, b)
-        feats = scalar_features(np.asarray(acc[a:b], float), fs_hz, teeth=teeth[0],
-                                wheel_teeth=teeth[1], tach_v=tw, rpm=rw,
-                                tsa_angle=cfg.get("tsa_angle", "tach"))
-        out.append({"window": w, **feats})
+        values = scalar_features(np.asarray(acc[a:b], float), fs_hz, teeth=teeth[0],
+                                 wheel_teeth=teeth[1], tach_v=tw, rpm=rw, tsa_angle=feats.tsa_angle)
+        out.append({"window": w, **values})
     return out
 
 
@@ -108,8 +127,8 @@ def _window(v, a: int, b: int):
     return np.asarray(v[a:b], float)
 
 
-def _tsa_images(acc, fs_hz: float, cfg: dict, bounds, teeth, tach_v, rpm) -> np.ndarray:
-    im = cfg["image"]
+def _tsa_images(acc, fs_hz: float, feats: FeatureConfig, bounds, teeth, tach_v, rpm) -> np.ndarray:
+    im = feats.image
     if teeth is None or (tach_v is None and rpm is None):
         raise ValueError("image.kind = 'tsa_residual' needs the pinion's teeth and a tach or speed "
                          "channel (the TSA is taken per pinion revolution)")
@@ -118,51 +137,48 @@ def _tsa_images(acc, fs_hz: float, cfg: dict, bounds, teeth, tach_v, rpm) -> np.
         rw, tw = _window(rpm, a, b), _window(tach_v, a, b)
         # a scalar (nominal) speed is integrated over the window's n samples; it is refused
         # as an encoder angle (tsa_angle="speed"), as in the scalar features
-        marks, ppr = reference_marks(fs_hz, tach_v=tw, rpm=rw, tsa_angle=cfg.get("tsa_angle", "tach"),
-                                     n=b - a)
+        marks, ppr = reference_marks(fs_hz, tach_v=tw, rpm=rw, tsa_angle=feats.tsa_angle, n=b - a)
         if marks.size < 2 * ppr + 1:
             raise ValueError(f"window of {(b - a) / fs_hz:g} s holds fewer than 2 pinion revolutions: "
                              "no TSA image")
         res = time_synchronous_average(np.asarray(acc[a:b], float), fs_hz, rev_times_s=marks,
                                        pulses_per_rev=ppr)
-        out.append(tsa_residual_image(res, teeth, n_freq=im["n_freq"], n_time=im["n_time"],
-                                      dynamic_range_db=im["dynamic_range_db"]))
+        out.append(tsa_residual_image(res, teeth, n_freq=im.n_freq, n_time=im.n_time,
+                                      dynamic_range_db=im.dynamic_range_db))
     return np.stack(out)
 
 
-def iter_recording_images(acc, fs_hz: float, cfg: dict, block_windows: int = 256, *,
+def iter_recording_images(acc, fs_hz: float, cfg: FeatureConfig | dict | None, block_windows: int = 256, *,
                           teeth: int | None = None, tach_v=None, rpm=None):
     """CNN images of one recording, ``block_windows`` windows at a time
     ((n, 1, n_freq, n_time) float32 blocks); a memory-mapped ``acc`` is read block by block.
 
-    ``cfg["image"]["kind"]``: ``"stft"`` (default) the Kaiser STFT spectrogram of the signal;
-    ``"tsa_residual"`` the whitened TSA residual of each window
+    ``cfg``: the features config. Its ``image.kind``: ``"stft"`` (default) the Kaiser STFT
+    spectrogram of the signal; ``"tsa_residual"`` the whitened TSA residual of each window
     (:func:`gearml.features.tsa.tsa_residual_image`), which needs the pinion's ``teeth``
-    and ``tach_v`` and/or ``rpm`` (angle reference per ``cfg["tsa_angle"]``)."""
-    im = cfg["image"]
-    kind = im.get("kind", "stft")
-    if kind not in ("stft", "tsa_residual"):
-        raise ValueError(f"image.kind = {kind!r}: must be 'stft' or 'tsa_residual'")
-    bounds = window_bounds(len(acc), fs_hz, cfg["window_s"], cfg["hop_s"])
+    and ``tach_v`` and/or ``rpm`` (angle reference per its ``tsa_angle``)."""
+    feats, _ = _resolve(cfg)
+    im = feats.image
+    bounds = window_bounds(len(acc), fs_hz, feats.window_s, feats.hop_s)
     for i in range(0, len(bounds), block_windows):
-        if kind == "tsa_residual":
-            yield _tsa_images(acc, fs_hz, cfg, bounds[i:i + block_windows], teeth, tach_v, rpm)[:, None]
+        if im.kind == "tsa_residual":
+            yield _tsa_images(acc, fs_hz, feats, bounds[i:i + block_windows], teeth, tach_v, rpm)[:, None]
             continue
         segs = np.stack([np.asarray(acc[a:b], dtype=np.float32) for a, b in bounds[i:i + block_windows]])
-        images = spectrogram_image(segs, fs_hz, f_min_hz=im["f_min_hz"], f_max_hz=im["f_max_hz"],
-                                   n_freq=im["n_freq"], n_time=im["n_time"],
-                                   window_len=im["window_len"], beta=im["beta"],
-                                   dynamic_range_db=im["dynamic_range_db"], workers=1)
+        images = spectrogram_image(segs, fs_hz, f_min_hz=im.f_min_hz, f_max_hz=im.f_max_hz,
+                                   n_freq=im.n_freq, n_time=im.n_time,
+                                   window_len=im.window_len, beta=im.beta,
+                                   dynamic_range_db=im.dynamic_range_db, workers=1)
         yield images[:, None].astype(np.float32)
 
 
-def recording_images(acc, fs_hz: float, cfg: dict, **kw) -> np.ndarray:
+def recording_images(acc, fs_hz: float, cfg: FeatureConfig | dict | None, **kw) -> np.ndarray:
     """(n_windows, 1, n_freq, n_time) float32 CNN images of one recording
     (``kw``: teeth, tach_v, rpm for ``image.kind = 'tsa_residual'``)."""
-    return np.concatenate(list(iter_recording_images(acc, fs_hz, cfg, **kw)))
+    return np.concatenate(list(iter_recording_images(acc, fs_hz, _resolve(cfg)[0], **kw)))
 
 
-def _scalar_shard(root: str, shard: str, rows: list[dict], cfg: dict, teeth: tuple[int, int],
+def _scalar_shard(root: str, shard: str, rows: list[dict], feats: FeatureConfig, teeth: tuple[int, int],
                   channels: list[str], fs: float) -> list[dict]:
     arr = np.load(Path(root) / shard, mmap_mode="r")
     ia, it = channels.index("acceleration_m_s2"), channels.index("tach_v")
@@ -171,12 +187,12 @@ def _scalar_shard(root: str, shard: str, rows: list[dict], cfg: dict, teeth: tup
     for row in rows:
         sig = np.asarray(arr[row["shard_row"]], dtype=float)
         labels = {k: row[k] for k in LABEL_COLUMNS if k in row}
-        for feats in recording_scalar_features(sig[ia], fs, cfg, teeth, tach_v=sig[it], rpm=sig[ir]):
-            out.append({**labels, **feats})
+        for values in recording_scalar_features(sig[ia], fs, feats, teeth, tach_v=sig[it], rpm=sig[ir]):
+            out.append({**labels, **values})
     return out
 
 
-def _image_shard(root: str, shard: str, rows: list[dict], cfg: dict, channels: list[str],
+def _image_shard(root: str, shard: str, rows: list[dict], feats: FeatureConfig, channels: list[str],
                  fs: float, teeth: tuple[int, int]) -> tuple[np.ndarray, list[dict]]:
     arr = np.load(Path(root) / shard, mmap_mode="r")
     ia, it, ir = (channels.index(c) for c in ("acceleration_m_s2", "tach_v", "speed_rpm"))
@@ -184,9 +200,9 @@ def _image_shard(root: str, shard: str, rows: list[dict], cfg: dict, channels: l
     for row in rows:
         sig = arr[row["shard_row"]]
         kw = {}
-        if cfg["image"].get("kind", "stft") == "tsa_residual":
+        if feats.image.kind == "tsa_residual":
             kw = dict(teeth=teeth[0], tach_v=np.asarray(sig[it], float), rpm=np.asarray(sig[ir], float))
-        im = recording_images(sig[ia], fs, cfg, **kw)
+        im = recording_images(sig[ia], fs, feats, **kw)
         images.append(im)
         index += [{**{k: row[k] for k in LABEL_COLUMNS if k in row}, "window": w} for w in range(len(im))]
     return np.concatenate(images), index
@@ -222,42 +238,58 @@ def _n_jobs(n_jobs):
     return (os.cpu_count() or 1) if (n_jobs is None or n_jobs <= 0) else int(n_jobs)
 
 
-def feature_table(dataset: Dataset, cfg: dict | None = None, n_jobs: int | None = -1,
+def _keyed(feats: FeatureConfig, kind: str) -> tuple[str, ...]:
+    """The settings that change the features of ``kind`` (the ones its cache key hashes)."""
+    if kind == "scalar":
+        return ("window_s", "hop_s", "tsa_angle")
+    # STFT images do not use the TSA angle reference: leave it out of their key, so a
+    # tsa_angle change does not recompute identical images
+    return ("window_s", "hop_s", "image") + (("tsa_angle",) if feats.image.kind != "stft" else ())
+
+
+def cache_key(dataset: Dataset, cfg: FeatureConfig | dict | None, kind: str) -> str:
+    """The cache folder (under ``<dataset>/features/``) of the ``kind`` (``"scalar"`` or
+    ``"image"``) features of ``dataset`` with the features config ``cfg``."""
+    return _cache_key(dataset, *_resolve(cfg), kind)
+
+
+def _cache_key(dataset: Dataset, feats: FeatureConfig, settings: dict, kind: str) -> str:
+    return feature_key(dataset, {k: settings[k] for k in _keyed(feats, kind)}, kind)
+
+
+def feature_table(dataset: Dataset, cfg: FeatureConfig | dict | None = None, n_jobs: int | None = -1,
                   progress: bool = True) -> pd.DataFrame:
-    """Scalar features per window (cached under ``<dataset>/features/``)."""
-    cfg = _merged(cfg)
-    key = feature_key(dataset, {k: cfg[k] for k in ("window_s", "hop_s", "tsa_angle")}, "scalar")
-    path = dataset.root / "features" / key / "scalar.parquet"
+    """Scalar features per window (cached under ``<dataset>/features/``; ``cfg``: the
+    features config, a :class:`FeatureConfig` or its mapping, None for the defaults)."""
+    feats, settings = _resolve(cfg)
+    path = dataset.root / "features" / _cache_key(dataset, feats, settings, "scalar") / "scalar.parquet"
     if path.is_file():
         return pd.read_parquet(path)
     teeth, channels, fs = _teeth(dataset), list(dataset.channels), dataset.fs_hz
-    jobs = [(str(dataset.root), shard, rows, cfg, teeth, channels, fs) for shard, rows in _jobs(dataset)]
+    jobs = [(str(dataset.root), shard, rows, feats, teeth, channels, fs) for shard, rows in _jobs(dataset)]
     parts = _map_shards(_scalar_shard, jobs, _n_jobs(n_jobs), "scalar features", progress)
     table = pd.DataFrame([r for part in parts for r in part])
     atomic_write_parquet(path, table)
-    atomic_write_json(path.with_name("feature_config.json"), {"kind": "scalar", "config": cfg})
+    atomic_write_json(path.with_name("feature_config.json"), {"kind": "scalar", "config": settings})
     return table
 
 
-def image_cache(dataset: Dataset, cfg: dict | None = None, n_jobs: int | None = -1,
+def image_cache(dataset: Dataset, cfg: FeatureConfig | dict | None = None, n_jobs: int | None = -1,
                 progress: bool = True) -> tuple[np.ndarray, pd.DataFrame]:
-    """Spectrogram images (memory-mapped float32) and their index table, cached."""
-    cfg = _merged(cfg)
-    # STFT images do not use the TSA angle reference: leave it out of their key, so a
-    # tsa_angle change does not recompute identical images
-    keyed = ("window_s", "hop_s", "image") + (("tsa_angle",) if cfg["image"].get("kind", "stft") != "stft" else ())
-    key = feature_key(dataset, {k: cfg[k] for k in keyed}, "image")
-    folder = dataset.root / "features" / key
+    """Spectrogram images (memory-mapped float32) and their index table, cached (``cfg``
+    as in :func:`feature_table`)."""
+    feats, settings = _resolve(cfg)
+    folder = dataset.root / "features" / _cache_key(dataset, feats, settings, "image")
     img_path, idx_path = folder / "images.npy", folder / "index.parquet"
     if img_path.is_file() and idx_path.is_file():
         return np.load(img_path, mmap_mode="r"), pd.read_parquet(idx_path)
     channels, fs = list(dataset.channels), dataset.fs_hz
-    jobs = [(str(dataset.root), shard, rows, cfg, channels, fs, _teeth(dataset))
+    jobs = [(str(dataset.root), shard, rows, feats, channels, fs, _teeth(dataset))
             for shard, rows in _jobs(dataset)]
     parts = _map_shards(_image_shard, jobs, _n_jobs(n_jobs), "CNN images", progress)
     images = np.concatenate([p[0] for p in parts])
     index = pd.DataFrame([r for p in parts for r in p[1]])
     atomic_save_npy(img_path, images)
     atomic_write_parquet(idx_path, index)
-    atomic_write_json(folder / "feature_config.json", {"kind": "image", "config": cfg})
+    atomic_write_json(folder / "feature_config.json", {"kind": "image", "config": settings})
     return np.load(img_path, mmap_mode="r"), index
