@@ -25,18 +25,22 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import pandas as pd
 from scipy.special import ndtr, ndtri
+from gearml.common.atomic import atomic_write_parquet
+from gearml.common.config import from_dict
+from gearml.datasets.config import DataConfig
 from gearml.datasets.design import spec_input, spec_pair_and_dynamics, spec_sensor
 from gearml.datasets.splits import assign_splits
-from gearml.common.atomic import atomic_write_parquet
 from gearml.datasets.store import open_dataset
 from gearml.signals.simulate import simulate_batch
 
-__all__ = ["known_signal_auroc", "known_signal_balanced_accuracy", "known_signal_detection_probability",
+__all__ = ["DetectabilityConfig", "DetectabilityConfigError", "bound", "known_signal_auroc", "known_signal_balanced_accuracy", "known_signal_detection_probability",
            "pooled_balanced_accuracy_bound", "deflections", "bound_table"]
 
 
@@ -90,6 +94,7 @@ def deflections(specs: list[dict], dynamics: dict, batch_size: int = 16,
     if not faulty:
         raise ValueError("no faulty recordings in the selection: nothing to bound")
     pair, params = spec_pair_and_dynamics(faulty[0]["gear_pair"], dynamics)
+    method, step_s = dynamics["method"], dynamics.get("step_s")
     rows = []
     it = range(0, len(faulty), batch_size)
     if progress:
@@ -104,7 +109,7 @@ def deflections(specs: list[dict], dynamics: dict, batch_size: int = 16,
             items += [spec_input(s, pair, params, sensor=sensor),               # faulty
                       spec_input(s, pair, params, faults=(), sensor=sensor)]    # its healthy twin
         recs = simulate_batch(items, chunk[0]["duration_s"], chunk[0]["fs_hz"],
-                              method=dynamics["method"], step_s=dynamics.get("step_s"))
+                              method=method, step_s=step_s)
         for i, s in enumerate(chunk):
             f = recs[2 * i].signals["acceleration_m_s2"]
             h = recs[2 * i + 1].signals["acceleration_m_s2"]
@@ -156,35 +161,66 @@ def spec_from_manifest_row(row: dict) -> dict:
 
 
 class DetectabilityConfigError(ValueError):
-    pass
+    """A detectability setting that is no field, has the wrong type, or names no dataset."""
+
+
+#: Keys ``gearml._app.run_hydra_app`` adds to the config: the run's context, not settings.
+RUNTIME_KEYS = ("_cwd", "_overrides", "_hydra_dir")
+
+
+@dataclass(frozen=True)
+class DetectabilityConfig:
+    """``conf/detectability/config.yaml``: which recordings of which dataset to bound."""
+
+    data: DataConfig = field(default_factory=DataConfig)   # the dataset and its split
+    # which split's faulty recordings to bound (as gearml.train splits them); all: every one
+    split: Literal["test", "val", "train", "all"] = "test"
+    max_recordings: int | None = None    # a seeded random subset of this many (None or 0: all)
+    seed: int = 0                        # seed of that subset
+    progress: bool = True                # progress bar over the simulation batches
+    output: str | None = None            # .parquet/.csv for the per-recording deflections
+    data_root: str = "data"              # where datasets live (interpolated into data.dataset)
+
+    @classmethod
+    def from_dict(cls, data) -> DetectabilityConfig:
+        """The config of the app's resolved mapping (less its runtime keys), or
+        :class:`DetectabilityConfigError` naming the field, the value and the closest key."""
+        return from_dict(cls, data, error_cls=DetectabilityConfigError)
 
 
 def run(cfg: dict) -> pd.DataFrame:
-    root = Path(cfg.get("_cwd", "."))
-    path = Path(cfg["data"]["dataset"])
-    path = path if path.is_absolute() else root / path
+    """The job of ``python -m gearml.detectability``: ``cfg`` is the resolved config (a plain
+    dict, with the runtime key ``_cwd``: relative paths are taken from there)."""
+    config = DetectabilityConfig.from_dict({k: v for k, v in cfg.items() if k not in RUNTIME_KEYS})
+    return bound(config, cwd=Path(cfg.get("_cwd", ".")))
+
+
+def bound(cfg: DetectabilityConfig, cwd: Path = Path(".")) -> pd.DataFrame:
+    """Print and return the bound table of ``cfg``'s recordings (:func:`bound_table`), writing
+    the per-recording deflections to ``cfg.output`` if set (relative to ``cwd``)."""
+    path = cfg.data.path(cwd)
     try:
         ds = open_dataset(path)
     except (FileNotFoundError, ValueError) as exc:
         raise DetectabilityConfigError(f"data.dataset = {str(path)!r}: {exc}") from None
     man = ds.manifest.copy()
-    if cfg["split"] != "all":
-        man["split"] = assign_splits(man, cfg["data"]["split"]["test_conditions"],
-                                     cfg["data"]["split"].get("val_replicates")).to_numpy()
-        man = man[man.split == cfg["split"]]
+    if cfg.split != "all":
+        man["split"] = assign_splits(man, cfg.data.split.test_conditions,
+                                     cfg.data.split.val_replicates).to_numpy()
+        man = man[man.split == cfg.split]
     man = man[man.fault_type != "healthy"]
-    if cfg.get("max_recordings"):
-        man = man.sample(n=min(int(cfg["max_recordings"]), len(man)), random_state=int(cfg["seed"]))
+    if cfg.max_recordings:
+        man = man.sample(n=min(cfg.max_recordings, len(man)), random_state=cfg.seed)
     specs = [spec_from_manifest_row(r) for r in man.to_dict("records")]
-    per = deflections(specs, ds.card["config"]["dynamics"], progress=bool(cfg.get("progress", True)))
+    per = deflections(specs, ds.card["config"]["dynamics"], progress=cfg.progress)
     table = bound_table(per)
     pd.set_option("display.width", 160)
-    print(f"Known-signal detection bound, {ds.root.name} split={cfg['split']} "
+    print(f"Known-signal detection bound, {ds.root.name} split={cfg.split} "
           f"({len(per)} faulty recordings, each against its noiseless healthy twin):")
     print(table.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
-    if cfg.get("output"):
-        out = Path(cfg["output"])
-        out = out if out.is_absolute() else root / out
+    if cfg.output:
+        out = Path(cfg.output)
+        out = out if out.is_absolute() else cwd / out
         atomic_write_parquet(out, per)
         print(f"per-recording deflections: {out}")
     return table
