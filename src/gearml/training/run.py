@@ -20,12 +20,15 @@ import json
 import logging
 import tempfile
 import time
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from gearml.common.config import from_dict
+from gearml.datasets.config import DataConfig
 from gearml.datasets.store import open_dataset
 from gearml.datasets.splits import assign_splits, check_no_leak
 from gearml.datasets.feature_cache import feature_table, image_cache
@@ -35,7 +38,7 @@ from gearml.models.evaluation import (baseline_metrics, choose_threshold, evalua
 from gearml.models.families import FAMILIES
 from gearml.models.family import ModelFamily, Split
 from gearml.tracking.artifacts import log_evaluation_artifacts
-from gearml.tracking.conventions import (default_tracking_uri, flatten, git_commit, register_model, setup_mlflow, ui_command)
+from gearml.tracking.conventions import LoggerConfig, flatten, git_commit, register_model, setup_mlflow, ui_command
 
 log = logging.getLogger("gearml.training.run")
 
@@ -45,43 +48,82 @@ REGISTERED_NAMES = {"detect": "gearml-detector", "grade": "gearml-grader"}
 
 
 class TrainConfigError(ValueError):
-    pass
+    """A ``train`` config that cannot run; the message names the setting and its value."""
 
 
 @dataclass(frozen=True)
 class TrainerConfig:
-    """The ``trainer`` config group (``conf/trainer/default.yaml``)."""
+    """The ``trainer`` config group (``conf/train/trainer/default.yaml``)."""
 
     n_jobs: int | None = -1      # feature extraction processes (-1: all cores)
     num_threads: int = 2         # torch / boosting threads
-    progress: bool = True
+    progress: bool = True        # progress bars for feature extraction and CNN epochs
 
     @classmethod
     def from_dict(cls, d: dict) -> TrainerConfig:
-        unknown = sorted(set(d) - {f.name for f in fields(cls)})
-        if unknown:
-            raise TrainConfigError(f"trainer.{unknown[0]} = {d[unknown[0]]!r}: unknown setting; "
-                                   f"known: {[f.name for f in fields(cls)]}")
-        n_jobs = d.get("n_jobs", cls.n_jobs)
-        return cls(n_jobs=None if n_jobs is None else int(n_jobs),
-                   num_threads=int(d.get("num_threads", cls.num_threads)),
-                   progress=bool(d.get("progress", cls.progress)))
+        return from_dict(cls, d, owner="trainer", error_cls=TrainConfigError)
 
 
-def _family(cfg: dict, trainer: TrainerConfig) -> ModelFamily:
-    """The configured, unfitted model family of ``cfg["model"]``."""
-    name = cfg["model"]["family"]
-    if name not in FAMILIES:
-        raise TrainConfigError(f"model.family = {name!r}: must be {' or '.join(sorted(FAMILIES))}")
+@dataclass(frozen=True)
+class TrainConfig:
+    """The resolved config of ``python -m gearml.train`` (``conf/train/config.yaml``)."""
+
+    # the model group: ``name``, ``family`` (a key of models.families.FAMILIES) and the
+    # family's own settings, which its ``from_config`` types (CNNConfig, BoostingConfig)
+    model: dict[str, Any]
+    # the features group, as feature_table / image_cache read it and the model card keeps it
+    features: dict[str, Any]
+    data: DataConfig = field(default_factory=DataConfig)
+    trainer: TrainerConfig = field(default_factory=TrainerConfig)
+    logger: LoggerConfig = field(default_factory=LoggerConfig)
+    seed: int = 0                # seeds the model family
+    data_root: str = "data"      # where the default MLflow store and its artifacts go
+
+    def __post_init__(self):
+        family = self.model.get("family")
+        if family not in FAMILIES:
+            raise TrainConfigError(f"model.family = {family!r}: must be {' or '.join(sorted(FAMILIES))}")
+        if not isinstance(self.model.get("name"), str):
+            raise TrainConfigError(f"model.name = {self.model.get('name')!r}: must be a string")
+
+    @classmethod
+    def from_dict(cls, d: dict) -> TrainConfig:
+        """Typed from the resolved config (runtime ``_`` keys stripped, see :class:`RunContext`)."""
+        return from_dict(cls, d, error_cls=TrainConfigError)
+
+    @property
+    def model_family(self) -> str:
+        """``model.family``: which model family trains."""
+        return self.model["family"]
+
+    @property
+    def model_name(self) -> str:
+        """``model.name``: the configured model, e.g. ``hgb``."""
+        return self.model["name"]
+
+
+@dataclass(frozen=True)
+class RunContext:
+    """Where and how the command ran: the runtime keys ``gearml._app`` adds to the config."""
+
+    cwd: str | None = None                  # the directory the command was started in
+    overrides: tuple[str, ...] = ()         # the command-line overrides
+    hydra_dir: str | None = None            # this run's ``.hydra`` folder, logged with the run
+
+    @classmethod
+    def split(cls, raw: dict) -> tuple[dict, RunContext]:
+        """``raw`` without its runtime ``_`` keys, and those keys as a context."""
+        public = {k: v for k, v in raw.items() if not k.startswith("_")}
+        return public, cls(cwd=raw.get("_cwd"), overrides=tuple(raw.get("_overrides", ())),
+                           hydra_dir=raw.get("_hydra_dir"))
+
+
+def _family(cfg: TrainConfig) -> ModelFamily:
+    """The configured, unfitted model family of ``cfg.model``."""
     try:
-        return FAMILIES[name].from_config(cfg["model"], int(cfg["seed"]), trainer.num_threads)
+        return FAMILIES[cfg.model_family].from_config(cfg.model, cfg.seed, cfg.trainer.num_threads)
     except ValueError as exc:
         raise TrainConfigError(str(exc)) from None
-
-
-def _resolve(cfg: dict, key: str) -> Path:
-    p = Path(key)
-    return p if p.is_absolute() else Path(cfg.get("_cwd", ".")) / p
 
 
 def _split(rows: pd.DataFrame, inputs, name: str, grades) -> Split:
@@ -93,12 +135,12 @@ def _split(rows: pd.DataFrame, inputs, name: str, grades) -> Split:
     return Split(part, x, task_labels(part, grades))
 
 
-def _card(cfg: dict, ds, grades: list[int], grade_names: list[str], threshold: float) -> ModelCard:
+def _card(cfg: TrainConfig, ds, grades: list[int], grade_names: list[str], threshold: float) -> ModelCard:
     """What a user of the logged models needs to rebuild their inputs from recordings."""
     ranges = {int(g["grade"]): [float(v) for v in g["area_fraction"]]
               for g in ds.card["config"]["faults"]["grades"]}
     return ModelCard(
-        family=cfg["model"]["family"], model=cfg["model"]["name"], features=cfg["features"],
+        family=cfg.model_family, model=cfg.model_name, features=cfg.features,
         grades=tuple(grades), grade_names=tuple(grade_names),
         # pitted-area range of each grade, for an area estimate from the grade
         # probabilities (its spread is the model's uncertainty)
@@ -120,43 +162,44 @@ def _card_files(card: ModelCard, folder: Path) -> dict[str, list[str]]:
 
 # --- the app ----------------------------------------------------------------------------
 
-def train(cfg: dict) -> dict:
-    """Run one training job from a resolved config; returns metrics and run ids."""
+def train(raw: dict) -> dict:
+    """Run one training job from a resolved config (Hydra's plain dict, runtime ``_`` keys
+    included); returns metrics and run ids."""
+    t0 = time.perf_counter()
+    public, ctx = RunContext.split(raw)
+    cfg = TrainConfig.from_dict(public)
     import mlflow   # lazy: about 2 s to import, and `--help` or a config error need none of it
 
-    t0 = time.perf_counter()
-    trainer = TrainerConfig.from_dict(cfg["trainer"])
-    family = _family(cfg, trainer)
-    feats_cfg = cfg["features"]
-    ds_path = _resolve(cfg, cfg["data"]["dataset"])
+    trainer = cfg.trainer
+    family = _family(cfg)
+    ds_path = cfg.data.path(ctx.cwd or ".")
     try:
         ds = open_dataset(ds_path)
     except FileNotFoundError as exc:
         raise TrainConfigError(f"data.dataset = {str(ds_path)!r}: {exc}") from None
     manifest = ds.manifest
     try:
-        split = assign_splits(manifest, cfg["data"]["split"]["test_conditions"],
-                              cfg["data"]["split"].get("val_replicates"))
+        split = assign_splits(manifest, cfg.data.split.test_conditions, cfg.data.split.val_replicates)
     except ValueError as exc:
         raise TrainConfigError(str(exc)) from None
     split_of = dict(zip(manifest.recording_id, split))
     grades = sorted(int(g) for g in manifest.grade.unique() if g >= 0)
     grade_names = [manifest.loc[manifest.grade == g, "grade_name"].iloc[0] for g in grades]
-    table = feature_table(ds, feats_cfg, n_jobs=trainer.n_jobs, progress=trainer.progress)
+    table = feature_table(ds, cfg.features, n_jobs=trainer.n_jobs, progress=trainer.progress)
     table["split"] = table.recording_id.map(split_of)
     check_no_leak(table.recording_id, table.split)
     test_rows = table[table.split == "test"].reset_index(drop=True)
 
-    uri = cfg["logger"].get("tracking_uri") or default_tracking_uri(cfg["data_root"], cfg.get("_cwd"))
-    setup_mlflow(uri, cfg["logger"]["experiment"], cfg["data_root"], cfg.get("_cwd"))
-    run_name = f"{cfg['model']['name']}|{ds.card.get('name')}|condition-split"
-    tags = {"model.family": family.name, "model.name": cfg["model"]["name"],
+    uri = cfg.logger.uri(cfg.data_root, ctx.cwd)
+    setup_mlflow(uri, cfg.logger.experiment, cfg.data_root, ctx.cwd)
+    run_name = f"{cfg.model_name}|{ds.card.get('name')}|condition-split"
+    tags = {"model.family": family.name, "model.name": cfg.model_name,
             "dataset.name": str(ds.card.get("name")), "dataset.hash": ds.card["content_hash"],
             "dataset.path": str(ds_path.resolve()), "git.commit": git_commit(),
-            "hydra.overrides": " ".join(cfg.get("_overrides", [])), "task": "detect+grade+area"}
-    public = {k: v for k, v in cfg.items() if not k.startswith("_")}
+            "hydra.overrides": " ".join(ctx.overrides), "task": "detect+grade+area"}
     results: dict = {}
     with mlflow.start_run(run_name=run_name, tags=tags) as run:
+        # params and config/resolved_config.yaml: the config as Hydra resolved it
         mlflow.log_params(flatten(public))
         mlflow.log_params({"n_train_recordings": int((split == "train").sum()),
                            "n_val_recordings": int((split == "val").sum()),
@@ -168,7 +211,7 @@ def train(cfg: dict) -> dict:
         mlflow.set_tag("baseline.threshold_feature", thr_feature)
 
         if family.input_kind == "images":
-            images, rows = image_cache(ds, feats_cfg, n_jobs=trainer.n_jobs, progress=trainer.progress)
+            images, rows = image_cache(ds, cfg.features, n_jobs=trainer.n_jobs, progress=trainer.progress)
             rows["split"] = rows.recording_id.map(split_of)
             check_no_leak(rows.recording_id, rows.split)
             inputs = images
@@ -196,17 +239,15 @@ def train(cfg: dict) -> dict:
         mlflow.log_metrics(metrics)
         log_evaluation_artifacts(ev, grade_names, baseline_roc)
         mlflow.log_dict(public, "config/resolved_config.yaml")
-        hydra_dir = cfg.get("_hydra_dir")
-        if hydra_dir and Path(hydra_dir).is_dir():
-            mlflow.log_artifacts(hydra_dir, ".hydra")
+        if ctx.hydra_dir and Path(ctx.hydra_dir).is_dir():
+            mlflow.log_artifacts(ctx.hydra_dir, ".hydra")
         registered = {}
-        if cfg["logger"].get("register", True):
-            alias = cfg["logger"].get("alias", "candidate")
+        if cfg.logger.register:
             for task in TASKS:
-                mv = register_model(infos[task].model_uri, REGISTERED_NAMES[task], alias)
+                mv = register_model(infos[task].model_uri, REGISTERED_NAMES[task], cfg.logger.alias)
                 registered[REGISTERED_NAMES[task]] = int(mv.version)
             mlflow.set_tag("registered", json.dumps(registered))
-        results = {"run_id": run.info.run_id, "experiment": cfg["logger"]["experiment"],
+        results = {"run_id": run.info.run_id, "experiment": cfg.logger.experiment,
                    "metrics": metrics, "registered": registered, "tracking_uri": uri,
                    "wall_s": time.perf_counter() - t0}
     _print_summary(results, run_name)
