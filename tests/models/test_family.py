@@ -121,7 +121,7 @@ def test_the_rig_block_in_conf_is_what_the_rig_ran_before(compose):
     assert c.params() == {"channels": [8, 16, 32, 32], "epochs": 30, "patience": 5, "batch_size": 64,
                           "lr": 0.002, "dropout": 0.2, "num_threads": 2, "fine_tune_epochs": 10,
                           "fine_tune_lr": 0.0005, "val_fraction": 0.2}
-    with pytest.raises(rig.RigConfigError, match="unknown keys"):
+    with pytest.raises(rig.RigConfigError, match=r"^cnn.weight_decay = 0.1: unknown setting"):
         rig._cnn_cfg({"weight_decay": 0.1})
     t = compose("train", ["model=cnn"])
     fam = CNNFamily.from_config(t["model"], t["seed"], t["trainer"]["num_threads"])

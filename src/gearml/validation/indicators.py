@@ -28,6 +28,7 @@ indicator could reach, and nothing is selected with it.
 from __future__ import annotations
 
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -39,22 +40,21 @@ from gearml.models import metrics as M
 from gearml.models.baselines import ThresholdDetector
 from gearml.plots.ml import indicator_auroc_figure
 from gearml.tracking.conventions import git_commit
-from gearml.validation.rig_data import make_model, real_recordings, RigConfigError, sim_recordings
+from gearml.validation.rig_data import (RigConfigError, RigDataConfig, make_model, real_recordings,
+                                       sim_recordings)
 
-__all__ = ["indicator_auroc_table", "indicator_models", "real_indicator_rows", "run_indicators",
-           "shafts_from_config", "sim_indicator_rows"]
+__all__ = ["IndicatorsConfig", "indicator_auroc_table", "indicator_models", "real_indicator_rows",
+           "run_indicators", "sim_indicator_rows"]
 
 
-def shafts_from_config(items) -> list[Shaft]:
-    """``indicators.shafts`` entries ``{name, order, teeth, samples_per_rev}`` as Shafts."""
-    try:
-        shafts = [Shaft(str(d["name"]), float(d["order"]), int(d["teeth"]),
-                        int(d.get("samples_per_rev", 512))) for d in items]
-    except (KeyError, TypeError, ValueError) as exc:
-        raise RigConfigError(f"indicators.shafts = {items!r}: {exc}") from None
-    if not shafts:
-        raise RigConfigError("indicators.shafts: empty; give at least one shaft")
-    return shafts
+@dataclass(frozen=True)
+class IndicatorsConfig:
+    """The ``indicators:`` block of ``conf/rig/config.yaml``: which accelerometers and shafts
+    the experiment reads, and which shafts' indicators the models see."""
+
+    channels: tuple[str, ...] = ()     # accelerometers read (empty: data.channel only)
+    shafts: tuple[Shaft, ...] = ()     # {name, order, teeth, samples_per_rev}: TSA per shaft (at least one)
+    model_shafts: tuple[str, ...] = ()  # names of the shafts whose indicators feed the models (empty: all)
 
 
 def real_indicator_rows(folder, channels, speed_channel: str, spr_range, shafts) -> pd.DataFrame:
@@ -147,33 +147,37 @@ def indicator_models(sim: pd.DataFrame, real: pd.DataFrame, cols, models, seed: 
     return out
 
 
-def run_indicators(cfg: dict, folder: Path, sim_path: Path) -> dict:
+def run_indicators(ic: IndicatorsConfig, data: RigDataConfig, models, seed: int, folder: Path,
+                   sim_path: Path) -> dict:
     """The experiment, as one MLflow run ``indicators|physics`` in the active experiment;
-    returns its metrics (the AUROC table is logged under ``tables/``)."""
+    returns its metrics (the AUROC table is logged under ``tables/``). ``models``: the
+    rig's ``models`` (the CNN is left out: no images here); ``folder``, ``sim_path``: the
+    real recordings and the simulated dataset of ``data``, resolved."""
     import mlflow
 
-    ic = cfg.get("indicators") or {}
-    shafts = shafts_from_config(ic.get("shafts") or [])
-    channels = list(ic.get("channels") or [cfg["data"]["channel"]])
-    channel = cfg["data"]["channel"]
+    shafts = list(ic.shafts)
+    if not shafts:
+        raise RigConfigError("indicators.shafts: empty; give at least one shaft")
+    channels = list(ic.channels or [data.channel])
+    channel = data.channel
     if channel not in channels:
         raise RigConfigError(f"data.channel = {channel!r} is not in indicators.channels = {channels}")
-    real = real_indicator_rows(folder, channels, channel, tuple(cfg["data"]["spr_range"]), shafts)
+    real = real_indicator_rows(folder, channels, channel, tuple(data.spr_range), shafts)
     try:
         sim = sim_indicator_rows(sim_path, shafts)
     except FileNotFoundError as exc:
         raise RigConfigError(f"data.sim_dataset = {str(sim_path)!r}: {exc}") from None
     cols = [c for c in indicator_names(shafts) if real[c].notna().all() and sim[c].notna().all()]
     names = {s.name for s in shafts}
-    model_shafts = list(ic.get("model_shafts") or sorted(names))
+    model_shafts = list(ic.model_shafts or sorted(names))
     if not set(model_shafts) <= names:
         raise RigConfigError(f"indicators.model_shafts = {model_shafts}: not all in indicators.shafts "
                              f"({sorted(names)})")
     model_cols = [c for c in indicator_names([s for s in shafts if s.name in model_shafts]) if c in cols]
     table = indicator_auroc_table(real, sim, cols, channel)
-    models = [m for m in cfg["models"] if m != "cnn"]
+    models = [m for m in models if m != "cnn"]
     m = indicator_models(sim, real[real.channel == channel].reset_index(drop=True), model_cols, models,
-                         int(cfg["seed"]))
+                         int(seed))
     best = table.loc[table.real_min_channel_auroc.idxmax()]
     best_ch = table.loc[table[f"real_{channel}_auroc"].idxmax()]
     m.update({"indicators_best_min_channel_auroc": float(best.real_min_channel_auroc),
@@ -187,9 +191,9 @@ def run_indicators(cfg: dict, folder: Path, sim_path: Path) -> dict:
     with mlflow.start_run(run_name="indicators|physics", tags=tags):
         mlflow.log_params({"channels": ",".join(channels), "shafts": ";".join(
             f"{s.name}:{s.order:g}x:{s.teeth}t:{s.samples_per_rev}" for s in shafts),
-            "n_sim_recordings": len(sim), "sim_dataset": str(cfg["data"]["sim_dataset"]),
+            "n_sim_recordings": len(sim), "sim_dataset": str(data.sim_dataset),
             "n_indicators": len(cols), "model_shafts": ",".join(model_shafts),
-            "n_model_indicators": len(model_cols), "seed": cfg["seed"]})
+            "n_model_indicators": len(model_cols), "seed": seed})
         mlflow.log_metrics({k: float(v) for k, v in m.items()})
         with tempfile.TemporaryDirectory() as tmp:
             for name, df in (("indicator_auroc.csv", table), ("real_indicators.csv", real),

@@ -38,21 +38,24 @@ from __future__ import annotations
 
 import re
 import tempfile
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from gearml.validation.rig_data import RigConfigError, make_model, real_windows, sim_windows
+from gearml.common.config import from_dict, to_dict
+from gearml.validation.rig_data import (RigConfigError, RigDataConfig, RigFeaturesConfig, RigImageConfig,
+                                       make_model, real_windows, sim_windows)
 from gearml.models import metrics as M
 from gearml.models.baselines import MajorityClassifier, ThresholdDetector
 from gearml.models.cnn import CNNConfig, CNNEstimator
 from gearml.plots.ml import confusion_figure
-from gearml.tracking.conventions import default_tracking_uri, git_commit, setup_mlflow, ui_command
-from gearml.validation.indicators import run_indicators
+from gearml.tracking.conventions import LoggerConfig, git_commit, setup_mlflow, ui_command
+from gearml.validation.indicators import IndicatorsConfig, run_indicators
 
 EXPERIMENTS = ("indicators", "real_to_real", "sim_to_real", "sim_to_real_adapted")
+RUNTIME_KEYS = ("_cwd", "_overrides", "_hydra_dir")    # gearml._app's, beside the config
 
 
 def _features(df: pd.DataFrame) -> list[str]:
@@ -62,51 +65,81 @@ def _features(df: pd.DataFrame) -> list[str]:
 
 # --- the CNN family -------------------------------------------------------------------------
 
-# keys of the ``cnn:`` block (conf/rig/config.yaml) that configure the network and its training
-_CNN_NETWORK_KEYS = ("channels", "epochs", "patience", "batch_size", "lr", "dropout", "num_threads")
-
 
 @dataclass(frozen=True)
 class RigCNNConfig:
-    """The rig's ``cnn:`` block: the detection-only network and its training (a
-    :class:`~gearml.models.cnn.CNNConfig` without the area loss) plus the adaptation
-    settings. Values come from ``conf/rig/config.yaml``; a key left out takes the CNNConfig
-    default, except ``num_threads`` (2: the rig's budget)."""
+    """The ``cnn:`` block of ``conf/rig/config.yaml``: the detection-only network and its
+    training (:attr:`network`, a :class:`~gearml.models.cnn.CNNConfig` without the area
+    loss) plus the adaptation settings. A key left out takes the CNNConfig default, except
+    ``num_threads`` (2: the rig's budget)."""
 
-    network: CNNConfig
-    fine_tune_epochs: int = 10
-    fine_tune_lr: float = 5e-4
+    channels: tuple[int, ...] = CNNConfig.channels   # per conv block
+    epochs: int = CNNConfig.epochs
+    patience: int = CNNConfig.patience               # epochs without a better val loss
+    batch_size: int = CNNConfig.batch_size
+    lr: float = CNNConfig.lr
+    dropout: float = CNNConfig.dropout
+    num_threads: int | None = 2                      # torch threads while training
+    fine_tune_epochs: int = 10                       # few-shot fine-tuning: fixed epochs ...
+    fine_tune_lr: float = 5e-4                       # ... at this learning rate
     val_fraction: float = 0.2     # of the simulated files: early stopping of the sim-trained CNN
+
+    def __post_init__(self):
+        try:
+            self.network
+        except ValueError as exc:                    # CNNConfig's checks, named as in the YAML
+            raise ValueError(f"cnn.{exc}") from None
+
+    @property
+    def network(self) -> CNNConfig:
+        """The network's :class:`~gearml.models.cnn.CNNConfig` (detection only: no area task)."""
+        return CNNConfig(channels=self.channels, epochs=self.epochs, patience=self.patience,
+                         batch_size=self.batch_size, lr=self.lr, dropout=self.dropout,
+                         num_threads=self.num_threads, area_weight=0.0)
 
     def params(self) -> dict:
         """The resolved block as ``cnn.*`` run params (the YAML's spelling)."""
-        n = self.network
-        return {"channels": list(n.channels), "epochs": n.epochs, "patience": n.patience,
-                "batch_size": n.batch_size, "lr": n.lr, "dropout": n.dropout,
-                "num_threads": n.num_threads, "fine_tune_epochs": self.fine_tune_epochs,
-                "fine_tune_lr": self.fine_tune_lr, "val_fraction": self.val_fraction}
-
-
-_RIG_ONLY_KEYS = tuple(f.name for f in fields(RigCNNConfig) if f.name != "network")
+        return to_dict(self)
 
 
 def _cnn_cfg(cnn: RigCNNConfig | dict | None) -> RigCNNConfig:
     """The typed ``cnn:`` block (a dict from the config, or already resolved)."""
     if isinstance(cnn, RigCNNConfig):
         return cnn
-    c = dict(cnn or {})
-    known = _CNN_NETWORK_KEYS + _RIG_ONLY_KEYS
-    unknown = set(c) - set(known)
-    if unknown:
-        raise RigConfigError(f"cnn: unknown keys {sorted(unknown)}; known {sorted(known)}")
-    network = {"num_threads": 2, **{k: c[k] for k in _CNN_NETWORK_KEYS if k in c},
-               "area_weight": 0.0}                       # detection only: no area task
-    try:
-        net = CNNConfig.from_dict(network, where="cnn")
-    except ValueError as exc:
-        raise RigConfigError(str(exc)) from None
-    conv = {"fine_tune_epochs": int, "fine_tune_lr": float, "val_fraction": float}
-    return RigCNNConfig(net, **{k: conv[k](c[k]) for k in _RIG_ONLY_KEYS if k in c})
+    return from_dict(RigCNNConfig, dict(cnn or {}), owner="cnn", error_cls=RigConfigError)
+
+
+@dataclass(frozen=True)
+class RigConfig:
+    """``conf/rig/config.yaml`` resolved: what ``python -m gearml.rig`` runs (the module
+    docstring describes the experiments and models)."""
+
+    seed: int = 0
+    data_root: str = "data"            # MLflow store (mlflow.db, mlartifacts) unless logger.tracking_uri
+    data: RigDataConfig = field(default_factory=RigDataConfig)
+    features: RigFeaturesConfig = field(default_factory=RigFeaturesConfig)
+    # indicators, real_to_real, sim_to_real, sim_to_real_adapted, few_shot_k<N>; run in this order
+    experiments: tuple[str, ...] = ("indicators", "real_to_real", "sim_to_real", "sim_to_real_adapted",
+                                    "few_shot_k1", "few_shot_k3")
+    models: tuple[str, ...] = ("hgb", "logreg", "cnn")   # hgb, logreg: feature rows; cnn: images
+    indicators: IndicatorsConfig = field(default_factory=IndicatorsConfig)
+    cnn: RigCNNConfig = field(default_factory=RigCNNConfig)
+    image: RigImageConfig = field(default_factory=RigImageConfig)
+    logger: LoggerConfig = field(default_factory=lambda: LoggerConfig(experiment="rig-validation"))
+
+    def __post_init__(self):
+        for model in self.models:                    # unknown names fail before any work
+            if model != "cnn":
+                make_model(model, 0)
+        for e in self.experiments:
+            if e not in EXPERIMENTS and not re.fullmatch(r"few_shot_k[1-9]\d*", e):
+                raise RigConfigError(f"experiments entry {e!r}: {', '.join(EXPERIMENTS)} or few_shot_k<N>")
+
+    @classmethod
+    def from_dict(cls, raw: dict) -> RigConfig:
+        """Typed from the resolved config (without gearml._app's runtime keys); a mistyped
+        key or a value of the wrong type is a :class:`RigConfigError` naming it."""
+        return from_dict(cls, raw, error_cls=RigConfigError)
 
 
 def cnn_fit(images, y, images_val, y_val, cnn: RigCNNConfig | dict | None, seed: int) -> CNNEstimator:
@@ -383,37 +416,34 @@ def _summary(exp: str, model: str, m: dict) -> str:
 
 
 def run(cfg: dict) -> dict:
+    """The ``rig`` job on the plain resolved config (plus gearml._app's runtime keys): the
+    config is typed once here (:class:`RigConfig`), then :func:`run_rig`."""
+    cwd = cfg.get("_cwd")                        # where the command ran (None: the current directory)
+    return run_rig(RigConfig.from_dict({k: v for k, v in cfg.items() if k not in RUNTIME_KEYS}), cwd)
+
+
+def run_rig(cfg: RigConfig, cwd: str | Path | None = None) -> dict:
+    """Every experiment of ``cfg`` for every model, one MLflow run each; returns
+    ``{"experiment|model": metrics}`` and prints one summary line per run. Relative paths
+    are taken from ``cwd``."""
     import mlflow
 
-    cwd = Path(cfg.get("_cwd", "."))
-    folder = Path(cfg["data"]["real_folder"])
-    folder = folder if folder.is_absolute() else cwd / folder
-    kw = {"revs_per_window": int(cfg["features"]["revs_per_window"]),
-          "max_order": int(cfg["features"]["max_order"])}
-    models = list(cfg["models"])
-    for model in models:
-        if model != "cnn":
-            make_model(model, 0)           # unknown names fail before any work
-    cnn = _cnn_cfg(cfg.get("cnn"))
-    sp = Path(cfg["data"]["sim_dataset"])
-    sp = sp if sp.is_absolute() else cwd / sp
-    exps = list(cfg["experiments"])
-    for e in exps:                               # unknown names fail before any work
-        if e not in EXPERIMENTS and not re.fullmatch(r"few_shot_k[1-9]\d*", str(e)):
-            raise RigConfigError(f"experiments entry {e!r}: {', '.join(EXPERIMENTS)} or few_shot_k<N>")
-    uri = cfg["logger"].get("tracking_uri") or default_tracking_uri(cfg["data_root"], cfg.get("_cwd"))
-    setup_mlflow(uri, cfg["logger"]["experiment"], cfg["data_root"], cfg.get("_cwd"))
+    base = Path(cwd if cwd is not None else ".")
+    folder, sp = cfg.data.real_path(base), cfg.data.sim_path(base)
+    kw = {"revs_per_window": cfg.features.revs_per_window, "max_order": cfg.features.max_order}
+    models, exps, seed, cnn, channel = list(cfg.models), list(cfg.experiments), cfg.seed, cfg.cnn, cfg.data.channel
+    uri = cfg.logger.uri(cfg.data_root, cwd)
+    setup_mlflow(uri, cfg.logger.experiment, cfg.data_root, cwd)
     results = {}
     if "indicators" in exps:                     # whole-recording physics indicators, no windows
-        results["indicators|physics"] = run_indicators(cfg, folder, sp)
+        results["indicators|physics"] = run_indicators(cfg.indicators, cfg.data, models, seed, folder, sp)
         exps = [e for e in exps if e != "indicators"]
     if not exps:
-        print(f"MLflow experiment {cfg['logger']['experiment']!r}: {ui_command(uri)}")
+        print(f"MLflow experiment {cfg.logger.experiment!r}: {ui_command(uri)}")
         return results
     want_img = "cnn" in models
-    image_kw = dict(cfg.get("image") or {})
-    real = real_windows(folder, cfg["data"]["channel"], tuple(cfg["data"]["spr_range"]),
-                        with_images=want_img, image_kw=image_kw, **kw)
+    image_kw = to_dict(cfg.image)
+    real = real_windows(folder, channel, tuple(cfg.data.spr_range), with_images=want_img, image_kw=image_kw, **kw)
     real, real_img = real if want_img else (real, None)
     sim = None
     if any(e.startswith(("sim_to_real", "few_shot")) for e in exps):
@@ -427,27 +457,25 @@ def run(cfg: dict) -> dict:
         for model in models:
             if model == "cnn" and sim is not None and sim_net is None \
                     and exp.startswith(("sim_to_real", "few_shot")):
-                sim_net = cnn_fit_sim(sim, sim_img, cnn, int(cfg["seed"]))   # shared by 2-4
+                sim_net = cnn_fit_sim(sim, sim_img, cnn, seed)   # shared by 2-4
             cnn_kw = {"net": sim_net, "real_images": real_img} if model == "cnn" else {}
             tags = {"experiment": exp, "model": model, "git.commit": git_commit(),
-                    "real.folder": str(folder), "real.channel": cfg["data"]["channel"]}
+                    "real.folder": str(folder), "real.channel": channel}
             with mlflow.start_run(run_name=f"{exp}|{model}", tags=tags):
                 mlflow.log_params({"revs_per_window": kw["revs_per_window"],
-                                   "max_order": kw["max_order"], "channel": cfg["data"]["channel"],
-                                   "n_real_windows": len(real), "seed": cfg["seed"]})
+                                   "max_order": kw["max_order"], "channel": channel,
+                                   "n_real_windows": len(real), "seed": seed})
                 if model == "cnn":
                     mlflow.log_params({f"cnn.{k}": v for k, v in cnn.params().items()}
                                       | {f"image.{k}": v for k, v in image_kw.items()})
                 if exp == "real_to_real":
-                    m, p, _, imp = leave_load_out(real, model, int(cfg["seed"]), real_img, cnn,
-                                                  return_importances=True)
+                    m, p, _, imp = leave_load_out(real, model, seed, real_img, cnn, return_importances=True)
                 elif exp.startswith("sim_to_real"):
-                    m, p, _, imp = sim_to_real(sim, real, model, int(cfg["seed"]),
-                                               adapt=exp.endswith("adapted"), **cnn_kw)
-                    mlflow.log_params({"n_sim_windows": len(sim), "sim_dataset": str(cfg["data"]["sim_dataset"])})
+                    m, p, _, imp = sim_to_real(sim, real, model, seed, adapt=exp.endswith("adapted"), **cnn_kw)
+                    mlflow.log_params({"n_sim_windows": len(sim), "sim_dataset": str(cfg.data.sim_dataset)})
                 else:                                                  # few_shot_k<N>
                     k = int(exp[len("few_shot_k"):])
-                    m = few_shot(sim, real, model, int(cfg["seed"]), k, cnn=cnn, **cnn_kw)
+                    m = few_shot(sim, real, model, seed, k, cnn=cnn, **cnn_kw)
                     mlflow.log_params({"k_real_per_class": k, "n_draws": 5, "real_weight": 10.0})
                     p = imp = None
                 mlflow.log_metrics({kk: float(v) for kk, v in m.items()})
@@ -457,5 +485,5 @@ def run(cfg: dict) -> dict:
                         print(f"{'':<13} {model:<7} relies most on (per window, real files): {relies}")
                 results[f"{exp}|{model}"] = m
                 print(_summary(exp, model, m))
-    print(f"MLflow experiment {cfg['logger']['experiment']!r}: {ui_command(uri)}")
+    print(f"MLflow experiment {cfg.logger.experiment!r}: {ui_command(uri)}")
     return results

@@ -1,10 +1,15 @@
 """Inputs of the rig experiments: the real SpectraQuest files and a generated rig-matched
 dataset as order-domain windows (and images), and the two tabular model families.
 
-Shared by :mod:`gearml.validation.rig` and :mod:`gearml.validation.indicators`.
+Shared by :mod:`gearml.validation.rig` and :mod:`gearml.validation.indicators`, as are the
+typed ``data:``, ``features:`` and ``image:`` blocks of ``conf/rig/config.yaml``
+(:class:`RigDataConfig`, :class:`RigFeaturesConfig`, :class:`RigImageConfig`).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -15,12 +20,52 @@ from gearml.features.order_images import order_spectrogram_images
 from gearml.io.readers import RecordingReadError
 from gearml.io.spectraquest import read_spectraquest
 
-__all__ = ["RigConfigError", "make_model", "real_recordings", "real_windows", "sim_recordings",
-           "sim_windows"]
+__all__ = ["RigConfigError", "RigDataConfig", "RigFeaturesConfig", "RigImageConfig", "make_model",
+           "real_recordings", "real_windows", "sim_recordings", "sim_windows"]
 
 
 class RigConfigError(ValueError):
     pass
+
+
+@dataclass(frozen=True)
+class RigDataConfig:
+    """The ``data:`` block of ``conf/rig/config.yaml``: the real recordings and the simulated
+    dataset (relative paths are taken from the directory the command ran in)."""
+
+    real_folder: str = "../shared/data/spectraquest-gfd"   # SpectraQuest CSV files, read in place
+    channel: str = "a1"                # accelerometer of the windowed experiments and of the speed estimate
+    spr_range: tuple[float, float] = (400.0, 470.0)   # samples per input revolution searched for the 32x line
+    sim_dataset: str = "data/datasets/rig_sim"        # made by python -m gearml.generate experiment=rig_sim
+
+    def real_path(self, cwd: str | Path = ".") -> Path:
+        """The real recordings' folder, a relative one taken from ``cwd``."""
+        p = Path(self.real_folder)
+        return p if p.is_absolute() else Path(cwd) / p
+
+    def sim_path(self, cwd: str | Path = ".") -> Path:
+        """The simulated dataset's folder, a relative one taken from ``cwd``."""
+        p = Path(self.sim_dataset)
+        return p if p.is_absolute() else Path(cwd) / p
+
+
+@dataclass(frozen=True)
+class RigFeaturesConfig:
+    """The ``features:`` block of ``conf/rig/config.yaml``: the order-domain windows
+    (:func:`gearml.features.order_domain.order_window_features`)."""
+
+    revs_per_window: int = 16          # input-shaft revolutions per window
+    max_order: int = 120               # highest order of the order-spectrum features
+
+
+@dataclass(frozen=True)
+class RigImageConfig:
+    """The ``image:`` block of ``conf/rig/config.yaml``: the CNN's order spectrogram per window
+    (:func:`gearml.features.order_images.order_spectrogram_images`)."""
+
+    seg_revs: float = 0.5              # revolutions per segment (resolution 1 / seg_revs orders)
+    hop_revs: float = 0.25             # revolutions between segments
+    max_order: float = 120.0           # highest order of the image (inclusive)
 
 
 def _windows_of(x, spr: float, meta: dict, rows: list, images: list | None, image_kw, kw) -> None:
