@@ -4,6 +4,14 @@ reasons, channel_specs and read_table."""
 import numpy as np
 import pytest
 
+from gearml.common.config import from_dict
+from gearml.inference.recordings import ChannelsConfig, RecordingSettings
+
+
+def _settings(**kw) -> RecordingSettings:
+    """The recording settings of a plain mapping, as predict and evaluate resolve theirs."""
+    return from_dict(RecordingSettings, kw)
+
 
 def test_streamed_file_with_a_whole_recording_model_is_refused(tmp_path):
     """Features over the whole recording would load a streamed file whole: a clear error."""
@@ -17,7 +25,7 @@ def test_streamed_file_with_a_whole_recording_model_is_refused(tmp_path):
                      gear_pair="seed_19_48", fs_hz=10_000.0, recording_duration_s=None,
                      dataset_hash=None, task="detect", detect_threshold=0.5)
     model = SimpleNamespace(card=card, input_kind="features", task="detect")
-    cfg = {"channels": {"acceleration": 0, "tach": 1, "speed": None}, "fs_hz": 10_000.0}
+    cfg = _settings(channels={"acceleration": 0, "tach": 1, "speed": None}, fs_hz=10_000.0)
     with open_recording(tmp_path / "r.npy", channels=[0, 1], fs_hz=10_000.0) as rec:
         with pytest.raises(FileError) as e:
             predict_file(rec, model, None, cfg, None)
@@ -42,7 +50,7 @@ def test_whole_recording_model_windows_a_longer_file_by_its_training_length(tmp_
                      recording_duration_s=0.2, dataset_hash=None, task="detect", detect_threshold=0.5)
     model = SimpleNamespace(card=card, input_kind="images", task="detect",
                             predict_proba=lambda x: (seen.append(x.shape), np.tile([0.25, 0.75], (len(x), 1)))[1])
-    cfg = {"channels": {"acceleration": 0, "tach": None, "speed": None}, "fs_hz": 10_000.0, "speed_rpm": 300.0}
+    cfg = _settings(channels={"acceleration": 0, "tach": None, "speed": None}, fs_hz=10_000.0, speed_rpm=300.0)
     if streamed:
         with open_recording(tmp_path / "r.npy", channels=[0], fs_hz=10_000.0) as rec:
             row = predict_file(rec, model, None, cfg, None)
@@ -54,9 +62,10 @@ def test_whole_recording_model_windows_a_longer_file_by_its_training_length(tmp_
 
 def test_channel_specs_in_role_order():
     from gearml.inference.recordings import channel_specs
-    assert channel_specs({"channels": {"acceleration": 2, "tach": None, "speed": 0}}) == [2, 0]
-    assert channel_specs({"channels": {"acceleration": "a", "tach": "t", "speed": "s"}}) == ["a", "t", "s"]
-    assert channel_specs({"channels": {"acceleration": 1}}) == [1]
+    assert channel_specs(ChannelsConfig(acceleration=2, tach=None, speed=0)) == [2, 0]
+    assert channel_specs(ChannelsConfig("a", "t", "s")) == ["a", "t", "s"]
+    assert channel_specs(ChannelsConfig(acceleration=1)) == [1]
+    assert channel_specs(_settings(channels={"acceleration": "x", "tach": 3}).channels) == ["x", 3]
 
 
 def test_read_table_by_extension(tmp_path):
@@ -95,9 +104,8 @@ def _rec(fs_hz=None, n=2000, channels=1):
 ])
 def test_file_errors_name_their_reason(rec_fs, cfg, meta, reason):
     from gearml.inference.recordings import FileError, predict_file
-    cfg = {"channels": {"acceleration": 0, "tach": None, "speed": None}, **cfg}
     with pytest.raises(FileError) as e:
-        predict_file(_rec(rec_fs), _model(), None, cfg, meta)
+        predict_file(_rec(rec_fs), _model(), None, _settings(**cfg), meta)
     assert e.value.reason == reason
 
 
@@ -107,7 +115,7 @@ def test_row_sources_threshold_and_the_area_of_the_grade_mixture():
     [0, 0] and [0.18, 0.26]: mean 0.75 * 0.22 = 0.165, variance
     0.75 * (0.08**2 / 12 + 0.22**2) - 0.165**2 = 0.009475."""
     from gearml.inference.recordings import predict_file
-    cfg = {"channels": {"acceleration": 0, "tach": None, "speed": None}, "fs_hz": 10_000.0, "speed_rpm": 300.0}
+    cfg = _settings(fs_hz=10_000.0, speed_rpm=300.0)      # channels: acceleration 0 only
     grader = _model("grade", ranges=((0.0, 0.0), (0.18, 0.26)), names=("healthy", "severe"))
     row = predict_file(_rec(None), _model(), grader, cfg, {"speed_rpm": 450.0, "torque_nm": 7})
     assert row["speed_rpm"] == 450.0 and row["speed_source"] == "manifest"

@@ -10,65 +10,126 @@ with the model URI, version and dataset hash as tags.
 
 from __future__ import annotations
 
+import dataclasses
 import tempfile
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from gearml.common.config import from_dict
+from gearml.datasets.config import DataConfig
 from gearml.datasets.store import open_dataset
 from gearml.datasets.splits import assign_splits
 from gearml.datasets.feature_cache import feature_table, image_cache
 from gearml.models import metrics as M
 from gearml.tracking.loading import load_model
-from gearml.inference.recordings import FileError, channel_specs, predict_file, read_table
+from gearml.inference.recordings import FileError, RecordingSettings, channel_specs, predict_file, read_table, split_runtime
 from gearml.io.public import PublicLayoutError, build_manifest
 from gearml.io.readers import RecordingReadError, read_recording
 from gearml.plots.ml import confusion_figure, roc_figure
-from gearml.tracking.conventions import default_tracking_uri, git_commit, setup_mlflow, ui_command, use_tracking_uri
+from gearml.tracking.conventions import LoggerConfig, git_commit, setup_mlflow, ui_command, use_tracking_uri
+
+__all__ = ["EvaluateConfig", "EvaluateConfigError", "EvaluateTrainerConfig", "RecordingsConfig", "evaluate"]
 
 
 class EvaluateConfigError(ValueError):
     pass
 
 
-def _rows_and_inputs(model, ds, cfg):
+@dataclass(frozen=True)
+class RecordingsConfig(RecordingSettings):
+    """The ``data`` mapping of ``conf/evaluate/recordings/*.yaml``: labelled recordings, listed in
+    ``manifest`` (columns file, fault_type, grade; optional fs_hz, speed_rpm, torque_nm) or a
+    public dataset in its published ``layout`` under ``root``; the reading settings are
+    :class:`RecordingSettings`'."""
+
+    layout: str | None = None                 # phm2023 | mcc5_thu | seu_gearset (gearml.io.public), or null
+    root: str | None = None                   # that dataset's folder (with layout)
+    grade_map: dict[int, int] | None = None   # {dataset grade: model grade}; unmapped grades are an error
+
+
+@dataclass(frozen=True)
+class EvaluateTrainerConfig:
+    """The ``trainer`` mapping of ``conf/evaluate/config.yaml``: how a dataset's features are built."""
+
+    n_jobs: int | None = -1     # feature extraction processes (-1: all cores)
+    progress: bool = True
+
+
+#: The keys that make evaluate's ``data`` mapping labelled recordings, not a generated dataset.
+_RECORDINGS_KEYS = frozenset(f.name for f in dataclasses.fields(RecordingsConfig))
+
+
+@dataclass(frozen=True)
+class EvaluateConfig:
+    """``conf/evaluate/config.yaml``: ``data`` is a generated dataset (the ``data`` group,
+    :class:`~gearml.datasets.config.DataConfig`) or, with ``recordings=...``, labelled
+    recordings (:class:`RecordingsConfig`)."""
+
+    model_uri: str = "models:/gearml-detector@champion"   # or models:/NAME/VERSION, runs:/ID/detector, a folder
+    split: str = "test"          # test: the data config's held-out conditions; all: every recording
+    data_root: str = "data"
+    trainer: EvaluateTrainerConfig = field(default_factory=EvaluateTrainerConfig)
+    logger: LoggerConfig = field(default_factory=LoggerConfig)
+    data: DataConfig | RecordingsConfig = field(default_factory=DataConfig)
+
+    def __post_init__(self):
+        if self.split not in ("test", "all"):
+            raise ValueError(f"split = {self.split!r}: must be test or all")
+
+    @classmethod
+    def from_dict(cls, d: dict) -> EvaluateConfig:
+        """The typed config of a resolved ``evaluate`` config (less the runtime keys); ``data``
+        is :class:`RecordingsConfig` when it holds any of its keys (manifest, layout, channels...)."""
+        rest = {k: v for k, v in d.items() if k != "data"}
+        cfg = from_dict(cls, rest, error_cls=EvaluateConfigError)
+        if "data" not in d:
+            return cfg
+        data = d["data"]
+        kind = RecordingsConfig if isinstance(data, dict) and _RECORDINGS_KEYS & set(data) else DataConfig
+        return dataclasses.replace(cfg, data=from_dict(kind, data, owner="data", error_cls=EvaluateConfigError))
+
+
+def _rows_and_inputs(model, ds, trainer: EvaluateTrainerConfig):
     feats = model.card.features
-    tr = cfg["trainer"]
     if model.input_kind == "features":
-        table = feature_table(ds, feats, n_jobs=tr.get("n_jobs", -1), progress=tr.get("progress", True))
+        table = feature_table(ds, feats, n_jobs=trainer.n_jobs, progress=trainer.progress)
         return table, table
-    images, index = image_cache(ds, feats, n_jobs=tr.get("n_jobs", -1), progress=tr.get("progress", True))
+    images, index = image_cache(ds, feats, n_jobs=trainer.n_jobs, progress=trainer.progress)
     return index, images
 
 
-def _labelled_table(cfg: dict) -> tuple[pd.DataFrame, Path, str, str]:
+def _labelled_table(d: RecordingsConfig, cwd: Path) -> tuple[pd.DataFrame, Path, str, str]:
     """``(manifest, folder its files are relative to, source, name)`` from ``data.layout``
     + ``data.root`` (a public dataset in its published layout, :mod:`gearml.io.public`)
     or ``data.manifest``; ``data.grade_map`` applied."""
-    d = cfg["data"]
-    cwd = Path(cfg.get("_cwd", "."))
-    if d.get("layout"):
-        if not d.get("root"):
-            raise EvaluateConfigError(f"data.layout = {d['layout']!r} needs data.root (the dataset's folder)")
-        root = Path(d["root"])
+    if d.layout:
+        if not d.root:
+            raise EvaluateConfigError(f"data.layout = {d.layout!r} needs data.root (the dataset's folder)")
+        root = Path(d.root)
         root = root if root.is_absolute() else cwd / root
         try:
-            m = build_manifest(d["layout"], root)
+            m = build_manifest(d.layout, root)
         except PublicLayoutError as exc:
             raise EvaluateConfigError(str(exc)) from None
         if m.skipped:
-            print(f"{len(m.skipped)} files under {root} are not {d['layout']} recordings and are not "
+            print(f"{len(m.skipped)} files under {root} are not {d.layout} recordings and are not "
                   f"evaluated, e.g. {m.skipped[0][0]}: {m.skipped[0][1]}")
-        man, base, source, name = m.table, root, str(root), d["layout"]
+        man, base, source, name = m.table, root, str(root), d.layout
     else:
-        mpath = Path(d["manifest"])
+        if not d.manifest:
+            raise EvaluateConfigError("data.manifest = None: give the labelled recordings' manifest "
+                                      "(data.manifest=PATH) or a published layout (recordings=phm2023 | "
+                                      "mcc5_thu | seu_gearset with data.root=FOLDER)")
+        mpath = Path(d.manifest)
         mpath = mpath if mpath.is_absolute() else cwd / mpath
         if not mpath.is_file():
             raise EvaluateConfigError(f"data.manifest = {str(mpath)!r}: no such file")
         man = read_table(mpath)
         base, source, name = mpath.parent, str(mpath), "manifest"
-    gm = d.get("grade_map")
+    gm = d.grade_map
     if gm and "grade" in man.columns:
         gm = {int(k): int(v) for k, v in dict(gm).items()}
         g = pd.to_numeric(man["grade"], errors="coerce")
@@ -79,27 +140,24 @@ def _labelled_table(cfg: dict) -> tuple[pd.DataFrame, Path, str, str]:
     return man, base, source, name
 
 
-def _manifest_rows(model, cfg: dict) -> tuple[pd.DataFrame, np.ndarray, str, str]:
+def _manifest_rows(model, d: RecordingsConfig, cwd: Path) -> tuple[pd.DataFrame, np.ndarray, str, str]:
     """Labelled real recordings (:func:`_labelled_table`): read each file, build the model's
     inputs exactly as ``gearml.inference.predict`` does, and return one row per recording (labels
     from the manifest) with the model's class probabilities, the source and its name."""
-    d = cfg["data"]
-    man, base, source, name = _labelled_table(cfg)
+    man, base, source, name = _labelled_table(d, cwd)
     need = {"file", "fault_type"} | ({"grade"} if model.task == "grade" else set())
     if not need <= set(man.columns):
         raise EvaluateConfigError(f"data.manifest = {source!r}: needs columns {sorted(need)}, "
                                   f"has {list(man.columns)}")
-    pcfg = {"channels": d.get("channels", {"acceleration": 0}), "fs_hz": d.get("fs_hz"),
-            "resample": d.get("resample", False), "speed_rpm": d.get("speed_rpm")}
     rows, probas = [], []
     for rec_meta in man.to_dict("records"):
         f = Path(str(rec_meta["file"]))
         f = f if f.is_absolute() else base / f
         fs = rec_meta.get("fs_hz")
-        fs = d.get("fs_hz") if fs is None or pd.isna(fs) else fs
+        fs = d.fs_hz if fs is None or pd.isna(fs) else fs
         try:
-            rec = read_recording(f, channels=channel_specs(pcfg), fs_hz=fs)
-            row = predict_file(rec, model, None, pcfg, rec_meta)
+            rec = read_recording(f, channels=channel_specs(d.channels), fs_hz=fs)
+            row = predict_file(rec, model, None, d, rec_meta)
         except (RecordingReadError, FileError) as exc:
             # predict's messages name its own keys; say which data.* key sets it here
             hint = {"missing_fs": " (set data.fs_hz)", "fs_mismatch": " (set data.resample=true)",
@@ -111,36 +169,34 @@ def _manifest_rows(model, cfg: dict) -> tuple[pd.DataFrame, np.ndarray, str, str
     return pd.DataFrame(rows), np.stack(probas), source, name
 
 
-def evaluate(cfg: dict) -> dict:
+def evaluate(raw: dict) -> dict:
+    """Score ``raw["model_uri"]`` on the configured data and log it as an MLflow run
+    (``raw``: the resolved ``evaluate`` config, with ``_cwd``); returns run id, metrics, n."""
     import mlflow
 
-
-    uri = cfg["logger"].get("tracking_uri") or default_tracking_uri(cfg["data_root"], cfg.get("_cwd"))
+    settings, cwd = split_runtime(raw)
+    cfg = EvaluateConfig.from_dict(settings)
+    uri = cfg.logger.uri(cfg.data_root, cwd)
     use_tracking_uri(uri)
     try:
-        model = load_model(cfg["model_uri"])
+        model = load_model(cfg.model_uri)
     except ValueError as exc:
         raise EvaluateConfigError(str(exc)) from None
-    split = cfg.get("split", "test")
-    if split not in ("test", "all"):
-        raise EvaluateConfigError(f"split = {split!r}: must be test or all")
-    if cfg["data"].get("manifest") or cfg["data"].get("layout"):
-        rows, proba, source, ds_name = _manifest_rows(model, cfg)
+    split = cfg.split
+    if isinstance(cfg.data, RecordingsConfig):
+        rows, proba, source, ds_name = _manifest_rows(model, cfg.data, cwd)
         split, ds_path, ds_hash = "all", Path(source), "n/a"
     else:
-        ds_path = Path(cfg["data"]["dataset"])
-        if not ds_path.is_absolute():
-            ds_path = Path(cfg.get("_cwd", ".")) / ds_path
+        ds_path = cfg.data.path(cwd)
         try:
             ds = open_dataset(ds_path)
         except FileNotFoundError as exc:
             raise EvaluateConfigError(f"data.dataset = {str(ds_path)!r}: {exc}") from None
         ds_name, ds_hash = ds.card.get("name"), ds.card["content_hash"]
-        rows, inputs = _rows_and_inputs(model, ds, cfg)
+        rows, inputs = _rows_and_inputs(model, ds, cfg.trainer)
         keep = np.ones(len(rows), bool)
         if split == "test":
-            s = assign_splits(ds.manifest, cfg["data"]["split"]["test_conditions"],
-                              cfg["data"]["split"].get("val_replicates"))
+            s = assign_splits(ds.manifest, cfg.data.split.test_conditions, cfg.data.split.val_replicates)
             test_ids = set(ds.manifest.recording_id[s == "test"])
             keep = rows.recording_id.isin(test_ids).to_numpy()
         rows = rows[keep].reset_index(drop=True)
@@ -175,14 +231,14 @@ def evaluate(cfg: dict) -> dict:
         labels = list(model.card.grade_names)
     from sklearn.metrics import confusion_matrix
     cm = confusion_matrix(y, pred, labels=list(range(len(labels))))
-    setup_mlflow(uri, cfg["logger"]["eval_experiment"], cfg["data_root"], cfg.get("_cwd"))
-    tags = {"model.uri": cfg["model_uri"], "model.version": str(model.version),
+    setup_mlflow(uri, cfg.logger.eval_experiment, cfg.data_root, cwd)
+    tags = {"model.uri": cfg.model_uri, "model.version": str(model.version),
             "model.run_id": str(model.run_id), "model.task": model.task,
             "dataset.hash": ds_hash, "dataset.path": str(ds_path),
             "git.commit": git_commit(), "split": split}
-    name = f"eval|{cfg['model_uri']}|{ds_name}|{split}"
+    name = f"eval|{cfg.model_uri}|{ds_name}|{split}"
     with mlflow.start_run(run_name=name, tags=tags) as run:
-        mlflow.log_params({"model_uri": cfg["model_uri"], "dataset": str(ds_path), "split": split,
+        mlflow.log_params({"model_uri": cfg.model_uri, "dataset": str(ds_path), "split": split,
                            "n_recordings": len(rec), "n_recordings_not_scored": n_unscored})
         mlflow.log_metrics({f"{model.task}_{k}": float(v) for k, v in metrics.items()})
         mlflow.log_figure(confusion_figure(cm, labels, f"{model.task}, {split} recordings"),
@@ -199,7 +255,7 @@ def evaluate(cfg: dict) -> dict:
             out.to_parquet(p, index=False)
             mlflow.log_artifact(str(p), "tables")
         run_id = run.info.run_id
-    print(f"evaluated {cfg['model_uri']} (v{model.version}, task {model.task}) on {ds_path} "
+    print(f"evaluated {cfg.model_uri} (v{model.version}, task {model.task}) on {ds_path} "
           f"[{split}, {len(rec)} recordings]: " + ", ".join(f"{k} {v:.3f}" for k, v in metrics.items()))
-    print(f"MLflow run {run_id} in {cfg['logger']['eval_experiment']!r}: {ui_command(uri)}")
+    print(f"MLflow run {run_id} in {cfg.logger.eval_experiment!r}: {ui_command(uri)}")
     return {"run_id": run_id, "metrics": metrics, "n": len(rec)}

@@ -19,16 +19,23 @@ from __future__ import annotations
 
 import os
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import pandas as pd
 
 from gearml.common.atomic import atomic_write_parquet
-from gearml.inference.recordings import FileError, channel_specs, predict_file, read_table
+from gearml.common.config import from_dict
+from gearml.inference.recordings import (FileError, RecordingSettings, channel_specs, predict_file,
+                                         read_table, split_runtime)
 from gearml.io.readers import RecordingReadError, collect_paths, detect_format, iter_recordings
 from gearml.io.streaming import open_recording
 from gearml.tracking.conventions import default_tracking_uri
 from gearml.tracking.loading import load_model
+
+__all__ = ["EXIT_SOME_FAILED", "ExecutorConfig", "PredictConfig", "PredictConfigError", "PredictRun",
+           "predict", "predict_chunk"]
 
 EXIT_SOME_FAILED = 1
 
@@ -37,8 +44,64 @@ class PredictConfigError(ValueError):
     pass
 
 
-def _manifest(cfg: dict) -> dict[str, dict]:
-    m = cfg.get("manifest")
+@dataclass(frozen=True)
+class ExecutorConfig:
+    """The ``executor`` mapping of ``conf/predict/config.yaml``: where chunks of files run."""
+
+    kind: str = "local"           # local worker processes, or dask
+    n_jobs: int | None = 1        # local: worker processes, -1 or null = all cores (the config: -1)
+    address: str | None = None    # dask: tcp://scheduler:8786, or null for a LocalCluster
+    n_workers: int = 2            # dask LocalCluster size
+
+    def __post_init__(self):
+        if self.kind not in ("local", "dask"):
+            raise ValueError(f"executor.kind = {self.kind!r}: must be local or dask")
+
+
+@dataclass(frozen=True)
+class PredictConfig(RecordingSettings):
+    """``conf/predict/config.yaml``; the recording settings (``channels``, ``fs_hz``,
+    ``speed_rpm``, ``resample``, ``manifest``) are :class:`RecordingSettings`'.
+
+    Defaults are the config's, except where a call without the key always meant
+    otherwise: ``large_file_bytes`` 0 (never stream) and ``executor.n_jobs`` 1 (serial).
+    """
+
+    input: str | tuple[str, ...] | None = None    # a file, a folder (recursive) or a glob, or a list
+    model_uri: str = "models:/gearml-detector@champion"   # also models:/NAME/VERSION, runs:/ID/detector, a folder
+    grader_uri: str | None = None                 # optional grader, e.g. models:/gearml-grader@champion
+    output: str = "predictions.parquet"           # .parquet or .csv; resumed unless overwrite
+    overwrite: bool = False
+    checkpoint_every: int = 50                    # files between atomic rewrites of the output
+    fs_policy: Literal["strict", "file", "config"] = "strict"   # file vs fs_hz: must agree, or which wins
+    min_samples: int = 256
+    large_file_bytes: int | None = 0              # files above this (bytes) are streamed; 0 or null: never
+    spool_dir: str | None = None                  # where streamed text is spooled; null: the temp folder
+    chunk_files: int = 8                          # files per task
+    plots: bool = False                           # a spectrogram with the verdict per file in <output>_plots/
+    executor: ExecutorConfig = field(default_factory=ExecutorConfig)
+    progress: bool = True
+    data_root: str = "data"                       # where the default MLflow store lives
+    tracking_uri: str | None = None               # null: $MLFLOW_TRACKING_URI, else <data_root>/mlflow.db
+
+    @classmethod
+    def from_dict(cls, d: dict) -> PredictConfig:
+        """The typed config of a resolved ``predict`` config (less the runtime keys)."""
+        return from_dict(cls, d, error_cls=PredictConfigError)
+
+
+@dataclass(frozen=True)
+class PredictRun:
+    """What every chunk of a predict run needs: the config and the values resolved from it
+    once, in the parent process (picklable: it travels to worker processes and Dask)."""
+
+    cfg: PredictConfig
+    tracking_uri: str                                   # the MLflow store the models load from
+    manifest: dict = field(default_factory=dict)        # manifest rows by resolved path and unique file name
+    plot_dir: str | None = None                         # where per-file plots go; None: no plots
+
+
+def _manifest(m: str | None) -> dict[str, dict]:
     if not m:
         return {}
     p = Path(m)
@@ -60,34 +123,35 @@ def _manifest(cfg: dict) -> dict[str, dict]:
     return out
 
 
-def _manifest_entry(cfg: dict, path) -> dict | None:
-    m = cfg["_manifest"]
+def _manifest_entry(run: PredictRun, path) -> dict | None:
+    m = run.manifest
     return m.get(str(Path(path).resolve())) or m.get(Path(path).name)
 
 
 _MODELS: dict = {}
 
 
-def _models(cfg: dict):
+def _models(run: PredictRun):
     """Detector and grader, loaded once per process (workers keep them between chunks)."""
-    key = (cfg["model_uri"], cfg.get("grader_uri"), cfg["_tracking_uri"])
+    cfg = run.cfg
+    key = (cfg.model_uri, cfg.grader_uri, run.tracking_uri)
     if key not in _MODELS:
-        model = load_model(cfg["model_uri"], cfg["_tracking_uri"])
-        grader = load_model(cfg["grader_uri"], cfg["_tracking_uri"]) if cfg.get("grader_uri") else None
+        model = load_model(cfg.model_uri, run.tracking_uri)
+        grader = load_model(cfg.grader_uri, run.tracking_uri) if cfg.grader_uri else None
         _MODELS.clear()
         _MODELS[key] = (model, grader)
     return _MODELS[key]
 
 
-def _file_row(path: str, rec, model, grader, cfg: dict) -> dict:
-    row = {"file": path, "model_uri": cfg["model_uri"], "model_version": model.version,
-           "grader_uri": cfg.get("grader_uri"), "grader_version": grader.version if grader else None}
+def _file_row(path: str, rec, model, grader, run: PredictRun) -> dict:
+    row = {"file": path, "model_uri": run.cfg.model_uri, "model_version": model.version,
+           "grader_uri": run.cfg.grader_uri, "grader_version": grader.version if grader else None}
     if isinstance(rec, RecordingReadError):
         row.update(status="error", error_reason=rec.reason, error=str(rec), sha256="")
         return row
     row["sha256"] = rec.metadata.get("sha256", "")
     try:
-        res = predict_file(rec, model, grader, cfg, _manifest_entry(cfg, path))
+        res = predict_file(rec, model, grader, run.cfg, _manifest_entry(run, path), run.plot_dir)
         res.pop("_proba")
         row.update(status="ok", error_reason="", error="", **res)
     except FileError as exc:
@@ -97,41 +161,41 @@ def _file_row(path: str, rec, model, grader, cfg: dict) -> dict:
     return row
 
 
-def _streamed_row(path: str, model, grader, cfg: dict) -> dict:
+def _streamed_row(path: str, model, grader, run: PredictRun) -> dict:
     """Row for a file above ``large_file_bytes``: opened with gearml.io.streaming (channels
     read slice by slice, checked block by block, text spooled), predicted window block by
     window block, then checked unchanged and closed (which deletes any spool)."""
+    cfg = run.cfg
     try:
-        rec = open_recording(path, channels=channel_specs(cfg), fs_hz=cfg.get("fs_hz"),
-                             fs_policy=cfg.get("fs_policy", "strict"),
-                             min_samples=int(cfg.get("min_samples", 256)),
-                             spool_dir=cfg.get("spool_dir"))
+        rec = open_recording(path, channels=channel_specs(cfg.channels), fs_hz=cfg.fs_hz,
+                             fs_policy=cfg.fs_policy, min_samples=cfg.min_samples,
+                             spool_dir=cfg.spool_dir)
     except RecordingReadError as exc:
-        return _file_row(path, exc, model, grader, cfg)
+        return _file_row(path, exc, model, grader, run)
     with rec:
-        row = _file_row(path, rec, model, grader, cfg)
+        row = _file_row(path, rec, model, grader, run)
         if row["status"] == "ok":
             try:   # the answer is only good if the file stayed the same while it was read
                 rec.check_unchanged()
             except RecordingReadError as exc:
-                row = _file_row(path, exc, model, grader, cfg)
+                row = _file_row(path, exc, model, grader, run)
     return row
 
 
-def predict_chunk(paths: list[str], cfg: dict) -> list[dict]:
+def predict_chunk(paths: list[str], run: PredictRun) -> list[dict]:
     """Rows for a list of files (runs in a worker process or on a Dask worker); files are
     read one at a time, so memory is bounded by the largest file -- and files above
     ``large_file_bytes`` (any format) are streamed, window block by window block."""
-    model, grader = _models(cfg)
-    limit = int(cfg.get("large_file_bytes") or 0)
+    cfg = run.cfg
+    model, grader = _models(run)
+    limit = cfg.large_file_bytes or 0
     big = [p for p in paths if limit and detect_format(Path(p)) and _stat(p)[0] > limit]
-    rows = [_streamed_row(p, model, grader, cfg) for p in big]
+    rows = [_streamed_row(p, model, grader, run) for p in big]
     rest = [p for p in paths if p not in big]
     if rest:
-        items = iter_recordings(rest, channels=channel_specs(cfg), fs_hz=cfg.get("fs_hz"),
-                                fs_policy=cfg.get("fs_policy", "strict"),
-                                min_samples=int(cfg.get("min_samples", 256)))
-        rows += [_file_row(str(p), rec, model, grader, cfg) for p, rec in items]
+        items = iter_recordings(rest, channels=channel_specs(cfg.channels), fs_hz=cfg.fs_hz,
+                                fs_policy=cfg.fs_policy, min_samples=cfg.min_samples)
+        rows += [_file_row(str(p), rec, model, grader, run) for p, rec in items]
     return rows
 
 
@@ -143,67 +207,64 @@ def _stat(path: str) -> tuple[int, int]:
         return -1, -1
 
 
-def _run_chunks(chunks, cfg: dict, on_rows) -> None:
-    ex = cfg.get("executor") or {"kind": "local", "n_jobs": 1}
-    kind = ex.get("kind", "local")
-    n = ex.get("n_jobs", 1)
+def _run_chunks(chunks, run: PredictRun, on_rows) -> None:
+    ex = run.cfg.executor
+    n = ex.n_jobs
     n = (os.cpu_count() or 1) if n is None or n <= 0 else int(n)
-    if kind == "local" and (n == 1 or len(chunks) <= 1):
+    if ex.kind == "local" and (n == 1 or len(chunks) <= 1):
         for c in chunks:
-            on_rows(predict_chunk(c, cfg))
-    elif kind == "local":
+            on_rows(predict_chunk(c, run))
+    elif ex.kind == "local":
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor, as_completed
         ctx = mp.get_context("forkserver")
         with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
-            for fut in as_completed([pool.submit(predict_chunk, c, cfg) for c in chunks]):
+            for fut in as_completed([pool.submit(predict_chunk, c, run) for c in chunks]):
                 on_rows(fut.result())
-    elif kind == "dask":
+    else:   # dask (ExecutorConfig admits no other kind)
         from dask.distributed import Client, LocalCluster, as_completed
         cluster = None
-        if ex.get("address"):
-            client = Client(ex["address"])
+        if ex.address:
+            client = Client(ex.address)
         else:
-            cluster = LocalCluster(n_workers=int(ex.get("n_workers", 2)), threads_per_worker=1,
+            cluster = LocalCluster(n_workers=ex.n_workers, threads_per_worker=1,
                                    processes=True, host="127.0.0.1", dashboard_address=None)
             client = Client(cluster)
         try:
-            for fut in as_completed([client.submit(predict_chunk, c, cfg, pure=False) for c in chunks]):
+            for fut in as_completed([client.submit(predict_chunk, c, run, pure=False) for c in chunks]):
                 on_rows(fut.result())
         finally:
             client.close()
             if cluster is not None:
                 cluster.close()
-    else:
-        raise PredictConfigError(f"executor.kind = {kind!r}: must be local or dask")
 
 
-def predict(cfg: dict) -> int:
+def predict(raw: dict) -> int:
+    """Score the files of ``raw["input"]`` into ``raw["output"]`` (``raw``: the resolved
+    ``predict`` config, with ``_cwd``); returns the exit code (0, or 1 when some failed)."""
     from tqdm.auto import tqdm
 
-
-    if not cfg.get("input"):
+    settings, cwd = split_runtime(raw)
+    cfg = PredictConfig.from_dict(settings)
+    if not cfg.input:
         raise PredictConfigError("input = None: give a file, folder or glob (input=PATH)")
-    cfg = dict(cfg)
-    cfg["_tracking_uri"] = cfg.get("tracking_uri") or default_tracking_uri(cfg["data_root"], cfg.get("_cwd"))
+    tracking_uri = cfg.tracking_uri or default_tracking_uri(cfg.data_root, cwd)
     try:
-        model, grader = _models(cfg)    # fail fast here, before any file is read
+        model, grader = _models(PredictRun(cfg, tracking_uri))    # fail fast here, before any file is read
     except ValueError as exc:
         raise PredictConfigError(str(exc)) from None
     if model.task != "detect":
-        raise PredictConfigError(f"model_uri = {cfg['model_uri']!r}: is a {model.task} model, not a detector")
+        raise PredictConfigError(f"model_uri = {cfg.model_uri!r}: is a {model.task} model, not a detector")
     if grader is not None and grader.task != "grade":
-        raise PredictConfigError(f"grader_uri = {cfg['grader_uri']!r}: is a {grader.task} model")
-    cwd = Path(cfg.get("_cwd", "."))
-    out_path = Path(cfg["output"])
+        raise PredictConfigError(f"grader_uri = {cfg.grader_uri!r}: is a {grader.task} model")
+    out_path = Path(cfg.output)
     out_path = out_path if out_path.is_absolute() else cwd / out_path
     if out_path.suffix.lower() not in (".parquet", ".csv"):
-        raise PredictConfigError(f"output = {cfg['output']!r}: must end in .parquet or .csv")
-    inp = cfg["input"]  # a path, a glob, or a list of them
+        raise PredictConfigError(f"output = {cfg.output!r}: must end in .parquet or .csv")
     absolute = lambda q: q if os.path.isabs(str(q)) else str(cwd / str(q))  # noqa: E731
-    inp = [absolute(q) for q in inp] if isinstance(inp, (list, tuple)) else absolute(inp)
-    cfg["_manifest"] = _manifest(cfg)
-    cfg["_plot_dir"] = str(out_path.with_name(out_path.stem + "_plots"))
+    inp = [absolute(q) for q in cfg.input] if isinstance(cfg.input, tuple) else absolute(cfg.input)
+    run = PredictRun(cfg, tracking_uri, _manifest(cfg.manifest),
+                     str(out_path.with_name(out_path.stem + "_plots")) if cfg.plots else None)
     try:
         files, walk_errors = collect_paths(inp)
     except RecordingReadError as exc:
@@ -211,7 +272,7 @@ def predict(cfg: dict) -> int:
     files = [str(f) for f in files if os.path.realpath(f) != os.path.realpath(out_path)]
     # resume: a file whose path, size and mtime match an ok row of the previous output
     done: dict[tuple, dict] = {}
-    if out_path.is_file() and not cfg.get("overwrite", False):
+    if out_path.is_file() and not cfg.overwrite:
         old = read_table(out_path)
         if "size_bytes" in old.columns:
             done = {(r["file"], int(r["size_bytes"]), int(r["mtime_ns"])): r
@@ -224,11 +285,11 @@ def predict(cfg: dict) -> int:
     for f in files:
         names[Path(f).name.casefold()] = names.get(Path(f).name.casefold(), 0) + 1
     for err in walk_errors:
-        rows.append(_file_row(str(err.path), err, model, grader, cfg))
-    size = max(1, int(cfg.get("chunk_files", 8)))
+        rows.append(_file_row(str(err.path), err, model, grader, run))
+    size = max(1, cfg.chunk_files)
     chunks = [todo[i:i + size] for i in range(0, len(todo), size)]
     t0 = time.perf_counter()
-    bar = tqdm(total=len(todo), desc="predicting", unit="file", disable=not cfg.get("progress", True))
+    bar = tqdm(total=len(todo), desc="predicting", unit="file", disable=not cfg.progress)
     pending = [0]
 
     def on_rows(new: list[dict]) -> None:
@@ -239,11 +300,11 @@ def predict(cfg: dict) -> int:
         rows.extend(new)
         bar.update(len(new))
         pending[0] += len(new)
-        if pending[0] >= int(cfg.get("checkpoint_every", 50)):
+        if pending[0] >= cfg.checkpoint_every:
             atomic_write_parquet(out_path, pd.DataFrame(rows))
             pending[0] = 0
 
-    _run_chunks(chunks, cfg, on_rows)
+    _run_chunks(chunks, run, on_rows)
     bar.close()
     table = pd.DataFrame(rows)
     order = {f: i for i, f in enumerate(files)}

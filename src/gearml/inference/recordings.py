@@ -4,13 +4,17 @@
 training -- the scalar feature rows or the images its :class:`~gearml.models.card.ModelCard`
 describes, window by window (a streamed channel is read window block by window block)
 -- and returns the prediction row. A problem with one file is a :class:`FileError` with
-a short ``reason`` (the row's ``error_reason``); :func:`channel_specs` and
+a short ``reason`` (the row's ``error_reason``). The settings both commands read
+recordings with are :class:`RecordingSettings` (channels by role, :class:`ChannelsConfig`;
+the fallback sampling rate and speed; resampling; the manifest), the base of
+``PredictConfig`` and of evaluate's ``RecordingsConfig``; :func:`channel_specs` and
 :func:`read_table` are the channel request and the manifest/output reader both commands
 use.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
 
@@ -24,7 +28,39 @@ from gearml.io.streaming import resampled
 from gearml.physics.geometry import gear_pair_preset
 from gearml.plots.features import plot_spectrograms
 
-__all__ = ["FileError", "channel_specs", "predict_file", "read_table"]
+__all__ = ["RUNTIME_KEYS", "ChannelsConfig", "FileError", "RecordingSettings", "channel_specs",
+           "predict_file", "read_table", "split_runtime"]
+
+#: The keys :func:`gearml._app.run_hydra_app` adds to an app's resolved config (no settings).
+RUNTIME_KEYS = ("_cwd", "_overrides", "_hydra_dir")
+
+
+def split_runtime(raw: dict) -> tuple[dict, Path]:
+    """``(settings, cwd)``: the resolved config less :data:`RUNTIME_KEYS`, and the directory
+    the command was started in (``_cwd``; ``.`` when called without it)."""
+    return {k: v for k, v in raw.items() if k not in RUNTIME_KEYS}, Path(raw.get("_cwd", "."))
+
+
+@dataclass(frozen=True)
+class ChannelsConfig:
+    """The ``channels`` mapping of ``conf/predict/config.yaml`` and of
+    ``conf/evaluate/recordings/*.yaml``: which channel of a file plays which role."""
+
+    acceleration: int | str = 0          # vibration channel: name or index among the numeric channels
+    tach: int | str | None = None        # once-per-revolution tach channel (volts), name or index
+    speed: int | str | None = None       # pinion speed channel (rpm), name or index
+
+
+@dataclass(frozen=True)
+class RecordingSettings:
+    """How recordings are read and scored: the keys ``conf/predict/config.yaml`` and the
+    ``data`` mapping of ``conf/evaluate/recordings/*.yaml`` share."""
+
+    channels: ChannelsConfig = field(default_factory=ChannelsConfig)
+    fs_hz: float | None = None        # sampling rate when neither the file nor the manifest gives one
+    speed_rpm: float | None = None    # nominal pinion speed when no tach/speed channel or manifest gives one
+    resample: bool = False            # resample recordings whose rate differs from the model's training rate
+    manifest: str | None = None       # CSV/Parquet table: file and, per file, fs_hz, speed_rpm, torque_nm
 
 
 class FileError(Exception):
@@ -41,22 +77,20 @@ def read_table(path: Path) -> pd.DataFrame:
     return pd.read_csv(path) if path.suffix.lower() == ".csv" else pd.read_parquet(path)
 
 
-def channel_specs(cfg: dict) -> list:
+def channel_specs(channels: ChannelsConfig) -> list:
     """Channels to read, in role order: acceleration, then tach and speed when configured."""
-    ch = cfg["channels"]
-    return [ch["acceleration"]] + [ch[k] for k in ("tach", "speed") if ch.get(k) is not None]
+    return [channels.acceleration] + [c for c in (channels.tach, channels.speed) if c is not None]
 
 
-def _roles(rec, cfg: dict):
+def _roles(rec, channels: ChannelsConfig):
     """(acceleration, tach, speed) arrays; the reader returns channels in request order."""
     arrays = list(rec.channels.values())
-    ch = cfg["channels"]
     acc = arrays[0]
     i = 1
     tach = speed = None
-    if ch.get("tach") is not None:
+    if channels.tach is not None:
         tach, i = arrays[i], i + 1
-    if ch.get("speed") is not None:
+    if channels.speed is not None:
         speed = arrays[i]
     return acc, tach, speed
 
@@ -83,24 +117,29 @@ def _mean(x) -> float:
     return float(sum(float(np.sum(x[i:i + _STREAM_BLOCK_SAMPLES])) for i in range(0, n, _STREAM_BLOCK_SAMPLES)) / n)
 
 
-def predict_file(rec, model, grader, cfg: dict, meta: dict | None) -> dict:
+def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | None,
+                 plot_dir: str | Path | None = None) -> dict:
     """Prediction row for one successfully read recording (raises FileError, or
-    RecordingReadError when a streamed file fails while it is read)."""
+    RecordingReadError when a streamed file fails while it is read).
+
+    ``meta``: the recording's manifest row (its ``fs_hz``, ``speed_rpm``, ``torque_nm``
+    come before ``settings``'); ``plot_dir``: a folder for a spectrogram with the verdict
+    (None: no plot)."""
     card = model.card
-    acc, tach, speed = _roles(rec, cfg)
+    acc, tach, speed = _roles(rec, settings.channels)
     streamed = not isinstance(acc, np.ndarray)
     meta = meta or {}
     fs, fs_src = rec.fs_hz, rec.metadata.get("fs_source", "file")
     if meta.get("fs_hz") is not None and not pd.isna(meta.get("fs_hz")):
         fs, fs_src = float(meta["fs_hz"]), "manifest"
     if fs is None:
-        if cfg.get("fs_hz") is None:
+        if settings.fs_hz is None:
             raise FileError("missing_fs", "no sampling rate in the file, the manifest or fs_hz=")
-        fs, fs_src = float(cfg["fs_hz"]), "config"
+        fs, fs_src = float(settings.fs_hz), "config"
     fs_model = float(card.fs_hz)
     resampled = False
     if abs(fs / fs_model - 1) > 1e-3:
-        if not cfg.get("resample", False):
+        if not settings.resample:
             raise FileError("fs_mismatch", f"sampling rate {fs:g} Hz differs from the model's "
                                             f"training rate {fs_model:g} Hz; set resample=true to resample")
         acc = _resample(acc, fs, fs_model)
@@ -112,8 +151,8 @@ def predict_file(rec, model, grader, cfg: dict, meta: dict | None) -> dict:
         rpm, speed_src = (speed if streamed else np.asarray(speed, float)), "speed_channel"
     elif meta.get("speed_rpm") is not None and not pd.isna(meta.get("speed_rpm")):
         rpm, speed_src = float(meta["speed_rpm"]), "manifest"
-    elif cfg.get("speed_rpm") is not None:
-        rpm, speed_src = float(cfg["speed_rpm"]), "config"
+    elif settings.speed_rpm is not None:
+        rpm, speed_src = float(settings.speed_rpm), "config"
     if tach is not None:
         speed_src = "tach" if speed_src is None else speed_src + "+tach"
     if rpm is None and tach is None:
@@ -170,16 +209,16 @@ def predict_file(rec, model, grader, cfg: dict, meta: dict | None) -> dict:
            "speed_rpm": rpm_used, "speed_source": speed_src,
            "torque_nm": float(meta["torque_nm"]) if meta.get("torque_nm") is not None else float("nan")}
     out["_proba"] = proba.mean(0)   # mean class probabilities (used by gearml.inference.evaluate)
-    if cfg.get("plots") and cfg.get("_plot_dir"):
+    if plot_dir:
         verdict = (f"{'FAULTY' if out['faulty'] else 'healthy'} (P(faulty) {out['p_faulty']:.2f}"
                    + (f", grade {out.get('grade')}" if grader is not None else "") + ")")
-        Path(cfg["_plot_dir"]).mkdir(parents=True, exist_ok=True)
+        Path(plot_dir).mkdir(parents=True, exist_ok=True)
         shown = min(len(acc), _PLOT_MAX_SAMPLES)
         if shown < len(acc):
             verdict += f"; first {shown / fs:.0f} s shown"
         plot_spectrograms([(f"{Path(rec.path).name}: {verdict}", np.asarray(acc[:shown], float), fs,
                             rpm_used if np.isfinite(rpm_used) else 1.0)],
-                          Path(cfg["_plot_dir"]) / f"{Path(rec.path).stem}.png", ncols=1)
+                          Path(plot_dir) / f"{Path(rec.path).stem}.png", ncols=1)
     if grader is not None:
         pg = pg_all.mean(0)
         names = grader.card.grade_names
