@@ -170,3 +170,23 @@ def test_the_twin_of_a_recording_with_gear_errors_has_the_same_gears():
     assert np.array_equal(a[2], a[3])                     # no pit: the recording is its twin
     out = deflections([faulty, healthy], cfg["dynamics"])
     assert len(out) == 1 and 0 < out.deflection[0] < math.inf
+
+
+@pytest.mark.parametrize("n_baseline", [1, 3, 10])
+def test_baseline_relative_bound_matches_a_monte_carlo_matched_filter(n_baseline):
+    """The healthy waveform seen only through B noisy baseline recordings: the matched filter
+    on x - mean(baseline) reaches the AUROC of d_rel = ||f-h|| / sqrt(sigma² + sigma²/B)."""
+    from gearml.validation.detectability import baseline_relative_deflection
+    rng = np.random.default_rng(1)
+    n, sigma, trials = 300, 1.0, 6000
+    h = 5.0 * rng.normal(size=n)            # the unit's own waveform, unknown to the observer
+    d = 0.12 * np.sin(np.arange(n) / 5.0)
+    base = h + rng.normal(0, sigma, (trials, n_baseline, n)).mean(axis=1)
+    s_h = (h + rng.normal(0, sigma, (trials, n)) - base) @ d
+    base = h + rng.normal(0, sigma, (trials, n_baseline, n)).mean(axis=1)
+    s_f = (h + d + rng.normal(0, sigma, (trials, n)) - base) @ d
+    auc = np.mean(s_f[:, None] > s_h[None, :1500])
+    d_rel = baseline_relative_deflection(np.linalg.norm(d), sigma, sigma, n_baseline)
+    assert float(d_rel) == pytest.approx(np.linalg.norm(d) / sigma / math.sqrt(1 + 1 / n_baseline))
+    assert abs(auc - known_signal_auroc(d_rel)) < 0.012
+    assert np.isnan(baseline_relative_deflection(1.0, 1.0, 1.0, 0))

@@ -12,6 +12,19 @@ test (a matched filter on ``f - h``) is optimal (Neyman-Pearson) and its deflect
 ``d = ||f - h|| / sigma``. Its detection probability at false-alarm rate ``alpha`` is
 ``Phi(d - z_(1-alpha))``, so at equal error rates its balanced accuracy is ``Phi(d / 2)``.
 
+**Baseline-relative monitoring** (a unit's own healthy recordings given, ``n_baseline`` of
+them at the recording's operating point): the healthy waveform ``h`` is then not known but
+observed, ``B`` times, each with its own noise of ``sigma_h = rms(h) 10**(-snr_db/20)``. The
+optimal test on ``x - mean(baseline)`` sees the fault signature ``f - h`` in white noise of
+variance ``sigma² + sigma_h² / B``, so its deflection is
+``d_rel = ||f - h|| / sqrt(sigma² + sigma_h² / B)`` (about ``d / sqrt(1 + 1/B)``), with the
+same formulas for its AUROC and balanced accuracy (:func:`baseline_relative_deflection`).
+
+**Grading** (:func:`grading_deflections`): on a unit's trajectory, telling a state from the
+next one at the same operating point is the known-signal test between the two noiseless
+recordings, ``d = ||f_(k+1) - f_k|| / sigma``; ``Phi(d / 2)`` bounds the accuracy of that
+pairwise decision, hence of grading between those neighbouring grades.
+
 A real detector knows neither the fault's waveform nor the nuisance parameters, so these
 figures are upper bounds (in expectation over the design's nuisance distribution): a
 target above them cannot be met by any model on that data, only by changing the data
@@ -40,7 +53,7 @@ from gearml.datasets.splits import assign_splits
 from gearml.datasets.store import open_dataset
 from gearml.signals.simulate import simulate_batch
 
-__all__ = ["DetectabilityConfig", "DetectabilityConfigError", "bound", "known_signal_auroc", "known_signal_balanced_accuracy", "known_signal_detection_probability",
+__all__ = ["baseline_relative_deflection", "grading_bound_table", "grading_deflections", "DetectabilityConfig", "DetectabilityConfigError", "bound", "known_signal_auroc", "known_signal_balanced_accuracy", "known_signal_detection_probability",
            "pooled_balanced_accuracy_bound", "deflections", "bound_table"]
 
 
@@ -63,6 +76,18 @@ def known_signal_auroc(deflection):
     with unit variance under both hypotheses, means ``d`` apart. Over many recordings with
     one score, AUROC = mean_i P(score_i > score_healthy) <= mean_i Phi(d_i / sqrt(2))."""
     return ndtr(np.asarray(deflection, float) / math.sqrt(2.0))
+
+
+def baseline_relative_deflection(diff_norm, sigma, sigma_baseline, n_baseline):
+    """Deflection of the optimal test when the healthy waveform is known only through
+    ``n_baseline`` recordings of it, each with white noise of ``sigma_baseline``:
+    ``||f - h|| / sqrt(sigma² + sigma_baseline² / B)``; ``diff_norm`` is ``||f - h||``.
+    ``n_baseline`` 0 gives NaN (no baseline: the task is cold)."""
+    b = np.asarray(n_baseline, float)
+    var = np.asarray(sigma, float) ** 2 + np.asarray(sigma_baseline, float) ** 2 / np.where(b > 0, b, np.nan)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = np.where(var > 0, np.asarray(diff_norm, float) / np.sqrt(var), np.inf)
+    return np.where(b > 0, d, np.nan)
 
 
 def pooled_balanced_accuracy_bound(deflections, n_grid: int = 2001) -> float:
@@ -117,13 +142,82 @@ def deflections(specs: list[dict], dynamics: dict, batch_size: int = 16,
             snr = s.get("snr_db")
             sigma = rms * 10.0 ** (-float(snr) / 20.0) if snr is not None and not _isnan(snr) else 0.0
             diff = float(np.linalg.norm(f - h))
+            # the baseline's noise is referenced to the healthy recording's own RMS
+            sigma_h = float(np.sqrt(np.mean(h ** 2))) * sigma / rms if rms > 0 else 0.0
+            n_base = int(s.get("n_baseline") or 0)
             rows.append({"recording_id": s["recording_id"], "grade": s["grade"],
                          "grade_name": s["grade_name"], "pitted_area_fraction": s["pitted_area_fraction"],
                          "speed_rpm": s["speed_rpm"], "torque_nm": s["torque_nm"],
                          "snr_db": snr, "rms_m_s2": rms, "diff_rms_m_s2": diff / math.sqrt(f.size),
                          "sigma_m_s2": sigma,
-                         "deflection": diff / sigma if sigma > 0 else math.inf})
+                         "deflection": diff / sigma if sigma > 0 else math.inf,
+                         "n_baseline": n_base,
+                         "baseline_deflection": float(baseline_relative_deflection(diff, sigma, sigma_h, n_base))})
     return pd.DataFrame(rows)
+
+
+#: what makes two recordings the same unit at the same operating point (grading pairs)
+_SAME_POINT = ("unit_id", "speed_profile", "speed_rpm", "torque_nm", "replicate")
+
+
+def grading_deflections(specs: list[dict], dynamics: dict, batch_size: int = 16,
+                        progress: bool = False) -> pd.DataFrame:
+    """Deflection ``||f_(k+1) - f_k|| / sigma`` between consecutive states of every unit's
+    trajectory at each operating point (design rows with ``unit_id`` and ``state``; the
+    recordings simulated without noise, ``sigma`` that of the later state's recording).
+
+    One row per pair whose grades differ (``grade_lo``, ``grade_hi``), with ``deflection``
+    and ``accuracy_bound`` = ``Phi(d / 2)``. Raises ValueError for specs without units.
+    """
+    if not specs or any("unit_id" not in s or "state" not in s for s in specs):
+        raise ValueError("grading_deflections needs a units design (rows with unit_id and state)")
+    pair, params = spec_pair_and_dynamics(specs[0]["gear_pair"], dynamics)
+    method, step_s = dynamics["method"], dynamics.get("step_s")
+    groups: dict[tuple, list[dict]] = {}
+    for s in specs:
+        groups.setdefault(tuple(s.get(k) for k in _SAME_POINT), []).append(s)
+    todo = [sorted(g, key=lambda s: s["state"]) for g in groups.values() if len(g) > 1]
+    flat = [s for g in todo for s in g]
+    signals: dict[str, np.ndarray] = {}
+    it = range(0, len(flat), batch_size)
+    if progress:
+        from tqdm import tqdm
+        it = tqdm(it, desc="noiseless states", unit="batch")
+    for b0 in it:
+        chunk = flat[b0:b0 + batch_size]
+        items = [spec_input(s, pair, params, sensor=dataclasses.replace(spec_sensor(s), snr_db=None))
+                 for s in chunk]
+        recs = simulate_batch(items, chunk[0]["duration_s"], chunk[0]["fs_hz"], method=method, step_s=step_s)
+        signals.update({s["recording_id"]: r.signals["acceleration_m_s2"] for s, r in zip(chunk, recs)})
+    rows = []
+    for g in todo:
+        for lo, hi in zip(g, g[1:]):
+            if lo["grade"] == hi["grade"]:
+                continue
+            f_lo, f_hi = signals[lo["recording_id"]], signals[hi["recording_id"]]
+            snr = hi.get("snr_db")
+            sigma = (float(np.sqrt(np.mean(f_hi ** 2))) * 10.0 ** (-float(snr) / 20.0)
+                     if snr is not None and not _isnan(snr) else 0.0)
+            d = float(np.linalg.norm(f_hi - f_lo)) / sigma if sigma > 0 else math.inf
+            rows.append({"unit_id": hi["unit_id"], "state_lo": lo["state"], "state_hi": hi["state"],
+                         "grade_lo": lo["grade"], "grade_hi": hi["grade"],
+                         "area_lo": lo["pitted_area_fraction"], "area_hi": hi["pitted_area_fraction"],
+                         "speed_rpm": hi["speed_rpm"], "torque_nm": hi["torque_nm"], "snr_db": snr,
+                         "deflection": d, "accuracy_bound": float(ndtr(d / 2.0))})
+    return pd.DataFrame(rows)
+
+
+def grading_bound_table(per_pair: pd.DataFrame) -> pd.DataFrame:
+    """Per SNR and neighbouring-grade pair (``"1->2"``): ``n``, ``deflection_median`` and
+    ``accuracy_bound`` (mean ``Phi(d / 2)``), plus each SNR pooled over pairs (``"all"``)."""
+    out = []
+    for snr, g in per_pair.groupby("snr_db", dropna=False):
+        parts = [(f"{lo}->{hi}", gg) for (lo, hi), gg in g.groupby(["grade_lo", "grade_hi"])] + [("all", g)]
+        for name, gg in parts:
+            out.append({"snr_db": snr, "grades": name, "n": len(gg),
+                        "deflection_median": float(np.median(gg.deflection)),
+                        "accuracy_bound": float(np.mean(gg.accuracy_bound))})
+    return pd.DataFrame(out)
 
 
 def _isnan(v) -> bool:
@@ -133,7 +227,8 @@ def _isnan(v) -> bool:
 def bound_table(per_recording: pd.DataFrame) -> pd.DataFrame:
     """Bounds per SNR x grade, pooled over grades (``grade_name == 'all'``) and over SNRs
     (``snr_db == 'all'``): columns ``n``, ``deflection_median``, ``balanced_accuracy_bound``
-    (one shared threshold) and ``auroc_bound``."""
+    (one shared threshold) and ``auroc_bound``; where the recordings have a baseline
+    (``n_baseline`` > 0) also ``baseline_balanced_accuracy_bound`` and ``baseline_auroc_bound``."""
     out = []
     per = per_recording.sort_values(["grade", "snr_db"])
     groups = [(snr, g) for snr, g in per.groupby("snr_db", dropna=False)] + [("all", per)]
@@ -144,6 +239,10 @@ def bound_table(per_recording: pd.DataFrame) -> pd.DataFrame:
                         "deflection_median": float(np.median(gg.deflection)),
                         "balanced_accuracy_bound": pooled_balanced_accuracy_bound(gg.deflection),
                         "auroc_bound": float(np.mean(known_signal_auroc(gg.deflection)))})
+            rel = gg.baseline_deflection.dropna() if "baseline_deflection" in gg else pd.Series(dtype=float)
+            if len(rel):
+                out[-1].update({"baseline_balanced_accuracy_bound": pooled_balanced_accuracy_bound(rel),
+                                "baseline_auroc_bound": float(np.mean(known_signal_auroc(rel)))})
     return pd.DataFrame(out)
 
 
