@@ -179,3 +179,44 @@ def test_errors_name_the_setting_to_change():
         assign_splits(m, [[500.0, 8.0]], [])
     with pytest.raises(ValueError, match="split 'test' is empty"):
         assign_splits(m, [])
+
+
+def _units_manifest(rng, n_units, states=6, points=2):
+    rows = []
+    for u in range(n_units):
+        snr = float(rng.choice([0.0, 10.0, 20.0]))
+        for st in range(states):
+            for p in range(points):
+                rows.append({"unit_id": f"u{u:03d}", "state": st, "snr_db": snr, "speed_rpm": 100.0 * (p + 1),
+                             "recording_id": f"r{u}-{st}-{p}"})
+    return pd.DataFrame(rows)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_units_never_cross_splits(seed):
+    """Random unit designs: no unit (hence none of its states or baselines) in two splits,
+    every split non-empty, every SNR stratum with three or more units in every split."""
+    rng = np.random.default_rng(seed)
+    man = _units_manifest(rng, int(rng.integers(9, 40)))
+    from gearml.datasets.splits import assign_unit_splits
+    split = assign_unit_splits(man, 0.25, 0.25, seed=seed)
+    check_no_leak(man.unit_id, split)
+    assert (man.assign(split=split).groupby("unit_id").split.nunique() == 1).all()
+    assert set(split) == set(SPLITS)
+    per = man.assign(split=split).groupby(["snr_db", "split"]).unit_id.nunique().unstack(fill_value=0)
+    big = man.groupby("snr_db").unit_id.nunique() >= 3
+    assert (per[big.reindex(per.index)] > 0).all().all()
+    assert split.equals(assign_unit_splits(man, 0.25, 0.25, seed=seed))       # seeded
+
+
+def test_unit_splits_refuse_what_cannot_split():
+    from gearml.datasets.splits import assign_unit_splits
+    man = _units_manifest(np.random.default_rng(0), 12)
+    with pytest.raises(ValueError, match="not a units design"):
+        assign_unit_splits(man.drop(columns="unit_id"))
+    with pytest.raises(ValueError, match=r"data.split.test_fraction = 1.5"):
+        assign_unit_splits(man, test_fraction=1.5)
+    with pytest.raises(ValueError, match="must leave units for training"):
+        assign_unit_splits(man, 0.5, 0.5)
+    with pytest.raises(ValueError, match="units are too few"):
+        assign_unit_splits(man[man.unit_id.isin(["u000", "u001"])])

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-__all__ = ["SPLITS", "assign_splits", "check_no_leak", "split_by_file"]
+__all__ = ["SPLITS", "assign_splits", "assign_unit_splits", "check_no_leak", "split_by_file"]
 
 SPLITS = ("train", "val", "test")
 
@@ -56,6 +56,45 @@ def assign_splits(manifest: pd.DataFrame, test_conditions, val_replicates=None,
     return out
 
 
+def assign_unit_splits(manifest: pd.DataFrame, test_fraction: float = 0.25, val_fraction: float = 0.25,
+                       seed: int = 0, stratify: str | None = "snr_db") -> pd.Series:
+    """Split label per manifest row of a units design: whole units per split.
+
+    A unit is one gearbox over its life (``unit_id``): all its recordings, baseline included,
+    share its split, so a model is scored on gearboxes it never saw. Units are shuffled with
+    ``seed`` and dealt to test / val / train in the given fractions within each value of the
+    ``stratify`` column (a unit's SNR: every split sees every noise level); each split gets at
+    least one unit per stratum where the stratum has three or more.
+    """
+    if "unit_id" not in manifest.columns:
+        raise ValueError("manifest has no column 'unit_id': not a units design "
+                         "(generate with design=units, or split by condition)")
+    for name, v in (("test_fraction", test_fraction), ("val_fraction", val_fraction)):
+        if not 0.0 < float(v) < 1.0:
+            raise ValueError(f"data.split.{name} = {v!r}: must lie in (0, 1)")
+    if test_fraction + val_fraction >= 1.0:
+        raise ValueError(f"data.split.test_fraction + val_fraction = {test_fraction + val_fraction!r}: "
+                         "must leave units for training")
+    units = manifest.groupby("unit_id", sort=True).first()
+    strata = units[stratify].fillna(-1.0) if stratify and stratify in units else pd.Series(0, index=units.index)
+    rng = np.random.default_rng(seed)
+    label: dict[str, str] = {}
+    for _, ids in sorted(strata.groupby(strata).groups.items()):
+        ids = list(ids)
+        rng.shuffle(ids)
+        n = len(ids)
+        n_test = max(1, int(round(test_fraction * n))) if n >= 3 else 0
+        n_val = max(1, int(round(val_fraction * n))) if n >= 3 else 0
+        for i, u in enumerate(ids):
+            label[u] = "test" if i < n_test else "val" if i < n_test + n_val else "train"
+    out = pd.Series(manifest.unit_id.map(label).to_numpy(), index=manifest.index, name="split")
+    for name in SPLITS:
+        if not (out == name).any():
+            raise ValueError(f"split {name!r} is empty: {units.shape[0]} units are too few for "
+                             f"test_fraction {test_fraction} and val_fraction {val_fraction}")
+    return out
+
+
 def split_by_file(files: pd.Series, test_files, val_files=()) -> pd.Series:
     """Split by recording file (real data): every window of a file shares its split."""
     test_files, val_files = set(test_files), set(val_files)
@@ -65,7 +104,7 @@ def split_by_file(files: pd.Series, test_files, val_files=()) -> pd.Series:
 
 
 def check_no_leak(groups: pd.Series, split: pd.Series) -> None:
-    """Raise if any group (recording id, file) appears in more than one split."""
+    """Raise if any group (recording id, file, unit) appears in more than one split."""
     per_group = pd.DataFrame({"g": groups.values, "s": split.values}).groupby("g").s.nunique()
     leaked = per_group[per_group > 1]
     if len(leaked):
