@@ -1,7 +1,11 @@
 # A dataset made by `python -m gearml.generate` (here: its demo default).
 dataset: ${data_root}/datasets/demo
 split:
+  by: condition           # condition: held-out operating cells; unit: whole gearboxes (units designs)
   # test: whole operating conditions [speed_rpm, torque_nm] never seen in training
   test_conditions: [[300.0, 8.0], [100.0, 11.9], [500.0, 5.0]]
   # validation: these replicate seeds of the training conditions (null: the last 25 %)
   val_replicates: null
+  test_fraction: 0.25     # by: unit -- fractions of the units (per SNR) for test and val
+  val_fraction: 0.25
+  seed: 0

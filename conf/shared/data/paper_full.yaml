@@ -1,4 +1,8 @@
 dataset: ${data_root}/datasets/paper_full
 split:
+  by: condition           # condition: held-out operating cells; unit: whole gearboxes (units designs)
   test_conditions: [[300.0, 8.0], [100.0, 11.9], [500.0, 5.0]]
   val_replicates: null
+  test_fraction: 0.25     # by: unit -- fractions of the units (per SNR) for test and val
+  val_fraction: 0.25
+  seed: 0

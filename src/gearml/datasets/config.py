@@ -5,21 +5,39 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
+
+import pandas as pd
+
+from gearml.datasets.splits import assign_splits, assign_unit_splits
 
 __all__ = ["DataConfig", "SplitConfig"]
 
 
 @dataclass(frozen=True)
 class SplitConfig:
-    """How :func:`gearml.datasets.splits.assign_splits` splits a dataset.
+    """How a dataset is split (:meth:`assign`).
 
-    ``test_conditions``: ``(speed_rpm, torque_nm)`` cells that form the test split, never seen
-    in training; ``val_replicates``: replicate indices (seeds) of the training cells used for
-    validation (None: the last 25 %).
+    ``by="condition"`` (:func:`gearml.datasets.splits.assign_splits`): ``test_conditions``,
+    ``(speed_rpm, torque_nm)`` cells that form the test split, never seen in training;
+    ``val_replicates``: replicate indices (seeds) of the training cells used for validation
+    (None: the last 25 %). ``by="unit"`` (:func:`gearml.datasets.splits.assign_unit_splits`,
+    a units design): whole gearboxes, ``test_fraction`` and ``val_fraction`` of the units of
+    each SNR, shuffled with ``seed``.
     """
 
+    by: Literal["condition", "unit"] = "condition"
     test_conditions: tuple[tuple[float, float], ...] = ()
     val_replicates: tuple[int, ...] | None = None
+    test_fraction: float = 0.25
+    val_fraction: float = 0.25
+    seed: int = 0
+
+    def assign(self, manifest: pd.DataFrame) -> pd.Series:
+        """The split label (train / val / test) of every manifest row."""
+        if self.by == "unit":
+            return assign_unit_splits(manifest, self.test_fraction, self.val_fraction, self.seed)
+        return assign_splits(manifest, self.test_conditions, self.val_replicates)
 
 
 @dataclass(frozen=True)

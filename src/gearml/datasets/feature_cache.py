@@ -3,6 +3,10 @@
 * :func:`feature_table`: one row per window (or per recording) of scalar features
   (:func:`gearml.features.scalar.scalar_features`) plus the window's ``recording_id``,
   ``window`` index and the manifest labels: a Parquet table for gradient boosting.
+* :func:`baseline_table` (units designs): one row per recording of baseline-relative
+  statistics (:func:`gearml.features.baseline.baseline_statistics`) of its pinion and wheel
+  TSAs against the mean TSA of its own unit's baseline recordings at the same operating
+  point; a baseline recording is compared with the unit's other baseline recordings there.
 * :func:`image_cache`: float32 ``(n_windows, 1, n_freq, n_time)`` spectrogram images in
   one ``.npy`` (memory-mapped on read) with an index table, for the CNN.
 
@@ -29,19 +33,26 @@ import pandas as pd
 from gearml.common.atomic import atomic_save_npy, atomic_write_json, atomic_write_parquet
 from gearml.common.config import to_dict
 from gearml.datasets.store import Dataset
+from gearml.features.baseline import BASELINE_KEYS, baseline_statistics, tsa_baseline
 from gearml.features.config import FeatureConfig
 from gearml.features.scalar import scalar_features
 from gearml.features.spectral import spectrogram_image
 from gearml.features.tsa import reference_marks, time_synchronous_average, tsa_residual_image
 from gearml.physics.geometry import gear_pair_preset
 
-__all__ = ["DEFAULT_FEATURES", "FeatureConfig", "cache_key", "feature_key", "feature_table", "image_cache", "recording_images",
+__all__ = ["BASELINE_COLUMNS", "OPERATING_POINT", "baseline_table", "DEFAULT_FEATURES", "FeatureConfig", "cache_key", "feature_key", "feature_table", "image_cache", "recording_images",
            "recording_scalar_features", "iter_recording_images", "window_bounds"]
 
 #: The default ``features`` mapping (:class:`FeatureConfig`'s defaults).
 DEFAULT_FEATURES = to_dict(FeatureConfig())
 LABEL_COLUMNS = ("recording_id", "fault_type", "grade", "grade_name", "pitted_area_fraction",
                  "speed_rpm", "torque_nm", "snr_db", "replicate", "speed_profile")
+
+
+#: what makes a baseline recording comparable with a recording of its unit
+OPERATING_POINT = ("speed_profile", "speed_rpm", "torque_nm")
+#: columns of :func:`baseline_table` besides ``recording_id``: pinion TSA, then wheel TSA
+BASELINE_COLUMNS = tuple(BASELINE_KEYS) + tuple("rel_wheel_" + k[len("rel_"):] for k in BASELINE_KEYS)
 
 
 def _merged(cfg: dict | None) -> dict:
@@ -208,6 +219,45 @@ def _image_shard(root: str, shard: str, rows: list[dict], feats: FeatureConfig, 
     return np.concatenate(images), index
 
 
+def _recording_tsas(sig, channels: list[str], fs: float, feats: FeatureConfig, teeth: tuple[int, int]):
+    """Pinion and wheel TSAs of one recording (None where it spans < 2 revolutions)."""
+    acc, tach, rpm = (np.asarray(sig[channels.index(c)], float) for c in ("acceleration_m_s2", "tach_v", "speed_rpm"))
+    marks, ppr = reference_marks(fs, tach_v=tach, rpm=rpm, tsa_angle=feats.tsa_angle, n=acc.size)
+    out = []
+    for ratio in (1.0, teeth[0] / teeth[1]):
+        try:
+            res = time_synchronous_average(acc, fs, rev_times_s=marks, shaft_ratio=ratio, pulses_per_rev=ppr)
+        except ValueError:                 # shorter than one revolution of this shaft
+            res = None
+        out.append(res if res is not None and res.n_averages >= 2 else None)
+    return out
+
+
+def _unit_baseline_rows(root: str, rows: list[dict], feats: FeatureConfig, teeth: tuple[int, int],
+                        channels: list[str], fs: float) -> list[dict]:
+    """Baseline-relative statistics of every recording of one unit (``rows``)."""
+    shards: dict[str, np.ndarray] = {}
+    tsas = {}
+    for r in rows:
+        arr = shards.setdefault(r["shard"], np.load(Path(root) / r["shard"], mmap_mode="r"))
+        tsas[r["recording_id"]] = _recording_tsas(arr[r["shard_row"]], channels, fs, feats, teeth)
+    out = []
+    nan = {k: float("nan") for k in BASELINE_COLUMNS}
+    for r in rows:
+        point = tuple(r[k] for k in OPERATING_POINT)
+        base = [b["recording_id"] for b in rows if b["baseline"] and b["recording_id"] != r["recording_id"]
+                and tuple(b[k] for k in OPERATING_POINT) == point]
+        values = dict(nan)
+        for shaft, (prefix, z) in enumerate((("rel_", teeth[0]), ("rel_wheel_", teeth[1]))):
+            mine, theirs = tsas[r["recording_id"]][shaft], [tsas[b][shaft] for b in base]
+            theirs = [t for t in theirs if t is not None]
+            if mine is not None and theirs:
+                st = baseline_statistics(mine, tsa_baseline(theirs), z)
+                values.update({prefix + k[len("rel_"):]: v for k, v in st.items()})
+        out.append({"recording_id": r["recording_id"], "n_baseline": len(base), **values})
+    return out
+
+
 def _map_shards(fn, jobs, n_jobs: int, desc: str, progress: bool):
     from tqdm.auto import tqdm
     results = [None] * len(jobs)
@@ -271,6 +321,37 @@ def feature_table(dataset: Dataset, cfg: FeatureConfig | dict | None = None, n_j
     table = pd.DataFrame([r for part in parts for r in part])
     atomic_write_parquet(path, table)
     atomic_write_json(path.with_name("feature_config.json"), {"kind": "scalar", "config": settings})
+    return table
+
+
+def baseline_table(dataset: Dataset, cfg: FeatureConfig | dict | None = None, n_jobs: int | None = -1,
+                   progress: bool = True) -> pd.DataFrame:
+    """Baseline-relative statistics per recording of a units design (cached; ``cfg`` as in
+    :func:`feature_table`, its ``tsa_angle`` is used): columns ``recording_id``,
+    ``n_baseline`` (baseline recordings compared with) and :data:`BASELINE_COLUMNS`.
+
+    Only the recording's own unit's recordings with ``baseline`` true at the same
+    :data:`OPERATING_POINT` are used, never a later state: a model given these columns sees
+    the unit's healthy start and the recording itself, nothing else.
+    """
+    man = dataset.manifest
+    for col in ("unit_id", "baseline"):
+        if col not in man.columns:
+            raise ValueError(f"dataset {dataset.root}: manifest has no column {col!r}: baseline-relative "
+                             "features need a units design (generate design=units)")
+    feats, settings = _resolve(cfg)
+    key = feature_key(dataset, {"tsa_angle": settings["tsa_angle"]}, "baseline")
+    path = dataset.root / "features" / key / "baseline.parquet"
+    if path.is_file():
+        return pd.read_parquet(path)
+    teeth, channels, fs = _teeth(dataset), list(dataset.channels), dataset.fs_hz
+    cols = ["recording_id", "shard", "shard_row", "baseline", *OPERATING_POINT]
+    jobs = [(str(dataset.root), g[cols].to_dict("records"), feats, teeth, channels, fs)
+            for _, g in man.groupby("unit_id", sort=True)]
+    parts = _map_shards(_unit_baseline_rows, jobs, _n_jobs(n_jobs), "baseline-relative features", progress)
+    table = pd.DataFrame([r for part in parts for r in part])
+    atomic_write_parquet(path, table)
+    atomic_write_json(path.with_name("feature_config.json"), {"kind": "baseline", "config": settings})
     return table
 
 

@@ -21,7 +21,6 @@ import pandas as pd
 from gearml.common.config import from_dict
 from gearml.datasets.config import DataConfig
 from gearml.datasets.store import open_dataset
-from gearml.datasets.splits import assign_splits
 from gearml.datasets.feature_cache import feature_table, image_cache
 from gearml.models import metrics as M
 from gearml.tracking.loading import load_model
@@ -196,7 +195,7 @@ def evaluate(raw: dict) -> dict:
         rows, inputs = _rows_and_inputs(model, ds, cfg.trainer)
         keep = np.ones(len(rows), bool)
         if split == "test":
-            s = assign_splits(ds.manifest, cfg.data.split.test_conditions, cfg.data.split.val_replicates)
+            s = cfg.data.split.assign(ds.manifest)
             test_ids = set(ds.manifest.recording_id[s == "test"])
             keep = rows.recording_id.isin(test_ids).to_numpy()
         rows = rows[keep].reset_index(drop=True)

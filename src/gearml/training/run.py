@@ -30,7 +30,7 @@ import pandas as pd
 from gearml.common.config import from_dict
 from gearml.datasets.config import DataConfig
 from gearml.datasets.store import open_dataset
-from gearml.datasets.splits import assign_splits, check_no_leak
+from gearml.datasets.splits import check_no_leak
 from gearml.datasets.feature_cache import feature_table, image_cache
 from gearml.models.card import CARD_FILE, TASKS, ModelCard
 from gearml.models.evaluation import (baseline_metrics, choose_threshold, evaluate_predictions, flat_metrics,
@@ -179,7 +179,7 @@ def train(raw: dict) -> dict:
         raise TrainConfigError(f"data.dataset = {str(ds_path)!r}: {exc}") from None
     manifest = ds.manifest
     try:
-        split = assign_splits(manifest, cfg.data.split.test_conditions, cfg.data.split.val_replicates)
+        split = cfg.data.split.assign(manifest)
     except ValueError as exc:
         raise TrainConfigError(str(exc)) from None
     split_of = dict(zip(manifest.recording_id, split))

@@ -49,7 +49,6 @@ from gearml.common.atomic import atomic_write_parquet
 from gearml.common.config import from_dict
 from gearml.datasets.config import DataConfig
 from gearml.datasets.design import spec_input, spec_pair_and_dynamics, spec_sensor
-from gearml.datasets.splits import assign_splits
 from gearml.datasets.store import open_dataset
 from gearml.signals.simulate import simulate_batch
 
@@ -304,8 +303,7 @@ def bound(cfg: DetectabilityConfig, cwd: Path = Path(".")) -> pd.DataFrame:
         raise DetectabilityConfigError(f"data.dataset = {str(path)!r}: {exc}") from None
     man = ds.manifest.copy()
     if cfg.split != "all":
-        man["split"] = assign_splits(man, cfg.data.split.test_conditions,
-                                     cfg.data.split.val_replicates).to_numpy()
+        man["split"] = cfg.data.split.assign(man).to_numpy()
         man = man[man.split == cfg.split]
     man = man[man.fault_type != "healthy"]
     if cfg.max_recordings:
