@@ -2,6 +2,7 @@
 
     python -m gearml.registry list
     python -m gearml.registry promote gearml-detector 3            # alias champion -> v3
+    python -m gearml.registry promote gearml-detector @candidate   # champion -> the candidate
     python -m gearml.registry promote gearml-grader 2 --alias staging
 
 Uses ``$MLFLOW_TRACKING_URI`` or ``sqlite:///<abs data>/mlflow.db`` (``--data-root``).
@@ -26,7 +27,7 @@ def main(argv=None) -> int:
     sub.add_parser("list", help="registered models, versions, aliases and test metrics")
     pr = sub.add_parser("promote", help="point an alias (default champion) at a version")
     pr.add_argument("name")
-    pr.add_argument("version")
+    pr.add_argument("version", help="a version number, or @ALIAS for the version an alias points at")
     pr.add_argument("--alias", default="champion")
     args = ap.parse_args(argv)
     client = MlflowClient(default_tracking_uri(args.data_root))
@@ -40,11 +41,11 @@ def main(argv=None) -> int:
                   f"{','.join(row['aliases'])}")
         return 0
     try:
-        promote(client, args.name, args.version, args.alias)
+        number = promote(client, args.name, args.version, args.alias)
     except RegistryError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    print(f"{args.name}@{args.alias} -> version {args.version}")
+    print(f"{args.name}@{args.alias} -> version {number}")
     return 0
 
 

@@ -72,3 +72,35 @@ def test_cli_promote_exit_codes(store_copy):
     assert ok.returncode == 0 and "gearml-detector@champion -> version 1" in ok.stdout
     listed = run("list")
     assert listed.returncode == 0 and "candidate,champion" in listed.stdout
+
+
+def test_candidate_alias_goes_to_the_better_validation_score(tmp_path, monkeypatch):
+    """Versions registered one after another on the same dataset: the alias follows the
+    validation score, not the order; another dataset's version takes it regardless."""
+    import mlflow
+    from sklearn.dummy import DummyClassifier
+    from gearml.tracking.conventions import register_model
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", uri)
+    mlflow.set_tracking_uri(uri)
+    mlflow.set_experiment("alias-choice")
+    clf = DummyClassifier().fit([[0], [1]], [0, 1])
+
+    def reg(score, data="h1"):
+        with mlflow.start_run():
+            info = mlflow.sklearn.log_model(clf, name="m")
+        mv, moved = register_model(info.model_uri, "det", "candidate", score=score, dataset_hash=data)
+        return int(mv.version), moved
+
+    client = MlflowClient(uri)
+    alias = lambda: int(client.get_model_version_by_alias("det", "candidate").version)
+    assert reg(0.80) == (1, True) and alias() == 1
+    assert reg(0.60) == (2, False) and alias() == 1          # worse: the candidate stays
+    assert reg(0.80) == (3, False) and alias() == 1          # a tie does not move it
+    assert reg(0.90) == (4, True) and alias() == 4
+    assert reg(0.50, data="h2") == (5, True) and alias() == 5   # validated on other data
+    assert client.get_model_version("det", "2").tags["val_score"] == "0.6"
+    assert promote(client, "det", "@candidate") == "5"
+    assert int(client.get_model_version_by_alias("det", "champion").version) == 5
+    with pytest.raises(RegistryError, match="det version @nope"):
+        promote(client, "det", "@nope")

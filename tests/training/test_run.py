@@ -56,11 +56,18 @@ def test_boosting_run_is_tracked_registered_and_loadable(compose, root, model):
                                                 tracking_uri=res["tracking_uri"])
     preds = pd.read_parquet(Path(local) / "test_predictions.parquet")
     assert set(preds.speed_rpm) == {500.0} and preds.recording_id.is_unique
-    # registered under the alias and loadable with its signature
+    # registered, tagged with its validation score, and loadable with its signature; the
+    # candidate alias is on it unless an earlier version scored better on validation
     use_tracking_uri(res["tracking_uri"])
-    mv = client.get_model_version_by_alias("gearml-detector", "candidate")
-    assert mv.run_id == res["run_id"]
-    det = mlflow.pyfunc.load_model("models:/gearml-detector@candidate")
+    version = res["registered"]["gearml-detector"]
+    mv = client.get_model_version("gearml-detector", str(version))
+    assert mv.run_id == res["run_id"] and mv.tags["family"] == "boosting"
+    assert float(mv.tags["val_score"]) == pytest.approx(res["val_metrics"]["val_detect_auroc"])
+    cand = client.get_model_version_by_alias("gearml-detector", "candidate")
+    assert (cand.version == mv.version) == res["alias_moved"]["gearml-detector"]
+    if cand.version != mv.version:
+        assert float(cand.tags["val_score"]) >= float(mv.tags["val_score"])
+    det = mlflow.pyfunc.load_model(f"models:/gearml-detector/{version}")
     from gearml.datasets.feature_cache import feature_table
     table = feature_table(open_dataset(root / "datasets/ci"), {"window_s": 0.5}, n_jobs=1, progress=False)
     cols = [c.name for c in det.metadata.get_input_schema().inputs]

@@ -6,7 +6,8 @@ lr: 0.002
 weight_decay: 0.0001
 batch_size: 64
 epochs: 40
-patience: 6            # early stopping on the validation loss
+patience: 6            # epochs without a better validation score
+select_on: val_auroc    # keep the epoch with the best validation detection AUROC (ties: lower loss)
 area_weight: 10.0
 standardize: true       # standardise each image (raw spectrograms carry the sensor gain)
 global_pool: avg        # avg | max (max: a fault confined to a few cells of the image)

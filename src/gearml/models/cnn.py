@@ -17,6 +17,7 @@ is given, which may be ``numpy.memmap`` (nothing is loaded up front).
 from __future__ import annotations
 
 import copy
+import logging
 import math
 from dataclasses import dataclass, field, fields
 from typing import ClassVar
@@ -29,6 +30,8 @@ from tqdm.auto import tqdm
 from gearml.common.checks import choice
 from gearml.models.family import Predictions, Split, pip_requirements
 from gearml.plots.ml import examples_figure, learning_curve_figure
+
+log = logging.getLogger("gearml.models.cnn")
 
 __all__ = ["CNNConfig", "CNNEstimator", "CNNFamily", "CNNHistory", "GearCNN", "TaskHead",
            "adapt_batchnorm"]
@@ -55,7 +58,11 @@ class CNNConfig:
     batch_size: int = 64
     lr: float = 2e-3
     weight_decay: float = 1e-4
-    patience: int = 5                               # epochs without a better val loss
+    patience: int = 5                               # epochs without a better selection score
+    # which epoch is kept: the lowest validation loss, or the highest validation detection
+    # AUROC (ties: lower loss). Either way an epoch whose validation P(faulty) is constant
+    # (an untrained or collapsed network) is kept only if every epoch is
+    select_on: str = "val_loss"
     area_weight: float = 10.0
     num_threads: int | None = None
 
@@ -66,6 +73,8 @@ class CNNConfig:
             bad("channels", "must be a non-empty list of positive integers")
         if self.global_pool not in ("avg", "max"):
             bad("global_pool", "must be 'avg' or 'max'")
+        if self.select_on not in ("val_loss", "val_auroc"):
+            bad("select_on", "must be 'val_loss' or 'val_auroc'")
         for name in ("epochs", "batch_size", "patience"):
             if getattr(self, name) < 1:
                 bad(name, "must be at least 1")
@@ -82,7 +91,7 @@ class CNNConfig:
             raise ValueError(f"{where}.{unknown[0]} = {d[unknown[0]]!r}: not a CNN setting; "
                              f"known: {sorted(known)}")
         conv = {"channels": lambda v: tuple(int(c) for c in v), "standardize": bool,
-                "global_pool": str, "num_threads": lambda v: None if v is None else int(v),
+                "global_pool": str, "select_on": str, "num_threads": lambda v: None if v is None else int(v),
                 "epochs": int, "batch_size": int, "patience": int,
                 "dropout": float, "lr": float, "weight_decay": float, "area_weight": float}
         kw = {}
@@ -156,6 +165,38 @@ class CNNHistory:
     epochs: list[dict] = field(default_factory=list)
     best_epoch: int = -1
     stopped_early: bool = False
+    #: the kept network's validation P(faulty) is constant (every epoch's was): it has not
+    #: learned to tell recordings apart, and callers should not promote it
+    degenerate: bool = False
+
+
+#: validation P(faulty) with a smaller standard deviation than this is "constant"
+_CONSTANT_OUTPUT_STD = 1e-3
+
+
+def _auroc(y: np.ndarray, p: np.ndarray) -> float:
+    """Detection AUROC (Mann-Whitney, ties counted half); NaN without both classes."""
+    pos, neg = p[y == 1], p[y == 0]
+    if not pos.size or not neg.size:
+        return float("nan")
+    order = np.argsort(np.concatenate([neg, pos]), kind="mergesort")
+    ranks = np.empty(order.size)
+    allp = np.concatenate([neg, pos])[order]
+    # average ranks of ties
+    _, inv, counts = np.unique(allp, return_inverse=True, return_counts=True)
+    first = np.cumsum(counts) - counts
+    ranks[order] = (first + (counts - 1) / 2.0)[inv] + 1.0
+    r_pos = ranks[neg.size:].sum()
+    return float((r_pos - pos.size * (pos.size + 1) / 2.0) / (pos.size * neg.size))
+
+
+def _score(row: dict, select_on: str) -> tuple:
+    """Larger is better: (eligible, primary, secondary) for the epoch's validation row."""
+    eligible = row["val_p_faulty_std"] >= _CONSTANT_OUTPUT_STD
+    if select_on == "val_auroc":
+        auc = row["val_detect_auroc"]
+        return (eligible, -math.inf if math.isnan(auc) else round(auc, 4), -row["val_loss"])
+    return (eligible, -row["val_loss"], 0.0)
 
 
 def _class_weights(y: np.ndarray, n: int) -> torch.Tensor:
@@ -217,7 +258,7 @@ class CNNEstimator:
         yv = (np.asarray(yv_detect, int), np.asarray(yv_grade, int), np.asarray(yv_area, np.float32))
         wd, wg = _class_weights(y_detect, 2), _class_weights(y_grade, self.n_grades)
         hist = CNNHistory()
-        best_loss, best_state, bad = math.inf, None, 0
+        best, best_state, bad = None, None, 0
         for epoch in tqdm(range(c.epochs), desc="cnn epochs", disable=not progress, leave=False):
             net.train()
             total, n_seen = 0.0, 0
@@ -230,13 +271,15 @@ class CNNEstimator:
                 opt.step()
                 total += float(loss.detach()) * len(idx)
                 n_seen += len(idx)
-            val_loss, val_acc = _evaluate(net, images_val, yv, wd, wg, c.area_weight, c.batch_size)
-            row = {"train_loss": total / n_seen, "val_loss": val_loss, "val_detect_accuracy": val_acc}
+            val_loss, val_acc, p_val = _evaluate(net, images_val, yv, wd, wg, c.area_weight, c.batch_size)
+            row = {"train_loss": total / n_seen, "val_loss": val_loss, "val_detect_accuracy": val_acc,
+                   "val_detect_auroc": _auroc(yv[0], p_val), "val_p_faulty_std": float(np.std(p_val))}
             hist.epochs.append(row)
             if on_epoch is not None:
                 on_epoch(epoch, row)
-            if val_loss < best_loss - 1e-6:
-                best_loss, best_state, bad = val_loss, copy.deepcopy(net.state_dict()), 0
+            score = _score(row, c.select_on)
+            if best is None or score > best:
+                best, best_state, bad = score, copy.deepcopy(net.state_dict()), 0
                 hist.best_epoch = epoch
             else:
                 bad += 1
@@ -245,6 +288,10 @@ class CNNEstimator:
                     break
         net.load_state_dict(best_state)
         net.eval()
+        hist.degenerate = not best[0]
+        if hist.degenerate:
+            log.warning("cnn: every epoch's validation P(faulty) is constant (std < %g): the network "
+                        "has not learned to tell the validation recordings apart", _CONSTANT_OUTPUT_STD)
         self.net_, self.history_ = net, hist
         return self
 
@@ -368,13 +415,14 @@ def _log_torch(head: TaskHead, name: str, example: np.ndarray, extra_files: list
 def _evaluate(net, images, y, wd, wg, area_weight, batch_size):
     net.eval()
     yd, yg, ya = y
-    total, correct = 0.0, 0
+    total, correct, probs = 0.0, 0, []
     for idx in _batches(len(yd), batch_size, None):
         out = net(_tensor(images, idx))
         total += float(_loss(out, torch.from_numpy(yd[idx]), torch.from_numpy(yg[idx]),
                              torch.from_numpy(ya[idx]), wd, wg, area_weight)) * len(idx)
         correct += int((out[0].argmax(-1).numpy() == yd[idx]).sum())
-    return total / len(yd), correct / len(yd)
+        probs.append(torch.softmax(out[0], -1)[:, 1].numpy())
+    return total / len(yd), correct / len(yd), np.concatenate(probs)
 
 
 @torch.no_grad()

@@ -100,10 +100,51 @@ def setup_mlflow(uri: str, experiment: str, data_root=None, cwd=None):
     return mlflow
 
 
-def register_model(model_uri: str, name: str, alias: str):
-    """Register ``model_uri`` as a new version of ``name`` and point ``alias`` at it."""
+#: the version tag holding the validation score the alias choice compares
+SCORE_TAG = "val_score"
+
+
+def register_model(model_uri: str, name: str, alias: str, *, score: float | None = None,
+                   score_name: str = "val_detect_auroc", dataset_hash: str | None = None,
+                   tags: dict | None = None):
+    """Register ``model_uri`` as a new version of ``name``; point ``alias`` at it unless the
+    version ``alias`` points at now scored better on the same validation data.
+
+    ``score``: the new model's validation score (larger is better; e.g. the detection AUROC
+    per recording on the validation split), written with ``score_name`` and ``dataset_hash``
+    as version tags. The alias moves when it points nowhere yet, when its version has no
+    score or was validated on another dataset (``dataset.hash`` differs), or when the new
+    score is strictly higher; a model without a ``score`` always takes it. Returns
+    ``(model_version, moved)``.
+    """
+    import math
+
     import mlflow
     from mlflow import MlflowClient
+    from mlflow.exceptions import MlflowException
     mv = mlflow.register_model(model_uri, name)
-    MlflowClient().set_registered_model_alias(name, alias, mv.version)
-    return mv
+    client = MlflowClient()
+    version_tags = dict(tags or {})
+    if score is not None:
+        version_tags.update({SCORE_TAG: repr(float(score)), "val_score_name": score_name})
+    if dataset_hash is not None:
+        version_tags["dataset.hash"] = dataset_hash
+    for k, v in version_tags.items():
+        client.set_model_version_tag(name, mv.version, k, str(v))
+    moved = True
+    if score is not None:
+        try:
+            current = client.get_model_version_by_alias(name, alias)
+        except MlflowException:
+            current = None
+        if current is not None and current.version != mv.version:
+            old = current.tags.get(SCORE_TAG)
+            same_data = dataset_hash is not None and current.tags.get("dataset.hash") == dataset_hash
+            same_score = current.tags.get("val_score_name") == score_name
+            if old is not None and same_data and same_score:
+                old_score = float(old)
+                new_score = float(score) if math.isfinite(float(score)) else -math.inf
+                moved = new_score > old_score
+    if moved:
+        client.set_registered_model_alias(name, alias, mv.version)
+    return mv, moved

@@ -26,10 +26,16 @@ def list_models(client: MlflowClient) -> list[dict]:
     return rows
 
 
-def promote(client: MlflowClient, name: str, version: str | int, alias: str = "champion") -> None:
-    """Point ``name@alias`` at ``version``; :class:`RegistryError` if either is unknown."""
+def promote(client: MlflowClient, name: str, version: str | int, alias: str = "champion") -> str:
+    """Point ``name@alias`` at ``version`` -- a number, or ``@other`` for the version another
+    alias points at (``@candidate``: promote the candidate); returns the version number.
+    :class:`RegistryError` if the model, version or alias is unknown."""
     try:
-        client.get_model_version(name, str(version))
-        client.set_registered_model_alias(name, alias, str(version))
+        if str(version).startswith("@"):
+            number = client.get_model_version_by_alias(name, str(version)[1:]).version
+        else:
+            number = client.get_model_version(name, str(version)).version
+        client.set_registered_model_alias(name, alias, str(number))
     except MlflowException as exc:
         raise RegistryError(f"{name} version {version}: {exc.message}") from None
+    return str(number)

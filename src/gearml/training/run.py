@@ -220,13 +220,17 @@ def train(raw: dict) -> dict:
         parts = {s: _split(rows, inputs, s, grades) for s in SPLITS}
         family.fit(parts["train"], parts["val"], len(grades),
                    on_epoch=lambda e, r: mlflow.log_metrics(r, step=e), progress=trainer.progress)
-        threshold = choose_threshold(parts["val"].rows, family.predict(parts["val"].inputs).p_faulty)
+        pred_val = family.predict(parts["val"].inputs)
+        threshold = choose_threshold(parts["val"].rows, pred_val.p_faulty)
         pred = family.predict(parts["test"].inputs)
+        val_rows = table[table.split == "val"].reset_index(drop=True)
         if rows is not table:
-            # the family's rows (the image index) in their own order: the table's test rows
+            # the family's rows (the image index) in their own order: the table's rows
             # (every label and condition column) in that order, for the evaluation
-            test_rows = test_rows.set_index(["recording_id", "window"]).loc[
-                list(zip(parts["test"].rows.recording_id, parts["test"].rows.window))].reset_index()
+            test_rows = _in_order(test_rows, parts["test"].rows)
+            val_rows = _in_order(val_rows, parts["val"].rows)
+        # validation scores: what the registry's alias choice compares (never the test's)
+        val_metrics = flat_metrics(evaluate_predictions(val_rows, pred_val, grades, grade_names, threshold), "val_")
         family.log_diagnostics(parts["val"], parts["test"], pred, grade_names)
         with tempfile.TemporaryDirectory() as tmp:
             card = _card(cfg, ds, grades, grade_names, threshold)
@@ -237,21 +241,38 @@ def train(raw: dict) -> dict:
         mlflow.log_param("detect_threshold", round(threshold, 6))
         metrics.update(base)
         mlflow.log_metrics(metrics)
+        mlflow.log_metrics({k: v for k, v in val_metrics.items() if k in _VAL_SCORES.values()})
         log_evaluation_artifacts(ev, grade_names, baseline_roc)
         mlflow.log_dict(public, "config/resolved_config.yaml")
         if ctx.hydra_dir and Path(ctx.hydra_dir).is_dir():
             mlflow.log_artifacts(ctx.hydra_dir, ".hydra")
-        registered = {}
+        registered, aliases = {}, {}
         if cfg.logger.register:
             for task in TASKS:
-                mv = register_model(infos[task].model_uri, REGISTERED_NAMES[task], cfg.logger.alias)
+                key = _VAL_SCORES[task]
+                mv, moved = register_model(
+                    infos[task].model_uri, REGISTERED_NAMES[task], cfg.logger.alias,
+                    score=val_metrics.get(key), score_name=key, dataset_hash=ds.card["content_hash"],
+                    tags={"family": family.name, "model": cfg.model_name, "task": task})
                 registered[REGISTERED_NAMES[task]] = int(mv.version)
+                aliases[REGISTERED_NAMES[task]] = moved
             mlflow.set_tag("registered", json.dumps(registered))
         results = {"run_id": run.info.run_id, "experiment": cfg.logger.experiment,
-                   "metrics": metrics, "registered": registered, "tracking_uri": uri,
+                   "metrics": metrics, "val_metrics": val_metrics, "registered": registered,
+                   "alias": cfg.logger.alias, "alias_moved": aliases, "tracking_uri": uri,
                    "wall_s": time.perf_counter() - t0}
     _print_summary(results, run_name)
     return results
+
+
+#: the validation score each task model's registry alias is chosen by (larger is better)
+_VAL_SCORES = {"detect": "val_detect_auroc", "grade": "val_grade_macro_f1"}
+
+
+def _in_order(table_rows: pd.DataFrame, family_rows: pd.DataFrame) -> pd.DataFrame:
+    """``table_rows`` (one per recording window) in the order of ``family_rows``."""
+    return table_rows.set_index(["recording_id", "window"]).loc[
+        list(zip(family_rows.recording_id, family_rows.window))].reset_index()
 
 
 class _Rows:
@@ -280,7 +301,10 @@ def _print_summary(res: dict, run_name: str) -> None:
           f"{m['baseline_threshold_detect_balanced_accuracy']:.3f}, AUROC "
           f"{m['baseline_threshold_detect_auroc']:.3f}")
     if res["registered"]:
-        print("  registered: " + ", ".join(f"{k} v{v}" for k, v in res["registered"].items()))
+        print("  registered: " + ", ".join(
+            f"{k} v{v}" + (f" @{res['alias']}" if res["alias_moved"].get(k) else
+                           f" (@{res['alias']} stays on a version with a better validation score)")
+            for k, v in res["registered"].items()))
     print(f"  MLflow run {res['run_id']} in experiment {res['experiment']!r}; review with:\n"
           f"    {_ui(res['tracking_uri'])}")
 
