@@ -172,3 +172,26 @@ def test_invalid_force_paths_fail_naming_key_and_value(compose, path, match):
     cfg["sensor"]["path"] = path
     with pytest.raises(ConfigError, match=match):
         build_design(cfg)
+
+
+def test_contact_extension_is_recorded_only_where_configured(compose):
+    """dynamics.contact_extension: absent (none) leaves the specs as they were; loaded is
+    recorded in every spec and reaches the simulation input; not with gear errors."""
+    from gearml.datasets.design import spec_input, spec_pair_and_dynamics
+    demo = build_design(compose("generate", []))[1]
+    assert not any("contact_extension" in s for s in demo)
+    cfg = compose("generate", ["experiment=seed_rig"])
+    pair, specs = build_design(cfg)
+    assert cfg["dynamics"]["contact_extension"] == "loaded"
+    assert all(s["contact_extension"] == "loaded" for s in specs)
+    # the same draws as sensor=seed_rig alone (the key is added, nothing drawn)
+    plain = build_design(compose("generate", ["sensor=seed_rig"]))[1]
+    strip = lambda s: {k: v for k, v in s.items() if k not in ("contact_extension", "recording_id")}
+    assert [strip(s) for s in specs] == [strip(s) for s in plain]
+    _, params = spec_pair_and_dynamics(pair.name, cfg["dynamics"])
+    assert spec_input(specs[0], pair, params).contact_extension == "loaded"
+    assert spec_input(demo[0], pair, params).contact_extension == "none"
+    with pytest.raises(ConfigError, match="contact_extension"):
+        build_design(compose("generate", ["experiment=seed_rig", "dynamics.contact_extension=ramp"]))
+    with pytest.raises(ConfigError, match="gear errors"):
+        build_design(compose("generate", ["experiment=seed_rig", "errors=iso1328"]))

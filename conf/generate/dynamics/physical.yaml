@@ -6,3 +6,6 @@ step_s: null
 # would change every existing dataset's config hash): log-uniform factors on the preset,
 # e.g. +dynamics.bearing_stiffness_scale_range=[0.3,3.0] +dynamics.gear_mass_scale_range=[0.4,2.5]
 # (bearing stiffness; gear masses and inertias -- they move the modes a tooth fault rings).
+# Optional contact_extension (absent = none, so existing hashes stay): loaded = the corner
+# contact that the loaded deflection closes (gearml.physics.stiffness.mesh_stiffness; linear
+# model only, not with gear errors), e.g. experiment=seed_rig or +dynamics.contact_extension=loaded.

@@ -29,7 +29,7 @@ from gearml.physics.geometry import GEAR_PAIR_PRESETS, GearPair, gear_pair_prese
 from gearml.physics.speed import SpeedProfile
 from gearml.signals.sensor import SensorModel, ShaftLockedTone
 from gearml.signals.transfer import DRIVES, FORCE_PATH_PRESETS, ForcePath, force_path_preset
-from gearml.physics.stiffness import mesh_stiffness
+from gearml.physics.stiffness import CONTACT_EXTENSIONS, mesh_stiffness
 from gearml.signals.simulate import SimulationInput, deviation_metadata
 
 __all__ = ["ConfigError", "ERROR_KINDS", "build_design", "errors_enabled", "spec_deviations",
@@ -101,6 +101,10 @@ def validate_config(cfg: dict) -> GearPair:
             lo, hi = _range(f"dynamics.{key}_range", dyn[key + "_range"], 0.0)
             if lo <= 0:
                 _fail(f"dynamics.{key}_range", dyn[key + "_range"], "must be a [low, high] range of positive factors")
+    if dyn.get("contact_extension", "none") not in CONTACT_EXTENSIONS:
+        _fail("dynamics.contact_extension", dyn["contact_extension"], f"unknown; choose one of {list(CONTACT_EXTENSIONS)}")
+    if dyn.get("contact_extension", "none") != "none" and errors_enabled(cfg):
+        _fail("dynamics.contact_extension", dyn["contact_extension"], "not with gear errors (errors: none only)")
 
     faults = cfg.get("faults", {}) or {}
     grades = _list("faults.grades", faults.get("grades"), nonempty=False)
@@ -432,6 +436,8 @@ def _spec(cfg: dict, pair: GearPair, index: int, cell: dict, replicate: int) -> 
         if scale_range is not None:
             lo, hi = (math.log(float(v)) for v in scale_range)
             spec[key] = float(math.exp(rng.uniform(lo, hi)))
+    if (cfg.get("dynamics") or {}).get("contact_extension", "none") != "none":
+        spec["contact_extension"] = str(cfg["dynamics"]["contact_extension"])  # absent: ids unchanged
     if errors_enabled(cfg):
         # Gear deviations from a stream of their own (absent with errors: none: nothing
         # drawn, ids unchanged; present, the recording's other draws do not move). The
@@ -547,7 +553,8 @@ def spec_input(spec: dict, pair: GearPair, params, *, faults=None, sensor: Senso
     return SimulationInput(pair=pair, speed=spec_speed(spec), torque_nm=spec["torque_nm"],
                            faults=spec_faults(spec) if faults is None else tuple(faults),
                            sensor=sen, dynamics=dyn, seed=spec["seed"],
-                           deviations=spec_deviations(spec, pair), deviation_grades=_spec_grades(spec))
+                           deviations=spec_deviations(spec, pair), deviation_grades=_spec_grades(spec),
+                           contact_extension=spec.get("contact_extension") if isinstance(spec.get("contact_extension"), str) else "none")
 
 
 def spec_sensor(spec: dict, params=None) -> SensorModel:

@@ -30,9 +30,12 @@ from gearml.physics.faults import BrokenTooth, Pit, PittedTooth, flank_x_at_radi
 from gearml.physics.geometry import Gear, GearPair
 
 __all__ = [
+    "CONTACT_EXTENSIONS",
     "MeshStiffness",
     "PairCompliance",
     "SAINSOT_2004_COEFFICIENTS",
+    "corner_gap_m",
+    "extended_contact_fraction",
     "hertz_stiffness_n_per_m",
     "mesh_excitation",
     "mesh_stiffness",
@@ -48,6 +51,10 @@ SAINSOT_2004_COEFFICIENTS = {
     "P": (-50.952e-5, 185.50e-3, 0.0538e-4, 53.300e-3, 0.2895, 0.9236),
     "Q": (-6.2042e-5, 9.0889e-3, -4.0964e-4, 7.8297e-3, -0.1472, 0.6904),
 }
+
+#: ``mesh_stiffness(contact_extension=...)``: "none" (contact exactly on the theoretical
+#: path, steps at engagement) or "loaded" (corner contact closed by the loaded deflection)
+CONTACT_EXTENSIONS = ("none", "loaded")
 
 _N_QUADRATURE = 1601  # nodes of the cumulative trapezoid per tooth (error < 1e-5 relative)
 
@@ -379,7 +386,8 @@ def _mesh_slots(pair: GearPair, faults: tuple, n: int, fillet: bool, hunting: bo
 
 
 def mesh_stiffness(pair: GearPair, faults=(), points_per_mesh: int = 256,
-                   fillet: bool = True) -> MeshStiffness:
+                   fillet: bool = True, contact_extension: str = "none",
+                   torque_nm: float | None = None) -> MeshStiffness:
     """TVMS table of ``pair`` with ``faults`` (PittedTooth / BrokenTooth), per pinion angle.
 
     Pinion tooth ``j`` enters mesh at pinion angle ``j * 2 pi / Z1`` and meets wheel tooth
@@ -387,15 +395,197 @@ def mesh_stiffness(pair: GearPair, faults=(), points_per_mesh: int = 256,
     (a damaged tooth shows once per revolution), and ``lcm(Z1, Z2)`` meshes when a wheel
     tooth is broken. Each pair carries load while its contact point lies on
     ``[contact_start_m, contact_end_m)``, i.e. for ``epsilon`` mesh periods.
+
+    ``contact_extension="loaded"`` (needs ``torque_nm`` >= 0, the pinion torque): the
+    loaded teeth deflect, so the next pair touches before its theoretical start (its wheel
+    tip corner meets the pinion flank, "corner contact" / premature engagement) and the
+    leaving pair keeps touching after its theoretical end (pinion tip corner on the wheel
+    flank), while the rigid-body gap at that corner, :func:`corner_gap_m`, is smaller
+    than the mesh deflection (Smith 2003, *Gear Noise and Vibration*, 2nd ed., ch. 3;
+    no tip relief here). The table is the quasi-static secant stiffness of the load
+    sharing with gaps: with ``F = T / R_b1``, the mesh deflection ``delta`` solves
+    ``F = sum_i k_i max(delta - g_i, 0)`` (``g_i = 0`` for pairs on the theoretical path,
+    the corner gap for the approaching / receding pair, whose stiffness is that of the pair
+    at its theoretical end point), and ``k_t = F / delta``. So the static transmission
+    error ``F / k_t`` is exact, and the approaching pair's share rises from 0 as its gap
+    closes (``k_a (1 - g/delta)``, ``g`` quadratic in the roll angle): the step becomes a
+    ramp over :func:`extended_contact_fraction` of a mesh period (2.35 % at the start,
+    3.70 % at the end for ``seed_19_48`` at 11.9 N m). Torque 0 gives the table of
+    ``"none"``. The table then depends on the load; the dynamics use it as a linear
+    stiffness at that load (the mean rises by 1.6 % at 11.9 N m: more contact).
     """
     n = _check_points_per_mesh(points_per_mesh)
+    if contact_extension not in CONTACT_EXTENSIONS:
+        raise error("", "contact_extension", contact_extension,
+                    f"unknown; choose one of {list(CONTACT_EXTENSIONS)}")
+    force = 0.0
+    if contact_extension == "loaded":
+        if torque_nm is None:
+            raise error("", "torque_nm", None, "contact_extension='loaded' needs the pinion torque (N m)")
+        t = float(torque_nm)
+        if not (math.isfinite(t) and t >= 0.0):
+            raise error("", "torque_nm", torque_nm, "must be a finite torque >= 0 (N m)")
+        force = t / pair.pinion.base_radius_m
     slots = _mesh_slots(pair, tuple(faults), n, fillet, hunting=False)
     total = np.zeros(slots.n_meshes * n)
     for k in slots.stiffness:          # slot by slot, in order: the sum mesh_excitation repeats
         total += k
+    if force > 0.0:
+        total = _loaded_contact(pair, slots, total, force)
     period = slots.n_meshes * pair.mesh_period_rad
     angle = np.arange(slots.n_meshes * n) * (pair.mesh_period_rad / n)
     return MeshStiffness(angle, total, period)
+
+
+def _loaded_contact(pair: GearPair, slots: _MeshSlots, total: np.ndarray, force: float) -> np.ndarray:
+    """The secant stiffness ``F / delta`` of :func:`mesh_stiffness` ``(contact_extension=
+    "loaded")``: ``total`` (pairs on the theoretical path) plus at most one approaching and
+    one receding pair per grid point, each with its corner gap."""
+    n, n_meshes = slots.n, slots.n_meshes
+    size = n_meshes * n
+    step = pair.mesh_period_rad / n
+    eps_n = pair.contact_ratio * n
+    i = np.arange(size)
+    mesh_idx, phase = np.divmod(i, n)
+    # each engagement's stiffness at its theoretical start (local 0: slot 0 at phase 0) and
+    # end (last local index in contact, l_last = k n + p: slot k, k meshes later, phase p)
+    k_start = slots.stiffness[0][np.arange(n_meshes) * n]
+    l_last = int(math.ceil(eps_n)) - 1
+    kb, pb = divmod(l_last, n)
+    k_end = slots.stiffness[kb][(np.arange(n_meshes) + kb) % n_meshes * n + pb]
+    delta_max = force / float(np.min(total))   # the largest deflection: no gap wider counts
+
+    def gaps(offsets_rad, at_start):
+        g = np.full(offsets_rad.shape, np.inf)
+        for j in np.unique(offsets_rad):
+            if j > 0.5 * pair.mesh_period_rad:
+                continue
+            v = corner_gap_m(pair, float(j), at_start)
+            if math.isfinite(v) and v <= delta_max:
+                g[offsets_rad == j] = v
+        return g
+
+    # approaching: the pair that engages at the next mesh, (n - phase) steps before its start
+    g_a = gaps((n - phase) * step, True)
+    k_a = k_start[(mesh_idx + 1) % n_meshes]
+    # receding: the pair with local index l = phase + b n just past eps n (b = the smallest
+    # such back), (l - eps n) steps after its end
+    back = np.ceil((eps_n - phase) / n).astype(np.int64)
+    g_r = gaps((phase + back * n - eps_n) * step, False)
+    k_r = k_end[(mesh_idx - back) % n_meshes]
+    # load sharing with gaps: add candidates in increasing gap while the gap is below delta
+    g = np.stack([g_a, g_r], axis=1)
+    kk = np.stack([k_a, k_r], axis=1)
+    order = np.argsort(g, axis=1)
+    g = np.take_along_axis(g, order, axis=1)
+    kk = np.take_along_axis(kk, order, axis=1)
+    num = np.full(size, force)
+    den = total.copy()
+    delta = num / den
+    touched = np.zeros(size, dtype=bool)
+    for c in range(2):
+        on = g[:, c] < delta
+        num = np.where(on, num + kk[:, c] * g[:, c], num)
+        den = np.where(on, den + kk[:, c], den)
+        delta = num / den
+        touched |= on
+    return np.where(touched, force / delta, total)
+
+
+# --------------------------------------------------------------------------------------------
+# corner contact: the rigid-body gap at the tip corners and the extension it gives
+# --------------------------------------------------------------------------------------------
+def _rot(v, a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
+
+
+def _involute_origin(p, rb):
+    """Polar angle where the involute of base radius ``rb`` through point ``p`` starts."""
+    r = math.hypot(p[0], p[1])
+    if r <= rb:
+        return math.nan
+    a = math.acos(rb / r)
+    return math.atan2(p[1], p[0]) + math.tan(a) - a
+
+
+def corner_gap_m(pair: GearPair, eps_rad: float, at_start: bool) -> float:
+    """Rigid-body gap (m, along the flank normal, i.e. the line of action) between a tip
+    corner and the mating involute flank, ``eps_rad`` of pinion rotation before the
+    theoretical start of contact (``at_start``: the wheel's tip corner and the pinion flank)
+    or after its end (the pinion's tip corner and the wheel flank). Pinion counter-clockwise,
+    wheel clockwise, centres at (0, 0) and (a, 0); the involute's normals are tangents to its
+    base circle, so the distance from a point to it is ``R_b`` times the difference of the
+    involute start angles. Zero at ``eps_rad`` 0 and of second order in it (conjugate
+    action: no normal relative velocity at a contact point). NaN where the corner falls
+    inside the base circle."""
+    rb1, rb2 = pair.pinion.base_radius_m, pair.wheel.base_radius_m
+    alpha, a = pair.pressure_angle_rad, pair.center_distance_m
+    ratio = pair.wheel.teeth / pair.pinion.teeth
+    d = np.array([math.sin(alpha), math.cos(alpha)])
+    t1 = rb1 * np.array([math.cos(alpha), -math.sin(alpha)])
+    o2 = np.array([a, 0.0])
+    if at_start:                      # C on the line of action at the wheel's tip radius
+        b = 2.0 * float(np.dot(t1 - o2, d))
+        c = float(np.dot(t1 - o2, t1 - o2)) - pair.wheel.addendum_radius_m ** 2
+        s = 0.5 * (-b - math.sqrt(b * b - 4.0 * c))
+        cpt = t1 + s * d
+        e = -eps_rad                  # before the start
+        p = _rot(_rot(cpt - o2, -e / ratio) + o2, -e)   # wheel corner, in the pinion frame
+        return rb1 * (_involute_origin(p, rb1) - _involute_origin(cpt, rb1))
+    cpt = t1 + math.sqrt(pair.pinion.addendum_radius_m ** 2 - rb1 ** 2) * d
+    e = eps_rad                       # after the end
+    pw = _rot(_rot(cpt, e) - o2, e / ratio)             # pinion corner, in the wheel frame
+    return rb2 * (_involute_origin(pw, rb2) - _involute_origin(cpt - o2, rb2))
+
+
+def extended_contact_fraction(pair: GearPair, torque_nm: float, stiffness=None,
+                              end_deflection: str = "single") -> dict:
+    """How far, in mesh periods, tooth deflection extends contact beyond the theoretical
+    engagement points (no tip relief), from the rigid-body corner gap.
+
+    A pair outside its theoretical contact carries load while its corner gap ``g`` is
+    smaller than the mesh deflection; with the load sharing of :func:`mesh_stiffness`
+    (``F = K_0 delta + k_a (delta - g)``, ``K_0`` the pairs on the theoretical path) that
+    holds exactly while ``g < F / K_0``: the approaching pair touches, and the receding pair
+    lets go, where the gap equals the deflection of the pair(s) carrying the load without
+    it. For a contact ratio between 1 and 2 that is the single pair at both ends, so
+    ``delta = F / k_single`` with ``k_single`` the table's minimum (``stiffness`` or the
+    healthy :func:`mesh_stiffness`), ``F = T / R_b1``. The gap grows with the square of the
+    roll angle (corner contact, Smith 2003 ch. 3), so the extension is the angle where
+    gap = delta, found by bisection. Returns the extensions at the start and the end of
+    contact, in mesh periods (``start_mesh_periods``, ``end_mesh_periods``), and delta
+    (``start_deflection_m``, ``end_deflection_m``); 0 at zero torque. The ramps of
+    :func:`mesh_stiffness` ``(contact_extension="loaded")`` end there (to the table step).
+
+    ``end_deflection="double"`` gives the first estimate (issue #14), which took the
+    double-contact deflection ``F / k_double`` (the table's maximum) at the end: 2.74 %
+    instead of 3.70 % of a mesh period for ``seed_19_48`` at 11.9 N m.
+    """
+    t = float(torque_nm)
+    if not (math.isfinite(t) and t >= 0.0):
+        raise error("", "torque_nm", torque_nm, "must be a finite torque >= 0 (N m)")
+    if end_deflection not in ("single", "double"):
+        raise error("", "end_deflection", end_deflection, "must be 'single' or 'double'")
+    k = mesh_stiffness(pair) if stiffness is None else stiffness
+    force = t / pair.pinion.base_radius_m
+    k_end = np.max(k.stiffness_n_per_m) if end_deflection == "double" else np.min(k.stiffness_n_per_m)
+    out = {}
+    for name, at_start, kk in (("start", True, float(np.min(k.stiffness_n_per_m))),
+                               ("end", False, float(k_end))):
+        delta = force / kk
+        lo, hi = 0.0, 0.5 * pair.mesh_period_rad
+        if delta > 0.0:
+            for _ in range(60):           # bisection on the monotone gap(eps)
+                mid = 0.5 * (lo + hi)
+                g = corner_gap_m(pair, mid, at_start)
+                if math.isnan(g) or g > delta:
+                    hi = mid
+                else:
+                    lo = mid
+        out[f"{name}_mesh_periods"] = lo / pair.mesh_period_rad
+        out[f"{name}_deflection_m"] = delta
+    return out
 
 
 def mesh_excitation(pair: GearPair, faults=(), deviations=None, points_per_mesh: int = 256,

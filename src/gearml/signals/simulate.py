@@ -41,7 +41,8 @@ from gearml.physics.excitation import MeshExcitation
 from gearml.physics.faults import BrokenTooth, PittedTooth, pitted_area_fraction
 from gearml.physics.geometry import GearPair
 from gearml.physics.speed import SpeedProfile
-from gearml.physics.stiffness import MeshStiffness, mesh_excitation, mesh_stiffness
+from gearml.physics.stiffness import (CONTACT_EXTENSIONS, MeshStiffness, mesh_excitation,
+                                     mesh_stiffness)
 from gearml.signals.recording import Recording
 from gearml.signals.sensor import SensorModel, tach_pulses
 
@@ -75,8 +76,12 @@ class SimulationInput:
     stiffness: MeshStiffness | MeshExcitation | None = None
     deviations: tuple[GearDeviations | None, GearDeviations | None] | None = None
     deviation_grades: tuple[int, int] | None = None
+    contact_extension: str = "none"
 
     def __post_init__(self) -> None:
+        if self.contact_extension not in CONTACT_EXTENSIONS:
+            raise ValueError(f"SimulationInput.contact_extension = {self.contact_extension!r}: "
+                             f"unknown; choose one of {list(CONTACT_EXTENSIONS)}")
         dev = self.deviations
         if dev is not None:
             if not (isinstance(dev, (tuple, list)) and len(dev) == 2
@@ -93,6 +98,10 @@ class SimulationInput:
                 raise ValueError(f"SimulationInput.deviation_grades = {g!r}: must be None or "
                                  "(pinion grade, wheel grade)")
             object.__setattr__(self, "deviation_grades", tuple(int(v) for v in g))
+        if self.contact_extension != "none" and (self.stiffness is not None or self.has_errors):
+            raise ValueError(f"SimulationInput.contact_extension = {self.contact_extension!r}: "
+                             "only for the linear TVMS built here (no prebuilt stiffness, no "
+                             "gear deviations: the per-pair contact model has no corner contact)")
 
     @property
     def has_errors(self) -> bool:
@@ -201,6 +210,9 @@ def simulate_batch(items: list[SimulationInput], duration_s: float, fs_hz: float
             k = it.stiffness
         elif it.has_errors:
             k = mesh_excitation(it.pair, it.faults, it.deviations)
+        elif it.contact_extension != "none":
+            k = mesh_stiffness(it.pair, it.faults, contact_extension=it.contact_extension,
+                               torque_nm=it.torque_nm)
         else:
             k = mesh_stiffness(it.pair, it.faults)
         stiffs.append(k)
@@ -267,6 +279,8 @@ def simulate_batch(items: list[SimulationInput], duration_s: float, fs_hz: float
         if it.deviations is not None or separated[b] is not None:
             meta.update(deviation_metadata(it.deviations, it.deviation_grades))
             meta["separation_fraction"] = 0.0 if separated[b] is None else separated[b]
+        if it.contact_extension != "none":
+            meta["contact_extension"] = it.contact_extension
         if it.sensor.second_stage is not None:
             meta["second_stage_order"] = it.sensor.second_stage.order
             meta["second_stage_amplitude_ratio"] = it.sensor.second_stage.amplitude_ratio

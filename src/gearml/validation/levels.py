@@ -19,9 +19,11 @@ Statistics (all on one mean-removed 1-D recording):
   ``sqrt(0.4 / (spr / 2))`` (0.043 at 430 samples/rev, 0.049 at 334).
 
 Also: :func:`extended_contact_fraction` (geometric length of the extended contact that tooth
-deflection gives at the engagement corners, in mesh periods) and
-:func:`extended_contact_stiffness` (the TVMS table with its engagement steps spread over
-that length, a moving average; for measuring, :mod:`gearml.physics.stiffness` is unchanged).
+deflection gives at the engagement corners, in mesh periods; now in
+:mod:`gearml.physics.stiffness`, re-exported here) and :func:`extended_contact_stiffness`
+(the TVMS table with its engagement steps spread over that length, a moving average: the
+first, post-processing measurement; the physical form is
+``mesh_stiffness(contact_extension="loaded", torque_nm=...)``).
 :func:`print_comparison` prints both comparisons (``benchmarks/levels_vs_rigs.py``).
 """
 
@@ -37,6 +39,7 @@ from scipy import signal as _sig
 from scipy import stats as _stats
 
 from gearml.common.checks import as_signal, positive_finite, require
+from gearml.physics.stiffness import corner_gap_m, extended_contact_fraction
 
 __all__ = ["SEED_RIG", "dominant_frequency_hz", "extended_contact_fraction",
            "extended_contact_stiffness", "level_stats", "order_line_fraction", "percentile_table",
@@ -109,76 +112,9 @@ def order_line_fraction(x, samples_per_rev: float, order: float = 32.0,
 # --------------------------------------------------------------------------------------------
 # extended contact (the physics the TVMS table leaves out)
 # --------------------------------------------------------------------------------------------
-def _rot(v, a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
-
-
-def _involute_origin(p, rb):
-    """Polar angle where the involute of base radius ``rb`` through point ``p`` starts."""
-    r = math.hypot(p[0], p[1])
-    if r <= rb:
-        return math.nan
-    a = math.acos(rb / r)
-    return math.atan2(p[1], p[0]) + math.tan(a) - a
-
-
-def _corner_gap_m(pair, eps_rad: float, at_start: bool) -> float:
-    """Rigid-body gap (m, along the line of action) between a tip corner and the mating
-    flank, ``eps_rad`` of pinion rotation before the theoretical start of contact (wheel tip
-    corner on the pinion flank) or after its end (pinion tip corner on the wheel flank)."""
-    rb1, rb2 = pair.pinion.base_radius_m, pair.wheel.base_radius_m
-    alpha, a = pair.pressure_angle_rad, pair.center_distance_m
-    ratio = pair.wheel.teeth / pair.pinion.teeth
-    d = np.array([math.sin(alpha), math.cos(alpha)])
-    t1 = rb1 * np.array([math.cos(alpha), -math.sin(alpha)])
-    o2 = np.array([a, 0.0])
-    if at_start:                      # C on the line of action at the wheel's tip radius
-        b = 2.0 * float(np.dot(t1 - o2, d))
-        c = float(np.dot(t1 - o2, t1 - o2)) - pair.wheel.addendum_radius_m ** 2
-        s = 0.5 * (-b - math.sqrt(b * b - 4.0 * c))
-        cpt = t1 + s * d
-        e = -eps_rad                  # before the start
-        p = _rot(_rot(cpt - o2, -e / ratio) + o2, -e)   # wheel corner, in the pinion frame
-        return rb1 * (_involute_origin(p, rb1) - _involute_origin(cpt, rb1))
-    cpt = t1 + math.sqrt(pair.pinion.addendum_radius_m ** 2 - rb1 ** 2) * d
-    e = eps_rad                       # after the end
-    pw = _rot(_rot(cpt, e) - o2, e / ratio)             # pinion corner, in the wheel frame
-    return rb2 * (_involute_origin(pw, rb2) - _involute_origin(cpt - o2, rb2))
-
-
-def extended_contact_fraction(pair, torque_nm: float, stiffness=None) -> dict:
-    """How far, in mesh periods, tooth deflection extends contact beyond the theoretical
-    engagement points (no tip relief), from the rigid-body corner gap.
-
-    A pair approaching its start of contact touches as soon as its gap is closed by the
-    deflection of the loaded pair: ``δ = F / k_single`` before the step up (one pair loaded),
-    ``F / k_double`` before the step down. The gap grows with the square of the roll angle
-    (corner contact, Smith 2003 ch. 3), so the extension is the angle where gap = δ.
-    ``F = T / R_b1``; ``k_single``/``k_double`` are the table's minimum / maximum
-    (``stiffness`` or the healthy :func:`gearml.physics.stiffness.mesh_stiffness`).
-    Returns the extensions at the start and the end of contact, in mesh periods, and δ.
-    """
-    from gearml.physics.stiffness import mesh_stiffness
-
-    t = positive_finite("", "torque_nm", torque_nm)
-    k = mesh_stiffness(pair) if stiffness is None else stiffness
-    force = t / pair.pinion.base_radius_m
-    out = {}
-    for name, at_start, kk in (("start", True, float(np.min(k.stiffness_n_per_m))),
-                               ("end", False, float(np.max(k.stiffness_n_per_m)))):
-        delta = force / kk
-        lo, hi = 0.0, 0.5 * pair.mesh_period_rad
-        for _ in range(60):           # bisection on the monotone gap(eps)
-            mid = 0.5 * (lo + hi)
-            g = _corner_gap_m(pair, mid, at_start)
-            if math.isnan(g) or g > delta:
-                hi = mid
-            else:
-                lo = mid
-        out[f"{name}_mesh_periods"] = lo / pair.mesh_period_rad
-        out[f"{name}_deflection_m"] = delta
-    return out
+# moved to gearml.physics.stiffness (issue #14): the corner gap and the extension it gives
+# are physics; mesh_stiffness(contact_extension="loaded") builds the extended table
+_corner_gap_m = corner_gap_m
 
 
 def extended_contact_stiffness(stiffness, pair, fraction: float):
@@ -216,11 +152,13 @@ def _bare_sensor():
 def seed_demo_recordings(sensor, *, speeds_rpm: Sequence[float] = (100.0, 300.0, 500.0),
                          torque_nm: float = 11.9, duration_s: float = 2.0,
                          contact_fraction: float = 0.0, dynamics="physical", faults=(),
-                         seed: int = 0):
+                         seed: int = 0, contact_extension: str = "none"):
     """Healthy (or ``faults``) ``seed_19_48`` recordings as in ``python -m gearml.demo``; a
     sensor with a force path is bound to the dynamics used; ``sensor=None``: no housing
     (``ÿ1`` anti-aliased and decimated only). ``contact_fraction`` spreads the TVMS steps
-    (:func:`extended_contact_stiffness`)."""
+    (:func:`extended_contact_stiffness`); ``contact_extension`` is passed to the simulation
+    (``"loaded"``: the physical corner contact of :func:`gearml.physics.stiffness.mesh_stiffness`
+    at each recording's torque, as ``generate dynamics.contact_extension=loaded``)."""
     from gearml.physics.dynamics import dynamic_preset
     from gearml.physics.geometry import gear_pair_preset
     from gearml.physics.speed import SpeedProfile
@@ -234,25 +172,35 @@ def seed_demo_recordings(sensor, *, speeds_rpm: Sequence[float] = (100.0, 300.0,
         sensor = _bare_sensor()
     elif sensor.path is not None:
         sensor = dataclasses.replace(sensor, path=sensor.path.with_source(params))
-    k = extended_contact_stiffness(mesh_stiffness(pair, list(faults)), pair, contact_fraction)
+    k = None
+    if contact_fraction > 0.0 or contact_extension == "none":
+        k = extended_contact_stiffness(mesh_stiffness(pair, list(faults)), pair, contact_fraction)
     items = [SimulationInput(pair=pair, speed=SpeedProfile.constant(float(s), duration_s),
                              torque_nm=torque_nm, faults=tuple(faults), sensor=sensor,
-                             dynamics=params, seed=seed, stiffness=k) for s in speeds_rpm]
+                             dynamics=params, seed=seed, stiffness=k,
+                             contact_extension=contact_extension) for s in speeds_rpm]
     return simulate_batch(items, duration_s)
 
 
-def seed_demo_table(sensors: dict, contact_fractions: Sequence[float] = (0.0,), **kw) -> pd.DataFrame:
+def seed_demo_table(sensors: dict, contact_fractions: Sequence = (0.0,), **kw) -> pd.DataFrame:
     """One row per (sensor name, contact fraction, speed): :func:`level_stats` and the ratio
-    of the peak to the seed's figure at that speed."""
+    of the peak to the seed's figure at that speed. An entry ``"loaded"`` of
+    ``contact_fractions`` simulates with ``contact_extension="loaded"`` (the physical corner
+    contact, as generated; column ``contact_fraction`` NaN, ``contact_extension`` "loaded")."""
     rows = []
     for name, sensor in sensors.items():
         for frac in contact_fractions:
-            for rec in seed_demo_recordings(sensor, contact_fraction=frac, **kw):
+            ext = "loaded" if frac == "loaded" else "none"
+            frac = math.nan if ext == "loaded" else float(frac)
+            recs = seed_demo_recordings(sensor, contact_fraction=0.0 if ext == "loaded" else frac,
+                                        contact_extension=ext, **kw)
+            for rec in recs:
                 s = float(rec.metadata["speed_rpm"])
                 st = level_stats(rec.signals["acceleration_m_s2"], rec.fs_hz,
                                  rec.metadata["mesh_frequency_hz"])
                 seed_peak = SEED_RIG["peaks_m_s2"].get(s, math.nan)
-                rows.append({"sensor": name, "contact_fraction": frac, "speed_rpm": s, **st,
+                rows.append({"sensor": name, "contact_fraction": frac, "contact_extension": ext,
+                             "speed_rpm": s, **st,
                              "peak_over_seed": st["peak_m_s2"] / seed_peak})
     return pd.DataFrame(rows)
 
@@ -343,7 +291,7 @@ def percentile_table(real: pd.DataFrame, sims: dict) -> pd.DataFrame:
 def print_comparison(demo: pd.DataFrame, line_pct: pd.DataFrame | None = None,
                      sims: dict | None = None) -> None:
     """Print the seed-rig level table and (if given) the SpectraQuest 32x percentile table."""
-    cols = ["sensor", "contact_fraction", "speed_rpm", "peak_m_s2", "rms_m_s2", "peak_over_seed",
+    cols = ["sensor", "contact_fraction", "contact_extension", "speed_rpm", "peak_m_s2", "rms_m_s2", "peak_over_seed",
             "dominant_hz", "band_fraction", "mesh_h1_m_s2", "mesh_h2_m_s2", "mesh_h3_m_s2"]
     print("Seed rig (seed Figs. 16-18: peaks 6 / 12.5 / 13.5 m/s^2 at 100 / 300 / 500 rpm, "
           "50-800 Hz, resonance 585-600 Hz):")
