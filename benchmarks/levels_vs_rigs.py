@@ -1,14 +1,16 @@
 """Simulated levels, band and resonance against the two real rigs (issue #14).
 
-    .venv/bin/python benchmarks/levels_vs_rigs.py [--sq-folder ../shared/data/spectraquest-gfd]
+    .venv/bin/python benchmarks/levels_vs_rigs.py [--sq-folder ../shared/data/spectraquest-gfd] [--no-sq]
 
 1. Seed rig: healthy seed_19_48, 11.9 N m, 100/300/500 rpm, 2 s, noiseless, for three
    sensors (the current rig_10khz-like default: one 3.5 kHz base-excited mode; no housing:
    y1'' decimated only; seed_rig: the force path of gearml.signals.transfer plus an 8.5 kHz
-   accelerometer-mount mode) and two TVMS tables (as computed: steps in one table sample;
-   steps spread over the 2.5 % of a mesh period that tooth deflection extends contact,
-   gearml.validation.levels.extended_contact_fraction). Peak / seed figure, dominant
-   frequency (Welch, Kaiser 256, beta 5), power in 50-800 Hz, mesh harmonics.
+   accelerometer-mount mode) and three TVMS tables (contact_fraction 0: steps in one table
+   sample; 0.025: steps spread over 2.5 % of a mesh period by a moving average, the first
+   estimate; contact_extension "loaded": mesh_stiffness(contact_extension="loaded") at the
+   recording's torque, what generate dynamics.contact_extension=loaded / experiment=seed_rig
+   simulates). Peak / seed figure, dominant frequency (Welch, Kaiser 256, beta 5), power in
+   50-800 Hz, mesh harmonics. RESULT on the "loaded" seed_rig rows.
 2. SpectraQuest: 32x line RMS / RMS of every healthy file and accelerometer, as a
    percentile of 24 healthy experiment=rig_sim recordings (2 s), with the current sensor and
    with the seed_rig force path (label-free: samples/rev from the line / the speed channel).
@@ -36,11 +38,12 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sq-folder", default=str(REPO.parent / "shared" / "data" / "spectraquest-gfd"))
     ap.add_argument("--n-sim", type=int, default=24)
+    ap.add_argument("--no-sq", action="store_true", help="skip the SpectraQuest comparison (quick)")
     args = ap.parse_args()
     t0 = time.perf_counter()
     pair = gear_pair_preset("seed_19_48")
     ext = L.extended_contact_fraction(pair, 11.9)
-    print(f"extended contact at 11.9 N m (no tip relief): start {ext['start_mesh_periods']:.4f}, "
+    print(f"extended contact at 11.9 N m (no tip relief; physics.stiffness): start {ext['start_mesh_periods']:.4f}, "
           f"end {ext['end_mesh_periods']:.4f} mesh periods "
           f"(deflections {ext['start_deflection_m'] * 1e6:.2f} / {ext['end_deflection_m'] * 1e6:.2f} um)")
     path = force_path_preset("seed_rig")
@@ -49,22 +52,26 @@ def main() -> None:
     sensors = {"current": SensorModel(snr_db=None), "no_housing": None,
                "seed_rig": SensorModel(resonances_hz=(8500.0,), damping_ratios=(0.03,), snr_db=None,
                                        path=path)}
-    demo = L.seed_demo_table(sensors, (0.0, 0.025))
-    rig_sim = compose_config("generate", ["experiment=rig_sim", "sensor.duration_s=2.0"])
-    sims = {"current": L.sim_rig_line_fractions(rig_sim, args.n_sim),
-            "seed_rig_path": L.sim_rig_line_fractions(rig_sim, args.n_sim, with_path=True)}
-    real = L.real_line_fractions(args.sq_folder)
-    pct = L.percentile_table(real, sims)
+    demo = L.seed_demo_table(sensors, (0.0, 0.025, "loaded"))
+    if args.no_sq:
+        pct, sims = None, None
+    else:
+        rig_sim = compose_config("generate", ["experiment=rig_sim", "sensor.duration_s=2.0"])
+        sims = {"current": L.sim_rig_line_fractions(rig_sim, args.n_sim),
+                "seed_rig_path": L.sim_rig_line_fractions(rig_sim, args.n_sim, with_path=True)}
+        real = L.real_line_fractions(args.sq_folder)
+        pct = L.percentile_table(real, sims)
     L.print_comparison(demo, pct, sims)
-    sr = demo[(demo["sensor"] == "seed_rig") & (demo["contact_fraction"] == 0.025)]
+    sr = demo[(demo["sensor"] == "seed_rig") & (demo["contact_extension"] == "loaded")]
     ratio = sr["peak_over_seed"].to_numpy()
     dom = sr["dominant_hz"].to_numpy()
     print(f"\nRESULT seed_rig_peak_over_seed_100_300_500={ratio[0]:.2f},{ratio[1]:.2f},{ratio[2]:.2f} "
           f"seed_rig_dominant_hz_100_300_500={dom[0]:.0f},{dom[1]:.0f},{dom[2]:.0f} "
           f"levels_within_x2={bool(np.all((ratio > 0.5) & (ratio < 2)))} "
           f"resonance_within_10pct={int(np.sum(np.abs(dom / 600 - 1) < 0.1))}/3 "
-          f"sq_in_5_95_current={int(pct['in_5_95_current'].sum())}/{len(pct)} "
-          f"sq_in_5_95_seed_rig_path={int(pct['in_5_95_seed_rig_path'].sum())}/{len(pct)} "
+          + ("" if pct is None else
+             f"sq_in_5_95_current={int(pct['in_5_95_current'].sum())}/{len(pct)} "
+             f"sq_in_5_95_seed_rig_path={int(pct['in_5_95_seed_rig_path'].sum())}/{len(pct)} ") +
           f"wall_s={time.perf_counter() - t0:.1f}")
 
 

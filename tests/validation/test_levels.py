@@ -65,18 +65,19 @@ def test_extended_contact_stiffness_keeps_the_mean_and_spreads_the_steps():
 
 
 def test_seed_rig_preset_healthy_levels_within_a_factor_2_of_the_seed():
-    """The claim of the level table: healthy seed_19_48, 11.9 N m, extended contact 2.5 % of a
-    mesh period, sensor = seed_rig force path: peaks within x2 of 6 / 12.5 / 13.5 m/s^2, the
-    dominant frequency within 10 % of 600 Hz at 100 and 500 rpm (not at 300 rpm, where the
-    95 Hz mesh comb straddles the housing mode: see the README section)."""
+    """The claim of the level table: healthy seed_19_48, 11.9 N m, sensor = seed_rig force
+    path, with the physical corner contact as generated (contact_extension="loaded",
+    experiment=seed_rig): peaks within x2 of 6 / 12.5 / 13.5 m/s^2; the dominant frequency
+    within 10 % of 600 Hz at 500 rpm only (at 100 and 300 rpm the mesh comb's harmonics on
+    the ~1 kHz motor-coupling torsional mode win: see the README section)."""
     from gearml.signals.sensor import SensorModel
     from gearml.signals.transfer import force_path_preset
     sensor = SensorModel(resonances_hz=(8500.0,), damping_ratios=(0.03,), snr_db=None,
                          path=force_path_preset("seed_rig"))
-    df = L.seed_demo_table({"seed_rig": sensor}, (0.025,), duration_s=1.0)
+    df = L.seed_demo_table({"seed_rig": sensor}, ("loaded",), duration_s=1.0)
     assert ((df["peak_over_seed"] > 0.5) & (df["peak_over_seed"] < 2.0)).all(), df
     dom = dict(zip(df["speed_rpm"], df["dominant_hz"]))
-    assert abs(dom[100.0] / 600.0 - 1) < 0.1 and abs(dom[500.0] / 600.0 - 1) < 0.1, dom
+    assert abs(dom[500.0] / 600.0 - 1) < 0.1, dom
 
 
 def test_sim_rig_line_fractions_takes_the_composed_config_and_leaves_it_as_it_was(compose):
