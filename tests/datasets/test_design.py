@@ -164,7 +164,7 @@ def test_seed_rig_force_path_composes_and_is_absent_elsewhere(compose):
     ({"preset": "seed_rig", "damping_ratio": 1.5}, "sensor.path.damping_ratio = 1.5"),
     ({"preset": "seed_rig", "housing_mass_kg": -1.0}, "sensor.path.housing_mass_kg = -1.0"),
     ({"preset": "seed_rig", "drive": "x"}, "sensor.path.drive = 'x'"),
-    ({"preset": "seed_rig", "mass": 1.0}, r"sensor.path = \['mass'\]"),
+    ({"preset": "seed_rig", "mass": 1.0}, r"sensor.path.mass = 1.0: unknown setting; known: preset, "),
     (3, "sensor.path = 3"),
 ])
 def test_invalid_force_paths_fail_naming_key_and_value(compose, path, match):

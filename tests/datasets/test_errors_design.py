@@ -23,8 +23,8 @@ def test_errors_none_is_the_default_and_adds_no_spec_key(compose):
     assert not any(k in s for s in specs for k in (*DEVIATION_COLUMNS, "errors"))
     # nor does it move the config hash of a dataset made before the group existed
     old = {k: v for k, v in cfg.items() if k != "errors"}
-    assert _config_hash(cfg) == _config_hash(old)
-    assert _config_hash(compose("generate", ["errors=iso1328"])) != _config_hash(old)
+    assert _config_hash(cfg, False) == _config_hash(old, False)
+    assert _config_hash(compose("generate", ["errors=iso1328"]), True) != _config_hash(old, False)
 
 
 def test_iso1328_draws_classes_per_recording_from_a_stream_of_its_own(compose):
@@ -91,7 +91,8 @@ def test_manifest_has_the_deviation_columns_only_with_errors(compose, tmp_path):
     (["errors=iso1328", "errors.pinion_grade=5.5"], "errors.pinion_grade = 5.5: classes must be integers"),
     (["errors=iso1328", "errors.pinion_grade=[5,6,7]"], r"errors.pinion_grade = \[5, 6, 7\]: must be"),
     (["errors=iso1328", "errors.pinion_grade=null"], "errors.pinion_grade = None: is required"),
-    (["+errors.grade=5"], r"errors = \['grade'\]: unknown keys"),
+    (["+errors.grade=5"], r"errors.grade = 5: unknown setting \(did you mean 'wheel_grade'\?\)"),
+    (["+errors.pinion_grade=5"], r"errors = \['pinion_grade'\]: unknown keys for errors.kind = none"),
 ])
 def test_invalid_errors_fail_naming_key_and_value(compose, overrides, match):
     with pytest.raises(ConfigError, match=match):

@@ -6,8 +6,9 @@ may want. Each recording draws its random choices from its own
 ``SeedSequence([seed, index])``, so a spec depends only on the config and its position
 in the design, never on how the work is split over processes.
 
-The config is validated here, before any simulation, and every error names the config
-key and the offending value.
+The config is resolved once into a :class:`GenerateConfig` (frozen dataclasses, one per
+config group of ``conf/generate/``) and validated there, before any simulation; every
+error names the config key and the offending value.
 """
 
 from __future__ import annotations
@@ -17,11 +18,14 @@ import hashlib
 import itertools
 import json
 import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from typing import Any, NoReturn
 
 import numpy as np
 
 from gearml.common.checks import fail
+from gearml.common.config import from_dict, to_dict
 from gearml.physics.deviations import ISO1328_CLASSES, draw_pair_deviations, iso1328_tolerances
 from gearml.physics.dynamics import dynamic_preset, DYNAMIC_PRESETS, METHODS
 from gearml.physics.faults import (active_flank_x_range_m, BrokenTooth, Pit, PittedTooth, random_pitted_tooth)
@@ -32,17 +36,19 @@ from gearml.signals.transfer import DRIVES, FORCE_PATH_PRESETS, ForcePath, force
 from gearml.physics.stiffness import mesh_stiffness
 from gearml.signals.simulate import SimulationInput, deviation_metadata
 
-__all__ = ["ConfigError", "ERROR_KINDS", "build_design", "errors_enabled", "spec_deviations",
-           "spec_dynamics", "spec_faults", "spec_speed", "spec_sensor", "validate_config"]
+__all__ = ["BrokenToothConfig", "ConfigError", "DynamicsConfig", "ERROR_KINDS", "ErrorsConfig",
+           "ExecutorConfig", "FaultsConfig", "GearConfig", "GenerateConfig", "GradeConfig",
+           "HousingConfig", "OperatingConfig", "PathConfig", "SecondStageConfig", "SensorConfig",
+           "as_dynamics_config", "as_generate_config", "build_design", "errors_enabled",
+           "spec_deviations", "spec_dynamics", "spec_faults", "spec_speed", "spec_sensor",
+           "validate_config"]
 
 #: errors.kind: "none" (perfect gears, the linear model) or "iso1328" (drawn deviations)
 ERROR_KINDS = ("none", "iso1328")
 #: spawn key of the gear-deviation stream of a recording (SeedSequence([seed, index]))
 _ERRORS_STREAM = 1328
-
-
-#: dynamics.<key>_range: per-recording log-uniform factors on the preset (see spec_dynamics)
-_DYNAMIC_NUISANCE = ("bearing_stiffness_scale", "gear_mass_scale")
+#: the integrator step the checks assume when dynamics.step_s is null (rk4's default)
+_CHECK_STEP_S = 1.0 / 160_000.0
 
 
 class ConfigError(ValueError):
@@ -64,269 +70,523 @@ def _num(key, value, lo=None, hi=None, allow_equal_lo=True):
     return float(value)
 
 
+def _shown(value):
+    """A value as a message shows it: a (low, high) pair as the list the config wrote."""
+    return list(value) if isinstance(value, tuple) else value
+
+
 def _range(key, value, lo=None, hi=None):
     if not isinstance(value, (list, tuple)) or len(value) != 2:
-        _fail(key, value, "must be a [low, high] pair")
+        _fail(key, _shown(value), "must be a [low, high] pair")
     a, b = (_num(key, v, lo, hi) for v in value)
     if a > b:
-        _fail(key, value, "is in the wrong order: low must not exceed high")
+        _fail(key, _shown(value), "is in the wrong order: low must not exceed high")
     return a, b
 
 
-def _list(key, value, nonempty=True):
-    if not isinstance(value, (list, tuple)):
-        _fail(key, value, "must be a list")
-    if nonempty and not value:
-        _fail(key, value, "is empty: the design would have no recordings")
-    return list(value)
+def _pair(key, value, lo=None, hi=None) -> tuple:
+    """A checked [low, high] setting (:func:`_range`), kept as the tuple of the numbers given."""
+    _range(key, value, lo, hi)
+    return tuple(value)
 
 
-def validate_config(cfg: dict) -> GearPair:
-    """Check a resolved generate config (plain dict); return its gear pair."""
-    gear = cfg.get("gear", {}) or {}
-    name = gear.get("preset")
-    if name not in GEAR_PAIR_PRESETS:
-        _fail("gear.preset", name, f"unknown; choose one of {sorted(GEAR_PAIR_PRESETS)}")
-    pair = gear_pair_preset(name)
-
-    dyn = cfg.get("dynamics", {}) or {}
-    if dyn.get("preset") not in DYNAMIC_PRESETS:
-        _fail("dynamics.preset", dyn.get("preset"), f"unknown; choose one of {sorted(DYNAMIC_PRESETS)}")
-    if dyn.get("method") not in METHODS:
-        _fail("dynamics.method", dyn.get("method"), f"unknown; choose one of {list(METHODS)}")
-    if dyn.get("step_s") is not None:
-        _num("dynamics.step_s", dyn["step_s"], 0, allow_equal_lo=False)
-    for key in _DYNAMIC_NUISANCE:
-        if dyn.get(key + "_range") is not None:
-            lo, hi = _range(f"dynamics.{key}_range", dyn[key + "_range"], 0.0)
-            if lo <= 0:
-                _fail(f"dynamics.{key}_range", dyn[key + "_range"], "must be a [low, high] range of positive factors")
-
-    faults = cfg.get("faults", {}) or {}
-    grades = _list("faults.grades", faults.get("grades"), nonempty=False)
-    seen = set()
-    for i, g in enumerate(grades):
-        key = f"faults.grades[{i}]"
-        if not isinstance(g, dict) or not {"name", "grade", "area_fraction"} <= set(g):
-            _fail(key, g, "must be a mapping with name, grade and area_fraction")
-        if g["name"] in seen:
-            _fail(f"{key}.name", g["name"], "is used by two grades")
-        seen.add(g["name"])
-        lo, hi = _range(f"{key}.area_fraction", g["area_fraction"], 0.0, 0.5)
-        if (lo == 0.0) != (hi == 0.0):
-            _fail(f"{key}.area_fraction", g["area_fraction"],
-                  "must be [0, 0] (healthy) or strictly positive")
-    r_lo, r_hi = _range("faults.pit_radius_m", faults.get("pit_radius_m"), 0.0)
-    if r_lo <= 0:
-        _fail("faults.pit_radius_m", faults.get("pit_radius_m"), "radii must be positive")
-    jitter = _num("faults.pit_radius_jitter", faults.get("pit_radius_jitter", 0.0), 0.0, 0.9)
-    d_lo, _ = _range("faults.pit_depth_m", faults.get("pit_depth_m"), 0.0)
-    if d_lo <= 0:
-        _fail("faults.pit_depth_m", faults.get("pit_depth_m"), "depths must be positive")
-    # a pit of the largest radius must fit on the active flank of this pair
-    x0, x1 = active_flank_x_range_m(pair)
-    span = min(x1 - x0, pair.pinion.face_width_m)
-    if any(float(g["area_fraction"][1]) > 0 for g in grades) and 2 * r_hi * (1 + jitter) > span:
-        _fail("faults.pit_radius_m", faults.get("pit_radius_m"),
-              f"pits up to {r_hi * (1 + jitter):.4g} m radius do not fit on the {name} pinion's "
-              f"active flank ({x1 - x0:.4g} m high, {pair.pinion.face_width_m:.4g} m wide)")
-    tooth = faults.get("tooth", "random")
-    if tooth != "random" and not (isinstance(tooth, int) and 0 <= tooth < pair.pinion.teeth):
-        _fail("faults.tooth", tooth, f"must be 'random' or a pinion tooth 0..{pair.pinion.teeth - 1}")
-    broken = faults.get("broken_tooth", {}) or {}
-    if broken.get("enabled"):
-        if broken.get("gear") not in ("pinion", "wheel", "random"):
-            _fail("faults.broken_tooth.gear", broken.get("gear"), "must be pinion, wheel or random")
-        lo, hi = _range("faults.broken_tooth.remaining_width_fraction",
-                        broken.get("remaining_width_fraction"), 0.0)
-        if hi >= 1.0:
-            _fail("faults.broken_tooth.remaining_width_fraction",
-                  broken.get("remaining_width_fraction"), "must stay below 1")
-    if not grades and not broken.get("enabled"):
-        _fail("faults.grades", grades, "is empty and no broken tooth is enabled: nothing to generate")
-
-    op = cfg.get("operating", {}) or {}
-    for v in _list("operating.speeds_rpm", op.get("speeds_rpm")):
-        _num("operating.speeds_rpm[]", v, 0, allow_equal_lo=False)
-    for v in _list("operating.torques_nm", op.get("torques_nm")):
-        _num("operating.torques_nm[]", v, 0)
-    for v in _list("operating.profiles", op.get("profiles")):
-        if v not in ("constant", "ramp"):
-            _fail("operating.profiles[]", v, "must be constant or ramp")
-    _num("operating.ramp_span", op.get("ramp_span", 0.5), 0.0, 1.5)
-    _range("operating.speed_fluctuation_rel", op.get("speed_fluctuation_rel", [0.0, 0.0]), 0.0, 0.1)
-    ia = op.get("initial_angle", "random")
-    if ia != "random":
-        _num("operating.initial_angle", ia)
-
-    sen = cfg.get("sensor", {}) or {}
-    fs = _num("sensor.fs_hz", sen.get("fs_hz"), 0, allow_equal_lo=False)
-    step = dyn.get("step_s") or 1.0 / 160_000.0
-    if abs(1.0 / (step * fs) - round(1.0 / (step * fs))) > 1e-9:
-        _fail("sensor.fs_hz", fs, f"must divide the integrator rate 1/step_s = {1 / step:g} Hz")
-    _num("sensor.duration_s", sen.get("duration_s"), 0, allow_equal_lo=False)
-    snrs = sen.get("snr_db")
-    snrs = [None] if snrs is None else _list("sensor.snr_db", snrs)
-    for v in snrs:
-        if v is not None:
-            _num("sensor.snr_db[]", v, -40.0, 200.0)
-    hous = sen.get("housing", {}) or {}
-    n_modes = hous.get("n_modes", 1)
-    if not isinstance(n_modes, int) or n_modes < 1:
-        _fail("sensor.housing.n_modes", n_modes, "must be an integer >= 1")
-    f_lo, f_hi = _range("sensor.housing.resonance_range_hz", hous.get("resonance_range_hz"), 0.0)
-    if f_lo <= 0 or f_hi >= 0.5 / step:
-        _fail("sensor.housing.resonance_range_hz", hous.get("resonance_range_hz"),
-              f"must lie in (0, {0.5 / step:g}) Hz (below the integrator Nyquist)")
-    _range("sensor.housing.damping_range", hous.get("damping_range"), 0.001, 0.5)
-    _range("sensor.housing.gain_range", hous.get("gain_range"), 0.0)
-    tone = sen.get("second_stage")
-    if tone is not None:
-        if not isinstance(tone, dict):
-            _fail("sensor.second_stage", tone, "must be null or a mapping (order, n_harmonics, ...)")
-        _num("sensor.second_stage.order", tone.get("order"), 0, allow_equal_lo=False)
-        n_h = tone.get("n_harmonics", 3)
-        if isinstance(n_h, bool) or not isinstance(n_h, int) or n_h < 1:
-            _fail("sensor.second_stage.n_harmonics", n_h, "must be an integer >= 1")
-        _range("sensor.second_stage.amplitude_ratio_range", tone.get("amplitude_ratio_range"), 0.0, 10.0)
-        if _range("sensor.second_stage.harmonic_weight_range", tone.get("harmonic_weight_range"), 0.0)[1] <= 0:
-            _fail("sensor.second_stage.harmonic_weight_range", tone.get("harmonic_weight_range"),
-                  "must allow a weight above 0")
-        _num("sensor.second_stage.am_order", tone.get("am_order"), 0, allow_equal_lo=False)
-        _range("sensor.second_stage.am_depth_range", tone.get("am_depth_range"), 0.0, 0.99)
-
-    _validate_path(sen.get("path"), step)
-    _validate_errors(cfg.get("errors"), pair)
-
-    design = cfg.get("design", "grid")
-    if design not in ("grid", "random"):
-        _fail("design", design, "must be grid or random")
-    if design == "grid":
-        reps = cfg.get("replicates", 1)
-        if not isinstance(reps, int) or reps < 1:
-            _fail("replicates", reps, "must be an integer >= 1")
-    else:
-        n = cfg.get("n_recordings")
-        if not isinstance(n, int) or n < 1:
-            _fail("n_recordings", n, "must be an integer >= 1 for design=random")
-    seed = cfg.get("seed", 0)
-    if not isinstance(seed, int) or seed < 0:
-        _fail("seed", seed, "must be an integer >= 0")
-    ss = cfg.get("shard_size", 16)
-    if not isinstance(ss, int) or ss < 1:
-        _fail("shard_size", ss, "must be an integer >= 1")
-    return pair
+def _nonempty(key, values: tuple) -> None:
+    if not values:
+        _fail(key, list(values), "is empty: the design would have no recordings")
 
 
 def _grade_range(key: str, value) -> tuple[int, int]:
     """An ISO 1328 class (integer) or an inclusive [low, high] range of them."""
     vals = list(value) if isinstance(value, (list, tuple)) else [value, value]
     if len(vals) != 2:
-        _fail(key, value, "must be a class 1..11 or a [low, high] range of classes")
+        _fail(key, _shown(value), "must be a class 1..11 or a [low, high] range of classes")
     for v in vals:
         if isinstance(v, bool) or not isinstance(v, int):
-            _fail(key, value, "classes must be integers (ISO 1328 flank tolerance classes 1..11)")
+            _fail(key, _shown(value), "classes must be integers (ISO 1328 flank tolerance classes 1..11)")
         if v not in ISO1328_CLASSES:
-            _fail(key, value, f"class {v} is outside ISO 1328-1:2013's classes 1..11")
+            _fail(key, _shown(value), f"class {v} is outside ISO 1328-1:2013's classes 1..11")
     if vals[0] > vals[1]:
-        _fail(key, value, "is in the wrong order: low must not exceed high")
+        _fail(key, _shown(value), "is in the wrong order: low must not exceed high")
     return int(vals[0]), int(vals[1])
 
 
-def errors_enabled(cfg: dict) -> bool:
-    """Whether the config draws gear deviations (``errors.kind != none``)."""
-    return ((cfg.get("errors") or {}).get("kind", "none")) != "none"
+# --- the config: conf/generate/ as typed objects ---------------------------------------
+
+#: A ``[low, high]`` pair of numbers. Left to ``__post_init__`` (not converted by type) so
+#: that its checks show the value as written, e.g. ``[6000, 2000]: is in the wrong order``;
+#: held as the tuple ``(low, high)`` of the numbers given.
+Range = Any
 
 
-def _validate_errors(err, pair: GearPair) -> None:
-    """``errors``: absent/null or ``kind: none`` (no other key), or ``kind: iso1328`` with
-    ``pinion_grade`` and ``wheel_grade`` (a class or a [low, high] range of classes)."""
-    if err is None:
-        return
-    if not isinstance(err, dict):
-        _fail("errors", err, f"must be a mapping with kind: one of {list(ERROR_KINDS)}")
-    kind = err.get("kind", "none")
-    if kind not in ERROR_KINDS:
-        _fail("errors.kind", kind, f"unknown; choose one of {list(ERROR_KINDS)}")
-    allowed = {"kind"} if kind == "none" else {"kind", "pinion_grade", "wheel_grade"}
-    unknown = sorted(set(err) - allowed)
-    if unknown:
-        _fail("errors", unknown, f"unknown keys for errors.kind = {kind}; allowed: {sorted(allowed)}")
-    if kind == "none":
-        return
-    for gear in ("pinion", "wheel"):
-        if err.get(f"{gear}_grade") is None:
-            _fail(f"errors.{gear}_grade", None, "is required for errors.kind = iso1328")
-        _grade_range(f"errors.{gear}_grade", err[f"{gear}_grade"])
-        try:  # the standard's scope (teeth, diameter, module, face width)
-            iso1328_tolerances(getattr(pair, gear), 5)
-        except ValueError as exc:
-            _fail("errors.kind", kind, f"the {pair.name} {gear} is outside ISO 1328-1:2013: {exc}")
+@dataclass(frozen=True)
+class GearConfig:
+    """The ``gear`` group (``conf/generate/gear/*.yaml``): the simulated gear pair."""
+
+    preset: str        # a GEAR_PAIR_PRESETS name (gearml.physics.geometry), e.g. seed_19_48
+
+    def __post_init__(self) -> None:
+        if self.preset not in GEAR_PAIR_PRESETS:
+            _fail("gear.preset", self.preset, f"unknown; choose one of {sorted(GEAR_PAIR_PRESETS)}")
+
+    def pair(self) -> GearPair:
+        """The preset's :class:`GearPair`."""
+        return gear_pair_preset(self.preset)
+
+
+@dataclass(frozen=True)
+class DynamicsConfig:
+    """The ``dynamics`` group (``conf/generate/dynamics/*.yaml``): the 6-DOF model's parameter
+    preset, integrator and per-recording nuisance factors.
+
+    The ``*_scale_range`` settings are absent from the config files when off (a new key would
+    change every existing dataset's config hash); absent or null is None here."""
+
+    preset: str                                 # a DYNAMIC_PRESETS name (gearml.physics.dynamics)
+    method: str                                 # integrator: rk4 | generalized_alpha
+    step_s: float | None = None                 # fixed step (s); None: the method's default
+    bearing_stiffness_scale_range: Range | None = None  # log-uniform factor on both bearings' stiffness
+    gear_mass_scale_range: Range | None = None  # log-uniform factor on both gears' masses and inertias
+
+    def __post_init__(self) -> None:
+        if self.preset not in DYNAMIC_PRESETS:
+            _fail("dynamics.preset", self.preset, f"unknown; choose one of {sorted(DYNAMIC_PRESETS)}")
+        if self.method not in METHODS:
+            _fail("dynamics.method", self.method, f"unknown; choose one of {list(METHODS)}")
+        if self.step_s is not None:
+            _num("dynamics.step_s", self.step_s, 0, allow_equal_lo=False)
+        for key, value in self._nuisance_settings():
+            if value is not None:
+                lo, _ = _range(f"dynamics.{key}_range", value, 0.0)
+                if lo <= 0:
+                    _fail(f"dynamics.{key}_range", _shown(value), "must be a [low, high] range of positive factors")
+        for name in ("bearing_stiffness_scale_range", "gear_mass_scale_range"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, tuple(value))
+
+    def _nuisance_settings(self) -> tuple[tuple[str, Any], ...]:
+        return (("bearing_stiffness_scale", self.bearing_stiffness_scale_range),
+                ("gear_mass_scale", self.gear_mass_scale_range))
+
+    def nuisance_ranges(self) -> tuple[tuple[str, tuple], ...]:
+        """``(spec key, (low, high))`` of each nuisance factor that is on, in draw order."""
+        return tuple((k, v) for k, v in self._nuisance_settings() if v is not None)
+
+    @property
+    def check_step_s(self) -> float:
+        """The integrator step the config checks use: ``step_s``, or rk4's default when null."""
+        return self.step_s or _CHECK_STEP_S
+
+
+@dataclass(frozen=True)
+class GradeConfig:
+    """One severity grade of ``faults.grades``."""
+
+    name: str             # label (grade_name), unique among the grades
+    grade: int            # ordinal label (0: healthy)
+    area_fraction: Range  # pitted fraction of the active flank, [low, high]; [0, 0]: healthy
+
+    @property
+    def healthy(self) -> bool:
+        return float(self.area_fraction[1]) == 0
+
+
+@dataclass(frozen=True)
+class BrokenToothConfig:
+    """``faults.broken_tooth``: an extra broken-tooth class (grade -1, not ordinal)."""
+
+    enabled: bool = False
+    gear: str | None = None                # pinion | wheel | random (required when enabled)
+    remaining_width_fraction: Range = None  # [low, high] of the face width left (required when enabled)
+
+    def __post_init__(self) -> None:
+        if not self.enabled:
+            return
+        if self.gear not in ("pinion", "wheel", "random"):
+            _fail("faults.broken_tooth.gear", self.gear, "must be pinion, wheel or random")
+        key = "faults.broken_tooth.remaining_width_fraction"
+        _, hi = _range(key, self.remaining_width_fraction, 0.0)
+        if hi >= 1.0:
+            _fail(key, _shown(self.remaining_width_fraction), "must stay below 1")
+        object.__setattr__(self, "remaining_width_fraction", tuple(self.remaining_width_fraction))
+
+
+@dataclass(frozen=True)
+class FaultsConfig:
+    """The ``faults`` group (``conf/generate/faults/*.yaml``): the fault classes and how pit
+    layouts are drawn."""
+
+    grades: tuple[GradeConfig, ...]   # the pitting grades (may be empty with a broken tooth)
+    pit_radius_m: Range               # mean pit radius per recording, uniform in [low, high]
+    pit_depth_m: Range                # pit depth per recording, uniform in [low, high]
+    pit_radius_jitter: float = 0.0    # +- relative spread of the radii within a layout
+    tooth: int | str = "random"       # pinion tooth index, or random
+    broken_tooth: BrokenToothConfig | None = field(default_factory=BrokenToothConfig)  # null: off
+
+    def __post_init__(self) -> None:
+        if self.broken_tooth is None:
+            object.__setattr__(self, "broken_tooth", BrokenToothConfig())
+        seen = set()
+        grades = []
+        for i, g in enumerate(self.grades):
+            key = f"faults.grades[{i}]"
+            if g.name in seen:
+                _fail(f"{key}.name", g.name, "is used by two grades")
+            seen.add(g.name)
+            lo, hi = _range(f"{key}.area_fraction", g.area_fraction, 0.0, 0.5)
+            if (lo == 0.0) != (hi == 0.0):
+                _fail(f"{key}.area_fraction", _shown(g.area_fraction),
+                      "must be [0, 0] (healthy) or strictly positive")
+            grades.append(dataclasses.replace(g, area_fraction=tuple(g.area_fraction)))
+        object.__setattr__(self, "grades", tuple(grades))
+        r_lo, _ = _range("faults.pit_radius_m", self.pit_radius_m, 0.0)
+        if r_lo <= 0:
+            _fail("faults.pit_radius_m", _shown(self.pit_radius_m), "radii must be positive")
+        object.__setattr__(self, "pit_radius_m", tuple(self.pit_radius_m))
+        _num("faults.pit_radius_jitter", self.pit_radius_jitter, 0.0, 0.9)
+        d_lo, _ = _range("faults.pit_depth_m", self.pit_depth_m, 0.0)
+        if d_lo <= 0:
+            _fail("faults.pit_depth_m", _shown(self.pit_depth_m), "depths must be positive")
+        object.__setattr__(self, "pit_depth_m", tuple(self.pit_depth_m))
+        if not self.grades and not self.broken_tooth.enabled:
+            _fail("faults.grades", list(self.grades),
+                  "is empty and no broken tooth is enabled: nothing to generate")
+
+
+@dataclass(frozen=True)
+class OperatingConfig:
+    """The ``operating`` group (``conf/generate/operating/*.yaml``): the operating-point grid
+    and the speed nuisance."""
+
+    speeds_rpm: tuple[float, ...]     # grid factor: pinion speed (rpm)
+    torques_nm: tuple[float, ...]     # grid factor: load torque (N m)
+    profiles: tuple[str, ...]         # grid factor: constant and/or ramp
+    ramp_span: float = 0.5            # a ramp runs from speed*(1-span/2) to speed*(1+span/2)
+    speed_fluctuation_rel: Range = (0.0, 0.0)  # RMS relative speed wobble, uniform per recording
+    initial_angle: float | str = "random"      # pinion angle at t=0 (rad), or random
+
+    def __post_init__(self) -> None:
+        _nonempty("operating.speeds_rpm", self.speeds_rpm)
+        for v in self.speeds_rpm:
+            _num("operating.speeds_rpm[]", v, 0, allow_equal_lo=False)
+        _nonempty("operating.torques_nm", self.torques_nm)
+        for v in self.torques_nm:
+            _num("operating.torques_nm[]", v, 0)
+        _nonempty("operating.profiles", self.profiles)
+        for v in self.profiles:
+            if v not in ("constant", "ramp"):
+                _fail("operating.profiles[]", v, "must be constant or ramp")
+        _num("operating.ramp_span", self.ramp_span, 0.0, 1.5)
+        object.__setattr__(self, "speed_fluctuation_rel",
+                           _pair("operating.speed_fluctuation_rel", self.speed_fluctuation_rel, 0.0, 0.1))
+        if self.initial_angle != "random":
+            _num("operating.initial_angle", self.initial_angle)
+
+
+@dataclass(frozen=True)
+class HousingConfig:
+    """``sensor.housing``: the housing modes between the bearing and the accelerometer, drawn
+    per recording."""
+
+    resonance_range_hz: Range   # resonance frequencies (Hz), uniform in [low, high]
+    damping_range: Range        # modal damping ratios, uniform in [low, high]
+    gain_range: Range           # modal gains, uniform in [low, high]
+    n_modes: int = 1            # number of housing modes
+
+    def __post_init__(self) -> None:
+        if self.n_modes < 1:
+            _fail("sensor.housing.n_modes", self.n_modes, "must be an integer >= 1")
+        # (0, integrator Nyquist) is checked with the dynamics' step (GenerateConfig)
+        object.__setattr__(self, "resonance_range_hz",
+                           _pair("sensor.housing.resonance_range_hz", self.resonance_range_hz, 0.0))
+        object.__setattr__(self, "damping_range",
+                           _pair("sensor.housing.damping_range", self.damping_range, 0.001, 0.5))
+        object.__setattr__(self, "gain_range", _pair("sensor.housing.gain_range", self.gain_range, 0.0))
+
+
+@dataclass(frozen=True)
+class SecondStageConfig:
+    """``sensor.second_stage`` (``conf/generate/experiment/rig_sim.yaml``): an additive tone
+    locked to the input shaft, for a gear stage the dynamics do not model
+    (:class:`gearml.signals.sensor.ShaftLockedTone`), drawn per recording."""
+
+    order: float                  # tone frequency in input-shaft orders (e.g. 19.2)
+    amplitude_ratio_range: Range  # tone RMS / first-stage vibration RMS, uniform in [low, high]
+    harmonic_weight_range: Range  # weight of each harmonic, uniform in [low, high]
+    am_order: float               # amplitude modulation frequency in input-shaft orders
+    am_depth_range: Range         # modulation depth, uniform in [low, high]
+    n_harmonics: int = 3          # harmonics of the tone
+
+    def __post_init__(self) -> None:
+        key = "sensor.second_stage"
+        _num(f"{key}.order", self.order, 0, allow_equal_lo=False)
+        if self.n_harmonics < 1:
+            _fail(f"{key}.n_harmonics", self.n_harmonics, "must be an integer >= 1")
+        object.__setattr__(self, "amplitude_ratio_range",
+                           _pair(f"{key}.amplitude_ratio_range", self.amplitude_ratio_range, 0.0, 10.0))
+        if _range(f"{key}.harmonic_weight_range", self.harmonic_weight_range, 0.0)[1] <= 0:
+            _fail(f"{key}.harmonic_weight_range", _shown(self.harmonic_weight_range),
+                  "must allow a weight above 0")
+        object.__setattr__(self, "harmonic_weight_range", tuple(self.harmonic_weight_range))
+        _num(f"{key}.am_order", self.am_order, 0, allow_equal_lo=False)
+        object.__setattr__(self, "am_depth_range", _pair(f"{key}.am_depth_range", self.am_depth_range, 0.0, 0.99))
 
 
 _PATH_KEYS = ("housing_mass_kg", "mount_stiffness_n_per_m", "damping_ratio", "drive")
 
 
-def _resolved_path(path: dict) -> dict:
-    """``sensor.path`` as explicit fields: the preset's (if ``preset`` is given), overridden
-    by any field set beside it."""
-    out: dict[str, Any] = {}
-    if path.get("preset") is not None:
-        base = force_path_preset(path["preset"])
-        out = {k: getattr(base, k) for k in _PATH_KEYS}
-    out.update({k: path[k] for k in _PATH_KEYS if path.get(k) is not None})
-    return out
+@dataclass(frozen=True)
+class PathConfig:
+    """``sensor.path`` (``conf/generate/sensor/seed_rig.yaml``): a housing mode driven by the
+    mesh force (:class:`gearml.signals.transfer.ForcePath`): a preset and/or the fields of
+    its housing side, a field set beside the preset overriding the preset's."""
+
+    preset: str | None = None                     # a FORCE_PATH_PRESETS name, e.g. seed_rig
+    housing_mass_kg: float | None = None          # modal mass of the housing mode (kg)
+    mount_stiffness_n_per_m: float | None = None  # stiffness of the housing on its mount (N/m)
+    damping_ratio: float | None = None            # of the housing mode, in (0, 1)
+    drive: str | None = None                      # mesh_force (default) | bearing_force
+
+    def __post_init__(self) -> None:
+        if self.preset is not None and self.preset not in FORCE_PATH_PRESETS:
+            _fail("sensor.path.preset", self.preset, f"must be one of {sorted(FORCE_PATH_PRESETS)}")
+        res = self.resolved()
+        missing = [k for k in _PATH_KEYS[:3] if k not in res]
+        if missing:
+            _fail("sensor.path", self.given(), f"needs a preset or {missing}")
+        _num("sensor.path.housing_mass_kg", res["housing_mass_kg"], 0, allow_equal_lo=False)
+        _num("sensor.path.mount_stiffness_n_per_m", res["mount_stiffness_n_per_m"], 0, allow_equal_lo=False)
+        z = _num("sensor.path.damping_ratio", res["damping_ratio"], 0, allow_equal_lo=False)
+        if z >= 1.0:
+            _fail("sensor.path.damping_ratio", res["damping_ratio"], "must lie in (0, 1)")
+        if res["drive"] not in DRIVES:
+            _fail("sensor.path.drive", res["drive"], f"must be one of {list(DRIVES)}")
+
+    def given(self) -> dict:
+        """The settings given (not null), as the config wrote them."""
+        return {k: v for k, v in to_dict(self).items() if v is not None}
+
+    def resolved(self) -> dict:
+        """The housing-side fields (``_PATH_KEYS``) made explicit: the preset's (if any),
+        overridden by any field set beside it; ``drive`` defaults to mesh_force."""
+        out: dict[str, Any] = {}
+        if self.preset is not None:
+            base = force_path_preset(self.preset)
+            out = {k: getattr(base, k) for k in _PATH_KEYS}
+        out.update({k: v for k, v in self.given().items() if k in _PATH_KEYS})
+        out.setdefault("drive", "mesh_force")
+        return out
+
+    def natural_frequency_hz(self) -> float:
+        """``sqrt(k/m) / 2 pi`` of the housing mode."""
+        res = self.resolved()
+        return math.sqrt(res["mount_stiffness_n_per_m"] / res["housing_mass_kg"]) / (2 * math.pi)
 
 
-def _validate_path(path, step: float) -> None:
-    """``sensor.path``: absent or null (no force path), or a mapping with ``preset``
-    (one of FORCE_PATH_PRESETS) and/or the fields of :class:`ForcePath`'s housing side."""
-    if path is None:
-        return
-    if not isinstance(path, dict):
-        _fail("sensor.path", path, "must be null or a mapping (preset, housing_mass_kg, "
-              "mount_stiffness_n_per_m, damping_ratio, drive)")
-    unknown = sorted(set(path) - {"preset", *_PATH_KEYS})
-    if unknown:
-        _fail("sensor.path", unknown, f"unknown keys; allowed: {['preset', *_PATH_KEYS]}")
-    if path.get("preset") is not None and path["preset"] not in FORCE_PATH_PRESETS:
-        _fail("sensor.path.preset", path["preset"], f"must be one of {sorted(FORCE_PATH_PRESETS)}")
-    res = _resolved_path(path)
-    missing = [k for k in _PATH_KEYS[:3] if k not in res]
-    if missing:
-        _fail("sensor.path", path, f"needs a preset or {missing}")
-    m = _num("sensor.path.housing_mass_kg", res["housing_mass_kg"], 0, allow_equal_lo=False)
-    k = _num("sensor.path.mount_stiffness_n_per_m", res["mount_stiffness_n_per_m"], 0, allow_equal_lo=False)
-    z = _num("sensor.path.damping_ratio", res["damping_ratio"], 0, allow_equal_lo=False)
-    if z >= 1.0:
-        _fail("sensor.path.damping_ratio", res["damping_ratio"], "must lie in (0, 1)")
-    if res.get("drive", "mesh_force") not in DRIVES:
-        _fail("sensor.path.drive", res.get("drive"), f"must be one of {list(DRIVES)}")
-    fn = math.sqrt(k / m) / (2 * math.pi)
-    if fn >= 0.5 / step:
-        _fail("sensor.path", path, f"natural frequency sqrt(k/m)/2pi = {fn:g} Hz must lie below "
-              f"the integrator Nyquist {0.5 / step:g} Hz")
+@dataclass(frozen=True)
+class SensorConfig:
+    """The ``sensor`` group (``conf/generate/sensor/*.yaml``): the accelerometer chain and the
+    recording length. ``second_stage`` and ``path`` are absent from the files when off (a new
+    key would change every existing dataset's config hash); absent or null is None here."""
+
+    fs_hz: float                                  # output sample rate (Hz); divides the integrator rate
+    duration_s: float                             # recording length (s)
+    housing: HousingConfig
+    snr_db: tuple[float | None, ...] | None = None  # grid factor: SNR (dB); None / null item: noiseless
+    second_stage: SecondStageConfig | None = None   # shaft-locked tone of an unmodelled stage
+    path: PathConfig | None = None                  # force-driven housing mode before the housing modes
+
+    def __post_init__(self) -> None:
+        _num("sensor.fs_hz", self.fs_hz, 0, allow_equal_lo=False)
+        _num("sensor.duration_s", self.duration_s, 0, allow_equal_lo=False)
+        if self.snr_db is not None:
+            _nonempty("sensor.snr_db", self.snr_db)
+            for v in self.snr_db:
+                if v is not None:
+                    _num("sensor.snr_db[]", v, -40.0, 200.0)
+
+    @property
+    def snr_levels_db(self) -> tuple[float | None, ...]:
+        """The SNR grid factor: ``snr_db``, or one noiseless level when it is null."""
+        return (None,) if self.snr_db is None else self.snr_db
 
 
-def _classes(faults: dict) -> list[dict]:
+@dataclass(frozen=True)
+class ErrorsConfig:
+    """The ``errors`` group (``conf/generate/errors/*.yaml``): manufacturing deviations of both
+    gears. ``none``: perfect gears (no other setting); ``iso1328``: per recording a class is
+    drawn uniformly from each gear's range, then deviations of a gear inspected to it."""
+
+    kind: str = "none"         # none | iso1328
+    pinion_grade: Any = None   # iso1328: an ISO 1328 class 1..11, or a [low, high] range of classes
+    wheel_grade: Any = None    # iso1328: as pinion_grade
+
+    def __post_init__(self) -> None:
+        if self.kind not in ERROR_KINDS:
+            _fail("errors.kind", self.kind, f"unknown; choose one of {list(ERROR_KINDS)}")
+        grades = {"pinion_grade": self.pinion_grade, "wheel_grade": self.wheel_grade}
+        if self.kind == "none":
+            extra = sorted(k for k, v in grades.items() if v is not None)
+            if extra:
+                _fail("errors", extra, "unknown keys for errors.kind = none; allowed: ['kind']")
+            return
+        for key, value in grades.items():
+            if value is None:
+                _fail(f"errors.{key}", None, f"is required for errors.kind = {self.kind}")
+            _grade_range(f"errors.{key}", value)
+            if isinstance(value, list):
+                object.__setattr__(self, key, tuple(value))
+
+    @property
+    def enabled(self) -> bool:
+        """Whether gear deviations are drawn (``kind != none``)."""
+        return self.kind != "none"
+
+    def classes(self) -> tuple[tuple[int, int], tuple[int, int]]:
+        """The inclusive ``(low, high)`` class ranges of the pinion and the wheel."""
+        return (_grade_range("errors.pinion_grade", self.pinion_grade),
+                _grade_range("errors.wheel_grade", self.wheel_grade))
+
+
+@dataclass(frozen=True)
+class ExecutorConfig:
+    """The ``executor`` group (``conf/generate/executor/*.yaml``): where the shards are simulated."""
+
+    kind: str = "local"          # local: worker processes here | dask: a Dask cluster
+    n_jobs: int | None = -1      # local: worker processes (-1 or None: one per core)
+    address: str | None = None   # dask: tcp://host:8786 of a running scheduler; None: a LocalCluster
+    n_workers: int = 2           # dask LocalCluster: single-threaded worker processes
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("local", "dask"):
+            _fail("executor.kind", self.kind, "must be local or dask")
+
+
+@dataclass(frozen=True)
+class GenerateConfig:
+    """The generate app's resolved config (``conf/generate/config.yaml`` and its groups).
+
+    Built by :meth:`from_dict`, which checks everything a dataset needs before any
+    simulation: each group's own settings in its ``__post_init__``, the settings that depend
+    on each other (the gear pair, the integrator step) here."""
+
+    gear: GearConfig
+    dynamics: DynamicsConfig
+    faults: FaultsConfig
+    operating: OperatingConfig
+    sensor: SensorConfig
+    errors: ErrorsConfig | None = field(default_factory=ErrorsConfig)  # null: none
+    executor: ExecutorConfig = field(default_factory=ExecutorConfig)
+    name: str | None = None          # dataset name (the card's name)
+    data_root: str = "data"          # <data_root>/datasets/<name> (via output_dir)
+    output_dir: str | None = None    # the dataset folder; relative: from the command's directory
+    seed: int = 0                    # root seed of every recording's SeedSequence([seed, index])
+    design: str = "grid"             # grid: every combination x replicates | random: n_recordings draws
+    replicates: int = 1              # grid: seeds per grid cell
+    n_recordings: int | None = None  # random: recordings drawn
+    shard_size: int = 16             # recordings per .npy shard
+    overwrite: bool = False          # delete and regenerate an existing dataset
+    plots: bool = True               # write overview.png
+
+    def __post_init__(self) -> None:
+        if self.errors is None:
+            object.__setattr__(self, "errors", ErrorsConfig())
+        self._check_against_pair_and_step(self.gear.pair(), self.dynamics.check_step_s)
+        if self.design not in ("grid", "random"):
+            _fail("design", self.design, "must be grid or random")
+        if self.design == "grid":
+            if self.replicates < 1:
+                _fail("replicates", self.replicates, "must be an integer >= 1")
+        elif self.n_recordings is None or self.n_recordings < 1:
+            _fail("n_recordings", self.n_recordings, "must be an integer >= 1 for design=random")
+        if self.seed < 0:
+            _fail("seed", self.seed, "must be an integer >= 0")
+        if self.shard_size < 1:
+            _fail("shard_size", self.shard_size, "must be an integer >= 1")
+
+    def _check_against_pair_and_step(self, pair: GearPair, step: float) -> None:
+        faults, sen = self.faults, self.sensor
+        # a pit of the largest radius must fit on the active flank of this pair
+        r_hi, jitter = float(faults.pit_radius_m[1]), faults.pit_radius_jitter
+        x0, x1 = active_flank_x_range_m(pair)
+        span = min(x1 - x0, pair.pinion.face_width_m)
+        if any(not g.healthy for g in faults.grades) and 2 * r_hi * (1 + jitter) > span:
+            _fail("faults.pit_radius_m", _shown(faults.pit_radius_m),
+                  f"pits up to {r_hi * (1 + jitter):.4g} m radius do not fit on the {self.gear.preset} "
+                  f"pinion's active flank ({x1 - x0:.4g} m high, {pair.pinion.face_width_m:.4g} m wide)")
+        tooth = faults.tooth
+        if tooth != "random" and not (isinstance(tooth, int) and 0 <= tooth < pair.pinion.teeth):
+            _fail("faults.tooth", tooth, f"must be 'random' or a pinion tooth 0..{pair.pinion.teeth - 1}")
+        fs = float(sen.fs_hz)
+        if abs(1.0 / (step * fs) - round(1.0 / (step * fs))) > 1e-9:
+            _fail("sensor.fs_hz", fs, f"must divide the integrator rate 1/step_s = {1 / step:g} Hz")
+        f_lo, f_hi = (float(v) for v in sen.housing.resonance_range_hz)
+        if f_lo <= 0 or f_hi >= 0.5 / step:
+            _fail("sensor.housing.resonance_range_hz", _shown(sen.housing.resonance_range_hz),
+                  f"must lie in (0, {0.5 / step:g}) Hz (below the integrator Nyquist)")
+        if sen.path is not None:
+            fn = sen.path.natural_frequency_hz()
+            if fn >= 0.5 / step:
+                _fail("sensor.path", sen.path.given(), f"natural frequency sqrt(k/m)/2pi = {fn:g} Hz "
+                      f"must lie below the integrator Nyquist {0.5 / step:g} Hz")
+        if self.errors.enabled:
+            for gear in ("pinion", "wheel"):
+                try:  # the standard's scope (teeth, diameter, module, face width)
+                    iso1328_tolerances(getattr(pair, gear), 5)
+                except ValueError as exc:
+                    _fail("errors.kind", self.errors.kind,
+                          f"the {pair.name} {gear} is outside ISO 1328-1:2013: {exc}")
+
+    @classmethod
+    def from_dict(cls, raw: Mapping) -> GenerateConfig:
+        """The typed config of a resolved generate config (a plain dict without the runtime
+        ``_cwd``/``_overrides``/``_hydra_dir`` keys); :class:`ConfigError` naming key and
+        value when it cannot be run."""
+        return from_dict(cls, raw, error_cls=ConfigError)
+
+
+def as_generate_config(cfg: GenerateConfig | Mapping) -> GenerateConfig:
+    """``cfg`` as a :class:`GenerateConfig` (a plain resolved dict, e.g. a dataset card's
+    ``config``, is converted and checked)."""
+    return cfg if isinstance(cfg, GenerateConfig) else GenerateConfig.from_dict(cfg)
+
+
+def as_dynamics_config(dynamics: DynamicsConfig | Mapping) -> DynamicsConfig:
+    """``dynamics`` as a :class:`DynamicsConfig` (a plain dict, e.g. a dataset card's
+    ``config["dynamics"]``, is converted and checked)."""
+    if isinstance(dynamics, DynamicsConfig):
+        return dynamics
+    return from_dict(DynamicsConfig, dynamics, owner="dynamics", error_cls=ConfigError)
+
+
+def validate_config(cfg: GenerateConfig | Mapping) -> GearPair:
+    """Check a generate config (typed, or a resolved plain dict); return its gear pair."""
+    return as_generate_config(cfg).gear.pair()
+
+
+def errors_enabled(cfg: GenerateConfig) -> bool:
+    """Whether the config draws gear deviations (``errors.kind != none``)."""
+    return cfg.errors.enabled
+
+
+# --- from the config to the design rows ------------------------------------------------
+
+def _classes(faults: FaultsConfig) -> list[dict]:
     """Fault classes in design order: the pitting grades, then the broken tooth."""
-    classes = [{"fault_type": "healthy" if float(g["area_fraction"][1]) == 0 else "pitting",
-                "grade": int(g["grade"]), "grade_name": str(g["name"]),
-                "area_fraction": [float(v) for v in g["area_fraction"]]}
-               for g in faults.get("grades", [])]
-    broken = faults.get("broken_tooth", {}) or {}
-    if broken.get("enabled"):
+    classes = [{"fault_type": "healthy" if g.healthy else "pitting",
+                "grade": int(g.grade), "grade_name": str(g.name),
+                "area_fraction": [float(v) for v in g.area_fraction]}
+               for g in faults.grades]
+    if faults.broken_tooth.enabled:
         classes.append({"fault_type": "broken_tooth", "grade": -1, "grade_name": "broken_tooth",
                         "area_fraction": [0.0, 0.0]})
     return classes
 
 
-def _cells(cfg: dict) -> list[dict]:
-    faults, op, sen = cfg["faults"], cfg["operating"], cfg["sensor"]
-    snrs = sen.get("snr_db")
-    snrs = [None] if snrs is None else list(snrs)
-    factors = itertools.product(_classes(faults), op["profiles"], op["speeds_rpm"],
-                                op["torques_nm"], snrs)
+def _cells(cfg: GenerateConfig) -> list[dict]:
+    op = cfg.operating
+    factors = itertools.product(_classes(cfg.faults), op.profiles, op.speeds_rpm,
+                                op.torques_nm, cfg.sensor.snr_levels_db)
     return [{"cls": c, "profile": p, "speed_rpm": float(s), "torque_nm": float(t),
              "snr_db": None if n is None else float(n)} for c, p, s, t, n in factors]
 
@@ -337,34 +597,33 @@ def _recording_id(spec: dict) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
-def _spec(cfg: dict, pair: GearPair, index: int, cell: dict, replicate: int) -> dict:
-    rng = np.random.default_rng(np.random.SeedSequence([int(cfg["seed"]), index]))
-    faults, op, sen = cfg["faults"], cfg["operating"], cfg["sensor"]
+def _spec(cfg: GenerateConfig, pair: GearPair, index: int, cell: dict, replicate: int) -> dict:
+    rng = np.random.default_rng(np.random.SeedSequence([int(cfg.seed), index]))
+    faults, op, sen = cfg.faults, cfg.operating, cfg.sensor
     cls = cell["cls"]
     spec: dict[str, Any] = {
         "index": index, "replicate": replicate,
         "fault_type": cls["fault_type"], "grade": cls["grade"], "grade_name": cls["grade_name"],
-        "gear_pair": pair.name, "dynamics": cfg["dynamics"]["preset"],
+        "gear_pair": pair.name, "dynamics": cfg.dynamics.preset,
     }
-    tooth_cfg = faults.get("tooth", "random")
-    tooth = int(rng.integers(pair.pinion.teeth)) if tooth_cfg == "random" else int(tooth_cfg)
+    tooth = int(rng.integers(pair.pinion.teeth)) if faults.tooth == "random" else int(faults.tooth)
     pits: list[list[float]] = []
     target = 0.0
     if cls["fault_type"] == "pitting":
         target = float(rng.uniform(*cls["area_fraction"]))
-        radius = float(rng.uniform(*faults["pit_radius_m"]))
-        depth = float(rng.uniform(*faults["pit_depth_m"]))
+        radius = float(rng.uniform(*faults.pit_radius_m))
+        depth = float(rng.uniform(*faults.pit_depth_m))
         layout = random_pitted_tooth(pair, target, radius, depth,
                                      seed=int(rng.integers(2**31)), tooth=tooth,
-                                     radius_jitter=float(faults.get("pit_radius_jitter", 0.0)))
+                                     radius_jitter=float(faults.pit_radius_jitter))
         pits = [[p.radius_m, p.depth_m, p.center_radius_m, p.center_z_m] for p in layout.pits]
     broken_gear, remaining = "", 1.0
     if cls["fault_type"] == "broken_tooth":
-        b = faults["broken_tooth"]
-        broken_gear = b["gear"] if b["gear"] != "random" else str(rng.choice(["pinion", "wheel"]))
+        b = faults.broken_tooth
+        broken_gear = b.gear if b.gear != "random" else str(rng.choice(["pinion", "wheel"]))
         if broken_gear == "wheel":
             tooth = int(rng.integers(pair.wheel.teeth))
-        remaining = float(rng.uniform(*b["remaining_width_fraction"]))
+        remaining = float(rng.uniform(*b.remaining_width_fraction))
     spec.update({
         "faulty_tooth": tooth if cls["fault_type"] != "healthy" else -1,
         "faulty_gear": ("pinion" if cls["fault_type"] == "pitting" else broken_gear),
@@ -376,40 +635,40 @@ def _spec(cfg: dict, pair: GearPair, index: int, cell: dict, replicate: int) -> 
         "broken_remaining_width_fraction": remaining,
     })
     speed = cell["speed_rpm"]
-    span = float(op.get("ramp_span", 0.5))
+    span = float(op.ramp_span)
     if cell["profile"] == "ramp":
         # alternate run-up and run-down across replicates
         lo, hi = speed * (1 - span / 2), speed * (1 + span / 2)
         start, end = (lo, hi) if replicate % 2 == 0 else (hi, lo)
     else:
         start = end = speed
-    ia = op.get("initial_angle", "random")
+    ia = op.initial_angle
     spec.update({
         "speed_profile": cell["profile"], "speed_rpm": speed,
         "start_speed_rpm": float(start), "end_speed_rpm": float(end),
-        "speed_fluctuation_rel": float(rng.uniform(*op.get("speed_fluctuation_rel", [0.0, 0.0]))),
+        "speed_fluctuation_rel": float(rng.uniform(*op.speed_fluctuation_rel)),
         "initial_angle_rad": float(rng.uniform(0, 2 * math.pi)) if ia == "random" else float(ia),
         "torque_nm": cell["torque_nm"],
     })
-    hous = sen["housing"]
-    n_modes = int(hous.get("n_modes", 1))
+    hous = sen.housing
+    n_modes = int(hous.n_modes)
     spec.update({
         "snr_db": cell["snr_db"],
-        "fs_hz": float(sen["fs_hz"]), "duration_s": float(sen["duration_s"]),
-        "housing_resonances_hz": sorted(float(v) for v in rng.uniform(*hous["resonance_range_hz"], n_modes)),
-        "housing_damping_ratios": [float(v) for v in rng.uniform(*hous["damping_range"], n_modes)],
-        "housing_gains": [float(v) for v in rng.uniform(*hous["gain_range"], n_modes)],
+        "fs_hz": float(sen.fs_hz), "duration_s": float(sen.duration_s),
+        "housing_resonances_hz": sorted(float(v) for v in rng.uniform(*hous.resonance_range_hz, n_modes)),
+        "housing_damping_ratios": [float(v) for v in rng.uniform(*hous.damping_range, n_modes)],
+        "housing_gains": [float(v) for v in rng.uniform(*hous.gain_range, n_modes)],
         "seed": int(rng.integers(2**31)),
     })
-    if sen.get("second_stage") is not None:
+    if sen.second_stage is not None:
         # drawn after everything else, so the other nuisances of a recording do not move
         # when the tone is switched on; absent keys (tone off) leave existing ids unchanged
-        t = sen["second_stage"]
+        t = sen.second_stage
         tone = ShaftLockedTone.randomized(
-            rng, order=float(t["order"]), n_harmonics=int(t.get("n_harmonics", 3)),
-            amplitude_ratio_range=tuple(t["amplitude_ratio_range"]),
-            harmonic_weight_range=tuple(t["harmonic_weight_range"]),
-            am_order=float(t["am_order"]), am_depth_range=tuple(t["am_depth_range"]))
+            rng, order=float(t.order), n_harmonics=int(t.n_harmonics),
+            amplitude_ratio_range=tuple(t.amplitude_ratio_range),
+            harmonic_weight_range=tuple(t.harmonic_weight_range),
+            am_order=float(t.am_order), am_depth_range=tuple(t.am_depth_range))
         spec.update({
             "second_stage_order": tone.order,
             "second_stage_amplitude_ratio": tone.amplitude_ratio,
@@ -419,50 +678,47 @@ def _spec(cfg: dict, pair: GearPair, index: int, cell: dict, replicate: int) -> 
             "second_stage_am_depth": tone.am_depth,
             "second_stage_am_phase_rad": tone.am_phase_rad,
         })
-    if sen.get("path") is not None:
+    if sen.path is not None:
         # no random draw: absent (no force path) leaves every existing id unchanged
-        res = _resolved_path(sen["path"])
-        spec.update({f"path_{k}": (str(res.get(k, "mesh_force")) if k == "drive" else float(res[k]))
+        res = sen.path.resolved()
+        spec.update({f"path_{k}": (str(res[k]) if k == "drive" else float(res[k]))
                      for k in _PATH_KEYS})
-    for key in _DYNAMIC_NUISANCE:
+    for key, scale_range in cfg.dynamics.nuisance_ranges():
         # Nuisance for sim -> real: bearing stiffness and gear masses set the modes a tooth
         # fault rings, and a real gearbox's are unknown. Log-uniform factors, drawn last so
         # the recording's other draws do not move (absent: nothing drawn, ids unchanged).
-        scale_range = (cfg.get("dynamics") or {}).get(key + "_range")
-        if scale_range is not None:
-            lo, hi = (math.log(float(v)) for v in scale_range)
-            spec[key] = float(math.exp(rng.uniform(lo, hi)))
-    if errors_enabled(cfg):
+        lo, hi = (math.log(float(v)) for v in scale_range)
+        spec[key] = float(math.exp(rng.uniform(lo, hi)))
+    if cfg.errors.enabled:
         # Gear deviations from a stream of their own (absent with errors: none: nothing
         # drawn, ids unchanged; present, the recording's other draws do not move). The
         # classes and the deviation seed redraw them exactly (spec_deviations); their sizes
         # are labels.
-        err = cfg["errors"]
-        erng = np.random.default_rng(np.random.SeedSequence([int(cfg["seed"]), index],
+        erng = np.random.default_rng(np.random.SeedSequence([int(cfg.seed), index],
                                                             spawn_key=(_ERRORS_STREAM,)))
-        grades = tuple(int(erng.integers(lo, hi + 1)) for lo, hi in
-                       (_grade_range("errors.pinion_grade", err["pinion_grade"]),
-                        _grade_range("errors.wheel_grade", err["wheel_grade"])))
+        grades = tuple(int(erng.integers(lo, hi + 1)) for lo, hi in cfg.errors.classes())
         dev_seed = int(erng.integers(2**31))
-        spec.update({"errors": str(err["kind"]), "deviation_seed": dev_seed,
+        spec.update({"errors": str(cfg.errors.kind), "deviation_seed": dev_seed,
                      **deviation_metadata(draw_pair_deviations(pair, grades, dev_seed), grades)})
     spec["recording_id"] = _recording_id(spec)
     return spec
 
 
-def build_design(cfg: dict) -> tuple[GearPair, list[dict]]:
-    """Validate ``cfg`` (a resolved generate config as a plain dict) and expand it."""
-    pair = validate_config(cfg)
+def build_design(cfg: GenerateConfig | Mapping) -> tuple[GearPair, list[dict]]:
+    """The gear pair and the design rows (specs) of a generate config: a
+    :class:`GenerateConfig`, or a resolved plain dict (e.g. a dataset card's ``config``),
+    which is checked first (:class:`ConfigError`)."""
+    cfg = as_generate_config(cfg)
+    pair = cfg.gear.pair()
     cells = _cells(cfg)
     specs = []
-    if cfg.get("design", "grid") == "grid":
-        reps = int(cfg.get("replicates", 1))
-        for ci, cell in enumerate(cells):
-            for r in range(reps):
+    if cfg.design == "grid":
+        for cell in cells:
+            for r in range(int(cfg.replicates)):
                 specs.append(_spec(cfg, pair, len(specs), cell, r))
     else:
-        pick = np.random.default_rng(np.random.SeedSequence([int(cfg["seed"]), 2**31]))
-        for i in range(int(cfg["n_recordings"])):
+        pick = np.random.default_rng(np.random.SeedSequence([int(cfg.seed), 2**31]))
+        for i in range(int(cfg.n_recordings)):
             specs.append(_spec(cfg, pair, i, cells[int(pick.integers(len(cells)))], i))
     return pair, specs
 
@@ -511,11 +767,12 @@ def spec_dynamics(spec: dict, params):
     return out
 
 
-def spec_pair_and_dynamics(gear_pair: str, dynamics: dict):
+def spec_pair_and_dynamics(gear_pair: str, dynamics: DynamicsConfig | Mapping):
     """``(GearPair, DynamicParams)`` of a dataset: the ``gear_pair`` preset and the
-    ``dynamics`` group's preset at that pair's mean mesh stiffness."""
+    ``dynamics`` group's preset at that pair's mean mesh stiffness (``dynamics``: a
+    :class:`DynamicsConfig`, or the group as a plain dict, e.g. a dataset card's)."""
     pair = gear_pair_preset(gear_pair)
-    return pair, dynamic_preset(dynamics["preset"], pair, mesh_stiffness(pair).mean_n_per_m)
+    return pair, dynamic_preset(as_dynamics_config(dynamics).preset, pair, mesh_stiffness(pair).mean_n_per_m)
 
 
 def _spec_grades(spec: dict) -> tuple[int, int] | None:

@@ -22,7 +22,8 @@ import pandas as pd
 
 from gearml.common.atomic import atomic_save_npy, atomic_write_json, atomic_write_parquet
 from gearml.datasets.store import CHANNELS, content_hash, shard_name
-from gearml.datasets.design import (ConfigError, build_design, errors_enabled, spec_input,
+from gearml.datasets.design import (ConfigError, DynamicsConfig, ExecutorConfig, GenerateConfig,
+                                    as_dynamics_config, build_design, spec_input,
                                     spec_pair_and_dynamics)
 from gearml import __version__
 from gearml.plots.dataset import plot_dataset_overview
@@ -31,22 +32,23 @@ from gearml.signals.simulate import simulate_batch
 log = logging.getLogger("gearml.datasets.generation")
 
 
-
 # --- work ------------------------------------------------------------------------------
 
-def simulate_shard(specs: list[dict], dynamics: dict, out_path: str | None = None) -> np.ndarray | dict:
+def simulate_shard(specs: list[dict], dynamics: DynamicsConfig | dict,
+                   out_path: str | None = None) -> np.ndarray | dict:
     """Simulate the recordings of one shard; write it atomically if ``out_path`` is given.
 
+    ``dynamics``: the dataset's :class:`DynamicsConfig` (or the group as a plain dict).
     Returns a small summary when writing (so workers ship no signals back), else the array.
     With gear errors, the simulated labels (``separation_fraction`` per row) go to a sidecar
     ``<shard>.json`` written just before the shard (:func:`shard_labels`), so a resumed run
     has them for every shard it finds.
     """
-
+    dynamics = as_dynamics_config(dynamics)
     pair, params = spec_pair_and_dynamics(specs[0]["gear_pair"], dynamics)
     items = [spec_input(s, pair, params) for s in specs]
     recs = simulate_batch(items, specs[0]["duration_s"], specs[0]["fs_hz"],
-                          method=dynamics["method"], step_s=dynamics.get("step_s"))
+                          method=dynamics.method, step_s=dynamics.step_s)
     arr = np.stack([r.as_array(CHANNELS) for r in recs])
     if out_path is None:
         return arr
@@ -130,11 +132,16 @@ def _run_dask(tasks, address: str | None, n_workers: int, progress) -> None:
 
 # --- bookkeeping -----------------------------------------------------------------------
 
-def _config_hash(cfg: dict) -> str:
+def _config_hash(raw: dict, errors_enabled: bool) -> str:
+    """The hash of a config as resolved (``raw``: the plain dict the card records), less the
+    settings that do not change the data, and less ``errors`` unless ``errors_enabled``
+    (``errors: none`` is the model of the datasets made before the group existed: they still
+    match). It hashes the record, not the typed config: the numbers as written and no
+    defaults added."""
     import hashlib
-    keep = {k: v for k, v in cfg.items() if k not in ("executor", "overwrite", "plots", "hydra")}
-    if not errors_enabled(cfg):
-        keep.pop("errors", None)  # errors: none is today's model: existing datasets still match
+    keep = {k: v for k, v in raw.items() if k not in ("executor", "overwrite", "plots", "hydra")}
+    if not errors_enabled:
+        keep.pop("errors", None)
     return hashlib.sha256(json.dumps(keep, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -173,18 +180,37 @@ def _resolve_n_jobs(n: int) -> int:
     return n
 
 
+def _run(todo, ex: ExecutorConfig, progress) -> None:
+    if ex.kind == "local":
+        _run_local(todo, _resolve_n_jobs(ex.n_jobs), progress)
+    else:
+        _run_dask(todo, ex.address, int(ex.n_workers), progress)
+
+
 def generate(cfg: dict, show_progress: bool = True) -> dict:
-    """Build (or resume, or confirm) the dataset described by ``cfg``; returns the card."""
-    pair, specs = build_design(cfg)          # validates everything first
-    out = Path(cfg["output_dir"]).expanduser()
+    """Build (or resume, or confirm) the dataset described by ``cfg`` (a resolved generate
+    config as a plain dict, with the runtime key ``_cwd`` where the command ran); returns
+    the card."""
+    raw = {k: v for k, v in cfg.items() if not k.startswith("_")}   # the record the card keeps
+    cwd = cfg.get("_cwd", os.getcwd())
+    return _generate(GenerateConfig.from_dict(raw), raw, cwd, show_progress)   # checks everything first
+
+
+def _generate(cfg: GenerateConfig, raw: dict, cwd: str, show_progress: bool) -> dict:
+    """:func:`generate` on the typed ``cfg``; ``raw`` is its resolved dict, which the design
+    file and the card record (and the config hash hashes) as it was given."""
+    pair, specs = build_design(cfg)
+    if cfg.output_dir is None:
+        raise ConfigError("output_dir = None: required setting is missing")
+    out = Path(cfg.output_dir).expanduser()
     if not out.is_absolute():
-        out = Path(cfg.get("_cwd", os.getcwd())) / out
+        out = Path(cwd) / out
     if out.exists() and not out.is_dir():
         raise ConfigError(f"output_dir = {str(out)!r}: exists and is a file, not a folder")
-    chash = _config_hash({k: v for k, v in cfg.items() if not k.startswith("_")})
+    chash = _config_hash(raw, cfg.errors.enabled)
     design_path = out / "design.json"
     if out.exists() and any(out.iterdir()):
-        if cfg.get("overwrite"):
+        if cfg.overwrite:
             if not design_path.is_file():
                 raise ConfigError(f"output_dir = {str(out)!r}: not a gearml dataset (no design.json); "
                                   "refusing to delete it with overwrite=true")
@@ -207,58 +233,50 @@ def generate(cfg: dict, show_progress: bool = True) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     for stale in list(out.glob(".*.tmp")) + list(out.glob("shards/.*.tmp")):
         stale.unlink()  # temp files of a killed run; never visible as shards
-    public_cfg = {k: v for k, v in cfg.items() if not k.startswith("_")}
-    atomic_write_json(design_path, {"config": public_cfg, "config_hash": chash,
+    atomic_write_json(design_path, {"config": raw, "config_hash": chash,
                                     "n_recordings": len(specs)})
 
-    shard_size = int(cfg["shard_size"])
+    shard_size = int(cfg.shard_size)
     n_shards = (len(specs) + shard_size - 1) // shard_size
-    dyn = dict(cfg["dynamics"])
-    todo = [(specs[i * shard_size:(i + 1) * shard_size], dyn, str(out / shard_name(i)))
+    todo = [(specs[i * shard_size:(i + 1) * shard_size], cfg.dynamics, str(out / shard_name(i)))
             for i in range(n_shards) if not (out / shard_name(i)).is_file()]
     done = n_shards - len(todo)
     n_todo = sum(len(t[0]) for t in todo)
     if done:
         print(f"resuming {out}: {done}/{n_shards} shards already written, {n_todo} recordings to go")
-    ex = cfg["executor"]
     t0 = time.perf_counter()
     from tqdm.auto import tqdm
     with tqdm(total=len(specs), initial=len(specs) - n_todo, unit="rec", desc="simulating",
               disable=not show_progress, dynamic_ncols=True) as bar:
         if todo:
-            if ex["kind"] == "local":
-                _run_local(todo, _resolve_n_jobs(ex.get("n_jobs", -1)), bar.update)
-            elif ex["kind"] == "dask":
-                _run_dask(todo, ex.get("address"), int(ex.get("n_workers", 2)), bar.update)
-            else:
-                raise ConfigError(f"executor.kind = {ex['kind']!r}: must be local or dask")
+            _run(todo, cfg.executor, bar.update)
     elapsed = time.perf_counter() - t0
 
     manifest = _manifest(specs, shard_size)
-    if errors_enabled(cfg):
+    if cfg.errors.enabled:
         manifest = shard_labels(out, manifest)
     atomic_write_parquet(out / "manifest.parquet", manifest)
     chash_content = content_hash(out, specs, n_shards)
     counts = manifest.groupby(["fault_type", "grade_name"]).size()
     card = {
-        "name": cfg.get("name"),
+        "name": cfg.name,
         "n_recordings": len(specs),
         "n_shards": n_shards,
         "channels": list(CHANNELS),
-        "fs_hz": float(cfg["sensor"]["fs_hz"]),
-        "duration_s": float(cfg["sensor"]["duration_s"]),
+        "fs_hz": float(cfg.sensor.fs_hz),
+        "duration_s": float(cfg.sensor.duration_s),
         "dtype": "float32",
         "counts": {f"{ft}/{g}": int(n) for (ft, g), n in counts.items()},
         "content_hash": chash_content,
         "config_hash": chash,
-        "config": public_cfg,
+        "config": raw,
         "gear_pair": {"preset": pair.name, "source": pair.source},
         "versions": _versions(),
         "git_commit": _git_commit(),
         "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "simulation_wall_s": round(elapsed, 3),
     }
-    if cfg.get("plots", True):
+    if cfg.plots:
         plot_dataset_overview(out, out / "overview.png")
     atomic_write_json(out / "dataset.json", card)
     rate = n_todo / elapsed if elapsed > 0 and n_todo else float("nan")
