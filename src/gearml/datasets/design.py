@@ -200,6 +200,8 @@ class BrokenToothConfig:
     remaining_width_fraction: Range = None  # [low, high] of the face width left (required when enabled)
 
     def __post_init__(self) -> None:
+        if isinstance(self.remaining_width_fraction, list):
+            object.__setattr__(self, "remaining_width_fraction", tuple(self.remaining_width_fraction))
         if not self.enabled:
             return
         if self.gear not in ("pinion", "wheel", "random"):
@@ -208,7 +210,6 @@ class BrokenToothConfig:
         _, hi = _range(key, self.remaining_width_fraction, 0.0)
         if hi >= 1.0:
             _fail(key, _shown(self.remaining_width_fraction), "must stay below 1")
-        object.__setattr__(self, "remaining_width_fraction", tuple(self.remaining_width_fraction))
 
 
 @dataclass(frozen=True)
@@ -564,9 +565,9 @@ def validate_config(cfg: GenerateConfig | Mapping) -> GearPair:
     return as_generate_config(cfg).gear.pair()
 
 
-def errors_enabled(cfg: GenerateConfig) -> bool:
+def errors_enabled(cfg: GenerateConfig | Mapping) -> bool:
     """Whether the config draws gear deviations (``errors.kind != none``)."""
-    return cfg.errors.enabled
+    return as_generate_config(cfg).errors.enabled
 
 
 # --- from the config to the design rows ------------------------------------------------
