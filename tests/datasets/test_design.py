@@ -172,3 +172,31 @@ def test_invalid_force_paths_fail_naming_key_and_value(compose, path, match):
     cfg["sensor"]["path"] = path
     with pytest.raises(ConfigError, match=match):
         build_design(cfg)
+
+
+def test_shaft_excitation_is_drawn_only_where_configured(compose):
+    from gearml.datasets.design import spec_sensor
+    _, demo = build_design(compose("generate"))
+    _, rig = build_design(compose("generate", ["experiment=rig_sim"]))
+    assert not any(k.startswith("shaft_") for s in demo + rig for k in s)
+    assert spec_sensor(demo[0]).shaft is None
+    cfg = compose("generate", ["experiment=rig_sim_errors"])
+    _, specs = build_design(cfg)
+    sh = cfg["sensor"]["shaft"]
+    for s in specs[:40]:
+        assert s["shaft_rotor_orders"] == [1.0, 0.4, 0.3]
+        assert all(sh["balance_grade_mm_s_range"][0] <= g <= sh["balance_grade_mm_s_range"][1]
+                   for g in s["shaft_balance_grades_mm_s"])
+        for f, (lo, hi) in zip(s["shaft_misalignment_forces_n"], sh["misalignment_force_n_ranges"]):
+            assert lo <= f <= hi
+    exc = spec_sensor(specs[0]).shaft
+    assert exc.eccentricities_m == tuple(specs[0]["shaft_eccentricities_m"])
+    # own random stream: switching it off leaves every other draw of a recording as it was
+    cfg["sensor"]["shaft"] = None
+    _, off = build_design(cfg)
+    for a, b in zip(specs, off):
+        assert {k: v for k, v in a.items() if not k.startswith("shaft_") and k != "recording_id"} \
+            == {k: v for k, v in b.items() if k != "recording_id"}
+    with pytest.raises(ConfigError, match="sensor.shaft.mount_mass_kg_range"):
+        build_design(compose("generate", ["experiment=rig_sim_errors",
+                                          "sensor.shaft.mount_mass_kg_range=[2.0,1.0]"]))

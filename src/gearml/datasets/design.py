@@ -27,7 +27,7 @@ from gearml.physics.dynamics import dynamic_preset, DYNAMIC_PRESETS, METHODS
 from gearml.physics.faults import (active_flank_x_range_m, BrokenTooth, Pit, PittedTooth, random_pitted_tooth)
 from gearml.physics.geometry import GEAR_PAIR_PRESETS, GearPair, gear_pair_preset
 from gearml.physics.speed import SpeedProfile
-from gearml.signals.sensor import SensorModel, ShaftLockedTone
+from gearml.signals.sensor import SensorModel, ShaftExcitation, ShaftLockedTone
 from gearml.signals.transfer import DRIVES, FORCE_PATH_PRESETS, ForcePath, force_path_preset
 from gearml.physics.stiffness import mesh_stiffness
 from gearml.signals.simulate import SimulationInput, deviation_metadata
@@ -39,6 +39,8 @@ __all__ = ["ConfigError", "ERROR_KINDS", "build_design", "errors_enabled", "spec
 ERROR_KINDS = ("none", "iso1328")
 #: spawn key of the gear-deviation stream of a recording (SeedSequence([seed, index]))
 _ERRORS_STREAM = 1328
+#: spawn key of the shaft-excitation stream (sensor.shaft; ISO 21940 balance grades)
+_SHAFT_STREAM = 21940
 
 
 #: dynamics.<key>_range: per-recording log-uniform factors on the preset (see spec_dynamics)
@@ -196,6 +198,7 @@ def validate_config(cfg: dict) -> GearPair:
         _range("sensor.second_stage.am_depth_range", tone.get("am_depth_range"), 0.0, 0.99)
 
     _validate_path(sen.get("path"), step)
+    _validate_shaft(sen.get("shaft"))
     _validate_errors(cfg.get("errors"), pair)
 
     design = cfg.get("design", "grid")
@@ -306,6 +309,46 @@ def _validate_path(path, step: float) -> None:
     if fn >= 0.5 / step:
         _fail("sensor.path", path, f"natural frequency sqrt(k/m)/2pi = {fn:g} Hz must lie below "
               f"the integrator Nyquist {0.5 / step:g} Hz")
+
+
+_SHAFT_KEYS = {"service_speed_rpm", "balance_grade_mm_s_range", "rotor_orders", "rotor_masses_kg",
+               "misalignment_order", "misalignment_force_n_ranges", "mount_mass_kg_range",
+               "mount_frequency_hz_range", "mount_damping_range"}
+
+
+def _validate_shaft(sh) -> None:
+    """``sensor.shaft``: absent or null (off), or the ranges of
+    :meth:`gearml.signals.sensor.ShaftExcitation.randomized` (every key required)."""
+    if sh is None:
+        return
+    if not isinstance(sh, dict):
+        _fail("sensor.shaft", sh, f"must be null or a mapping with {sorted(_SHAFT_KEYS)}")
+    if set(sh) != _SHAFT_KEYS:
+        _fail("sensor.shaft", sorted(sh), f"keys must be exactly {sorted(_SHAFT_KEYS)}")
+    _num("sensor.shaft.service_speed_rpm", sh["service_speed_rpm"], 0, allow_equal_lo=False)
+    _range("sensor.shaft.balance_grade_mm_s_range", sh["balance_grade_mm_s_range"], 0.0, 4000.0)
+    orders = _list("sensor.shaft.rotor_orders", sh["rotor_orders"])
+    masses = _list("sensor.shaft.rotor_masses_kg", sh["rotor_masses_kg"])
+    if len(orders) != len(masses):
+        _fail("sensor.shaft.rotor_masses_kg", masses, "must hold one mass per rotor_orders entry")
+    for v in orders:
+        _num("sensor.shaft.rotor_orders[]", v, 0, allow_equal_lo=False)
+    for v in masses:
+        _num("sensor.shaft.rotor_masses_kg[]", v, 0, allow_equal_lo=False)
+    _num("sensor.shaft.misalignment_order", sh["misalignment_order"], 0, allow_equal_lo=False)
+    for i, r in enumerate(_list("sensor.shaft.misalignment_force_n_ranges",
+                                sh["misalignment_force_n_ranges"], nonempty=False)):
+        lo, hi = _range(f"sensor.shaft.misalignment_force_n_ranges[{i}]", r, 0.0)
+        if lo == 0 and hi > 0:
+            _fail(f"sensor.shaft.misalignment_force_n_ranges[{i}]", r,
+                  "must be [0, 0] (no line) or strictly positive (log-uniform)")
+    if _range("sensor.shaft.mount_mass_kg_range", sh["mount_mass_kg_range"], 0.0)[0] <= 0:
+        _fail("sensor.shaft.mount_mass_kg_range", sh["mount_mass_kg_range"], "must be positive")
+    if _range("sensor.shaft.mount_frequency_hz_range", sh["mount_frequency_hz_range"], 0.0)[0] <= 0:
+        _fail("sensor.shaft.mount_frequency_hz_range", sh["mount_frequency_hz_range"], "must be positive")
+    z = _range("sensor.shaft.mount_damping_range", sh["mount_damping_range"], 0.0, 0.99)
+    if z[0] <= 0:
+        _fail("sensor.shaft.mount_damping_range", sh["mount_damping_range"], "must lie in (0, 1)")
 
 
 def _classes(faults: dict) -> list[dict]:
@@ -424,6 +467,35 @@ def _spec(cfg: dict, pair: GearPair, index: int, cell: dict, replicate: int) -> 
         res = _resolved_path(sen["path"])
         spec.update({f"path_{k}": (str(res.get(k, "mesh_force")) if k == "drive" else float(res[k]))
                      for k in _PATH_KEYS})
+    if sen.get("shaft") is not None:
+        # Shaft unbalance / misalignment of this unit, from a stream of its own (absent: no
+        # key, nothing drawn, ids unchanged; present: no other draw moves)
+        sh = sen["shaft"]
+        srng = np.random.default_rng(np.random.SeedSequence([int(cfg["seed"]), index],
+                                                            spawn_key=(_SHAFT_STREAM,)))
+        exc, grades = ShaftExcitation.randomized(
+            srng, rotor_orders=[float(v) for v in sh["rotor_orders"]],
+            rotor_masses_kg=[float(v) for v in sh["rotor_masses_kg"]],
+            service_speed_rpm=float(sh["service_speed_rpm"]),
+            balance_grade_mm_s_range=tuple(sh["balance_grade_mm_s_range"]),
+            misalignment_order=float(sh["misalignment_order"]),
+            misalignment_force_n_ranges=[tuple(r) for r in sh["misalignment_force_n_ranges"]],
+            mount_mass_kg_range=tuple(sh["mount_mass_kg_range"]),
+            mount_frequency_hz_range=tuple(sh["mount_frequency_hz_range"]),
+            mount_damping_range=tuple(sh["mount_damping_range"]))
+        spec.update({
+            "shaft_rotor_orders": list(exc.rotor_orders),
+            "shaft_rotor_masses_kg": list(exc.rotor_masses_kg),
+            "shaft_balance_grades_mm_s": list(grades),
+            "shaft_eccentricities_m": list(exc.eccentricities_m),
+            "shaft_unbalance_phases_rad": list(exc.unbalance_phases_rad),
+            "shaft_misalignment_order": exc.misalignment_order,
+            "shaft_misalignment_forces_n": list(exc.misalignment_forces_n),
+            "shaft_misalignment_phases_rad": list(exc.misalignment_phases_rad),
+            "shaft_mount_mass_kg": exc.mount_mass_kg,
+            "shaft_mount_frequency_hz": exc.mount_frequency_hz,
+            "shaft_mount_damping_ratio": exc.mount_damping_ratio,
+        })
     for key in _DYNAMIC_NUISANCE:
         # Nuisance for sim -> real: bearing stiffness and gear masses set the modes a tooth
         # fault rings, and a real gearbox's are unknown. Log-uniform factors, drawn last so
@@ -566,7 +638,15 @@ def spec_sensor(spec: dict, params=None) -> SensorModel:
                          spec["path_damping_ratio"], drive=spec.get("path_drive", "mesh_force"))
         if params is not None:
             path = path.with_source(params)
+    shaft = None
+    if isinstance(spec.get("shaft_rotor_orders"), (list, tuple, np.ndarray)):
+        shaft = ShaftExcitation(
+            tuple(spec["shaft_rotor_orders"]), tuple(spec["shaft_rotor_masses_kg"]),
+            tuple(spec["shaft_eccentricities_m"]), tuple(spec["shaft_unbalance_phases_rad"]),
+            spec["shaft_misalignment_order"], tuple(spec["shaft_misalignment_forces_n"]),
+            tuple(spec["shaft_misalignment_phases_rad"]), spec["shaft_mount_mass_kg"],
+            spec["shaft_mount_frequency_hz"], spec["shaft_mount_damping_ratio"])
     return SensorModel(resonances_hz=tuple(spec["housing_resonances_hz"]),
                        damping_ratios=tuple(spec["housing_damping_ratios"]),
                        gains=tuple(spec["housing_gains"]), fs_out_hz=spec["fs_hz"],
-                       snr_db=spec["snr_db"], second_stage=tone, path=path)
+                       snr_db=spec["snr_db"], second_stage=tone, path=path, shaft=shaft)

@@ -12,7 +12,11 @@ The chain follows the usual measurement path for a gearbox casing accelerometer
 3. :class:`ShaftLockedTone` (optional, off by default) -- an additive tone locked to the
    input-shaft angle, for a mesh the dynamics do not model (the second stage of a two-stage
    gearbox), added to the recorded vibration before the noise.
-4. :func:`add_white_noise` -- additive Gaussian white noise at a given SNR,
+4. :class:`ShaftExcitation` (optional, off by default) -- the housing acceleration from
+   shaft-locked forces the dynamics do not model: residual unbalance of each shaft
+   (ISO 21940-11 balance grade) and coupling misalignment harmonics, through the accelerance
+   of the gearbox on its mount; added after the tone, before the noise.
+5. :func:`add_white_noise` -- additive Gaussian white noise at a given SNR,
    ``sigma = rms(x) * 10**(-snr_db / 20)``.
 
 :func:`tach_pulses` builds a once-per-revolution tach channel from the nominal pinion angle.
@@ -37,6 +41,7 @@ from gearml.signals.transfer import ForcePath
 __all__ = [
     "HousingForm",
     "SensorModel",
+    "ShaftExcitation",
     "ShaftLockedTone",
     "add_white_noise",
     "antialias_fir",
@@ -45,6 +50,7 @@ __all__ = [
     "housing_mode_sos",
     "housing_response_analog",
     "housing_transfer",
+    "mount_accelerance",
     "tach_edges",
     "tach_pulses",
 ]
@@ -520,12 +526,177 @@ class ShaftLockedTone:
 
 
 # --------------------------------------------------------------------------------------------
-# 6. the chain
+# 6. shaft-locked forces: residual unbalance and coupling misalignment
+# --------------------------------------------------------------------------------------------
+def mount_accelerance(freqs_hz, mass_kg: float, natural_frequency_hz: float,
+                      damping_ratio: float) -> np.ndarray:
+    """Accelerance (m/s² per N, complex) of an SDOF mode of modal mass ``m``, natural
+    frequency ``f_n`` and damping ratio ``ζ`` driven by a force:
+    ``A(jω) = (jω)² / (k - m ω² + j c ω)``, ``k = m (2π f_n)²``, ``c = 2 ζ sqrt(k m)``.
+    Closed forms: ``|A(f_n)| = 1 / (2 ζ m)``; far above ``f_n`` the mass line ``A → 1/m``."""
+    m = positive_finite("", "mass_kg", mass_kg)
+    wn = 2.0 * math.pi * positive_finite("", "natural_frequency_hz", natural_frequency_hz)
+    z = float(damping_ratio)
+    if not (math.isfinite(z) and 0.0 < z < 1.0):
+        raise ValueError(f"damping_ratio must lie in (0, 1), got {damping_ratio!r}")
+    w = 2.0 * math.pi * np.asarray(freqs_hz, dtype=float)
+    k, c = m * wn * wn, 2.0 * z * m * wn
+    return -(w * w) / (k - m * w * w + 1j * c * w)
+
+
+@dataclass(frozen=True)
+class ShaftExcitation:
+    """Housing acceleration from shaft-locked forces: residual unbalance of each shaft and
+    coupling misalignment harmonics of one shaft, through the mount's accelerance.
+
+    Why here and not in the dynamics: the 6-DOF model grounds both bearings on a rigid
+    housing, so a rotating force on a bearing DOF reaches ground through the 6.56e8 N/m
+    bearing (``ÿ1 = ω² F / kb1``: 5e-5 m/s² per N at 30 Hz) -- what makes shaft orders
+    visible on a real rig, the housing moving on its mount, is not in the model. These
+    forces lie far below the mesh and bearing modes and do not depend on the mesh state,
+    so with the housing linear and one-way coupled their response adds exactly to the
+    recorded vibration.
+
+    Forces (``Ω_s`` = shaft ``s``'s angular speed, rad/s; ``θ_s`` its angle):
+
+    * unbalance of rotor ``s``, at 1x of that shaft: ``F_s = m_s e_s Ω_s²`` with the
+      specific unbalance ``e_s = G_s / Ω_service`` (ISO 21940-11: balance grade
+      ``G = e·Ω`` in mm/s at the rotor's service speed), so ``F = m G Ω`` at the service
+      speed and ``∝ Ω²`` elsewhere;
+    * misalignment of the coupling on the shaft at ``misalignment_order``: lines at
+      harmonics ``h = 1..n`` of that shaft with forces ``misalignment_forces_n[h-1]``
+      (a coupling's reaction force, radial stiffness × offset, does not depend on speed).
+
+    Each line ``F cos(h θ_s + φ)`` is recorded as ``|A(h f_s)| F cos(h θ_s + φ + ∠A)``,
+    with ``A`` = :func:`mount_accelerance` at the instantaneous line frequency
+    (quasi-stationary speed). Orders are in input-shaft orders (the shaft whose angle is
+    given); ``e`` in metres.
+    """
+
+    rotor_orders: Sequence[float]
+    rotor_masses_kg: Sequence[float]
+    eccentricities_m: Sequence[float]
+    unbalance_phases_rad: Sequence[float] | None = None
+    misalignment_order: float = 1.0
+    misalignment_forces_n: Sequence[float] = ()
+    misalignment_phases_rad: Sequence[float] | None = None
+    mount_mass_kg: float = 10.0
+    mount_frequency_hz: float = 5.0
+    mount_damping_ratio: float = 0.05
+
+    def __post_init__(self):
+        o = _as_1d_floats("rotor_orders", self.rotor_orders)
+        n = len(o)
+        m = _as_1d_floats("rotor_masses_kg", self.rotor_masses_kg)
+        e = _as_1d_floats("eccentricities_m", self.eccentricities_m)
+        ph = (0.0,) * n if self.unbalance_phases_rad is None else _as_1d_floats(
+            "unbalance_phases_rad", self.unbalance_phases_rad)
+        for name, v in (("rotor_masses_kg", m), ("eccentricities_m", e), ("unbalance_phases_rad", ph)):
+            if len(v) != n:
+                raise ValueError(f"{name} must hold {n} values (one per rotor), got {v!r}")
+        if not all(math.isfinite(v) and v > 0 for v in o + m):
+            raise ValueError(f"rotor_orders and rotor_masses_kg must be positive, got {o!r}, {m!r}")
+        if not all(math.isfinite(v) and v >= 0 for v in e) or not all(math.isfinite(v) for v in ph):
+            raise ValueError(f"eccentricities_m must be >= 0 and phases finite, got {e!r}, {ph!r}")
+        f = tuple(float(v) for v in np.atleast_1d(np.asarray(self.misalignment_forces_n, dtype=float)))
+        if not all(math.isfinite(v) and v >= 0 for v in f):
+            raise ValueError(f"misalignment_forces_n must be finite and >= 0, got {self.misalignment_forces_n!r}")
+        fph = (0.0,) * len(f) if self.misalignment_phases_rad is None else tuple(
+            float(v) for v in np.atleast_1d(np.asarray(self.misalignment_phases_rad, dtype=float)))
+        if len(fph) != len(f) or not all(math.isfinite(v) for v in fph):
+            raise ValueError(f"misalignment_phases_rad must hold {len(f)} finite values, "
+                             f"got {self.misalignment_phases_rad!r}")
+        for name, v in (("rotor_orders", o), ("rotor_masses_kg", m), ("eccentricities_m", e),
+                        ("unbalance_phases_rad", ph), ("misalignment_forces_n", f),
+                        ("misalignment_phases_rad", fph)):
+            object.__setattr__(self, name, v)
+        object.__setattr__(self, "misalignment_order",
+                           positive_finite("", "misalignment_order", self.misalignment_order))
+        mount_accelerance(1.0, self.mount_mass_kg, self.mount_frequency_hz, self.mount_damping_ratio)
+        for name in ("mount_mass_kg", "mount_frequency_hz", "mount_damping_ratio"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+
+    @staticmethod
+    def eccentricity_from_grade(balance_grade_mm_s: float, service_speed_rpm: float) -> float:
+        """ISO 21940-11: specific unbalance ``e = G / Ω`` (m) of a rotor balanced to grade
+        ``G`` (mm/s) at its service speed."""
+        g = float(balance_grade_mm_s)
+        if not (math.isfinite(g) and g >= 0):
+            raise ValueError(f"balance_grade_mm_s must be >= 0, got {balance_grade_mm_s!r}")
+        return g * 1e-3 / (positive_finite("", "service_speed_rpm", service_speed_rpm) * math.pi / 30.0)
+
+    def lines(self, input_speed_rad_s):
+        """``[(order, force_n, phase_rad), ...]`` of every line at the given input-shaft
+        speed(s) (rad/s; arrays broadcast): unbalance lines, then misalignment harmonics."""
+        w = np.asarray(input_speed_rad_s, dtype=float)
+        out = [(o, m * e * (o * w) ** 2, ph) for o, m, e, ph in
+               zip(self.rotor_orders, self.rotor_masses_kg, self.eccentricities_m,
+                   self.unbalance_phases_rad)]
+        out += [(h * self.misalignment_order, f * np.ones_like(w), ph) for h, (f, ph) in
+                enumerate(zip(self.misalignment_forces_n, self.misalignment_phases_rad), start=1)]
+        return out
+
+    def acceleration(self, shaft_angle_rad, shaft_speed_rad_s) -> np.ndarray:
+        """Recorded acceleration (m/s²) at input-shaft angles ``θ`` and speeds ``ω``."""
+        theta = np.asarray(shaft_angle_rad, dtype=float)
+        w = np.broadcast_to(np.asarray(shaft_speed_rad_s, dtype=float), theta.shape)
+        out = np.zeros_like(theta)
+        for order, force, ph in self.lines(w):
+            if not np.any(force):
+                continue
+            a = mount_accelerance(order * w / (2.0 * math.pi), self.mount_mass_kg,
+                                  self.mount_frequency_hz, self.mount_damping_ratio)
+            out += np.abs(a) * force * np.cos(order * theta + ph + np.angle(a))
+        return out
+
+    @classmethod
+    def randomized(cls, rng, *, rotor_orders: Sequence[float], rotor_masses_kg: Sequence[float],
+                   service_speed_rpm: float,
+                   balance_grade_mm_s_range: tuple[float, float] = (1.0, 6.3),
+                   misalignment_order: float = 1.0,
+                   misalignment_force_n_ranges: Sequence[tuple[float, float]] = (),
+                   mount_mass_kg_range: tuple[float, float] = (10.0, 10.0),
+                   mount_frequency_hz_range: tuple[float, float] = (5.0, 5.0),
+                   mount_damping_range: tuple[float, float] = (0.05, 0.05)
+                   ) -> tuple["ShaftExcitation", tuple[float, ...]]:
+        """A unit drawn from ranges: ``(excitation, balance grades)``; ``service_speed_rpm``
+        is the input shaft's (rotor ``s`` serves at ``rotor_orders[s]`` times it). Draw order: a balance
+        grade per rotor (uniform: a rotor balanced to a grade sits anywhere below its limit),
+        an unbalance phase per rotor, the misalignment force of each harmonic (log-uniform in
+        its range, 0 where the range is [0, 0]), a phase per harmonic, then the mount's
+        modal mass (log-uniform), natural frequency and damping ratio (uniform)."""
+        gen = _as_rng(rng)
+        n = len(_as_1d_floats("rotor_orders", rotor_orders))
+        grades = tuple(float(v) for v in gen.uniform(*balance_grade_mm_s_range, size=n))
+        ph = tuple(float(v) for v in gen.uniform(0.0, 2.0 * math.pi, size=n))
+        forces = tuple(float(math.exp(gen.uniform(math.log(lo), math.log(hi)))) if hi > 0 else 0.0
+                       for lo, hi in misalignment_force_n_ranges)
+        fph = tuple(float(v) for v in gen.uniform(0.0, 2.0 * math.pi, size=len(forces)))
+        lo, hi = mount_mass_kg_range
+        mass = float(math.exp(gen.uniform(math.log(lo), math.log(hi))))
+        fn = float(gen.uniform(*mount_frequency_hz_range))
+        zeta = float(gen.uniform(*mount_damping_range))
+        ecc = tuple(cls.eccentricity_from_grade(g, service_speed_rpm * o)
+                    for g, o in zip(grades, rotor_orders))
+        return cls(tuple(rotor_orders), tuple(rotor_masses_kg), ecc, ph, misalignment_order,
+                   forces, fph, mass, fn, zeta), grades
+
+    def add_to(self, x, shaft_angle_rad, shaft_speed_rad_s) -> np.ndarray:
+        """``x`` plus :meth:`acceleration` (same shape as ``x``)."""
+        x = np.asarray(x, dtype=float)
+        theta = np.asarray(shaft_angle_rad, dtype=float)
+        if theta.shape != x.shape:
+            raise ValueError(f"shaft_angle_rad must have the shape of the signal {x.shape}, got {theta.shape}")
+        return x + self.acceleration(theta, shaft_speed_rad_s)
+
+
+# --------------------------------------------------------------------------------------------
+# 7. the chain
 # --------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class SensorModel:
     """Accelerometer measurement chain: housing transfer → anti-alias/decimate
-    → optional shaft-locked tone → white noise.
+    → optional shaft-locked tone → optional shaft forces → white noise.
 
     Fields
     ------
@@ -539,6 +710,9 @@ class SensorModel:
     second_stage : a :class:`ShaftLockedTone` added after decimation, before the noise
         (its level is relative to the recorded first-stage vibration; it reaches the
         sensor by its own path, so it is not passed through this housing); None → none.
+    shaft : a :class:`ShaftExcitation` (unbalance and misalignment forces through the
+        mount's accelerance) added after decimation and the tone, before the noise; None
+        (default) → none: every output is exactly what it was without this field.
     path : a :class:`gearml.signals.transfer.ForcePath` (force-driven housing mode, e.g.
         ``force_path_preset("seed_rig")``) applied to the input FIRST, before the modes
         above; the modes then stand for what lies between the housing and the sensor (the
@@ -558,6 +732,7 @@ class SensorModel:
     form: HousingForm = "transmissibility"
     second_stage: ShaftLockedTone | None = None
     path: ForcePath | None = None
+    shaft: ShaftExcitation | None = None
     _modes: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -581,6 +756,8 @@ class SensorModel:
             raise ValueError(f"second_stage must be a ShaftLockedTone or None, got {self.second_stage!r}")
         if self.path is not None and not isinstance(self.path, ForcePath):
             raise error("SensorModel", "path", self.path, "must be a ForcePath or None")
+        if self.shaft is not None and not isinstance(self.shaft, ShaftExcitation):
+            raise error("SensorModel", "shaft", self.shaft, "must be a ShaftExcitation or None")
         object.__setattr__(self, "_modes", (fn, zeta, g))
 
     def validate_input_rate(self, fs_in_hz: float) -> int:
@@ -603,13 +780,15 @@ class SensorModel:
         x = accel_m_s2 if self.path is None else self.path.apply(accel_m_s2, fs_in_hz)
         return housing_transfer(x, fs_in_hz, fn, zeta, g, form=self.form)
 
-    def apply(self, accel_m_s2, fs_in_hz: float, rng=None, shaft_angle_rad=None) -> np.ndarray:
+    def apply(self, accel_m_s2, fs_in_hz: float, rng=None, shaft_angle_rad=None,
+              shaft_speed_rad_s=None) -> np.ndarray:
         """Housing transfer at ``fs_in_hz``, decimate to ``fs_out_hz``, add the second-stage
         tone (if any), add noise (in that order).
 
         ``rng``: Generator or int seed; None → ``np.random.default_rng(self.seed)``.
         ``shaft_angle_rad``: input-shaft angle at the OUTPUT samples (length ``ceil(n / q)``),
-        needed only when ``second_stage`` is set.
+        needed only when ``second_stage`` or ``shaft`` is set; ``shaft_speed_rad_s``: the
+        input-shaft speed there (scalar or array), needed only when ``shaft`` is set.
         Returns the recorded signal at ``fs_out_hz`` (length ``ceil(n / q)``).
         """
         x = np.asarray(accel_m_s2, dtype=float)
@@ -622,6 +801,11 @@ class SensorModel:
                 raise ValueError("shaft_angle_rad = None: a SensorModel with second_stage needs "
                                  "the input-shaft angle at the output samples")
             y = self.second_stage.add_to(y, shaft_angle_rad)
+        if self.shaft is not None:
+            if shaft_angle_rad is None or shaft_speed_rad_s is None:
+                raise ValueError("shaft_angle_rad / shaft_speed_rad_s = None: a SensorModel with "
+                                 "shaft needs the input-shaft angle and speed at the output samples")
+            y = self.shaft.add_to(y, shaft_angle_rad, shaft_speed_rad_s)
         if self.snr_db is None or self.snr_db == math.inf:
             return y
         gen = _as_rng(self.seed if rng is None else rng)

@@ -235,13 +235,18 @@ def simulate_batch(items: list[SimulationInput], duration_s: float, fs_hz: float
     out = []
     for b, it in enumerate(items):
         rng = np.random.default_rng(it.seed)
-        angle_full = None
-        if it.sensor.second_stage is not None:
-            # the second-stage tone is locked to the nominal pinion (input-shaft) angle at
-            # the output samples of the padded record (decimated sample n is at n / fs_hz)
+        angle_full = speed_full = None
+        if it.sensor.second_stage is not None or it.sensor.shaft is not None:
+            # the second-stage tone and the shaft forces are locked to the nominal pinion
+            # (input-shaft) angle at the output samples of the padded record (decimated
+            # sample n is at n / fs_hz)
             n_full = -(-accel[b].size // it.sensor.validate_input_rate(fs_sim))
-            angle_full = np.asarray(speeds[b].angle_rad(np.arange(n_full) / fs_hz))
-        acc = it.sensor.apply(accel[b], fs_sim, rng=rng, shaft_angle_rad=angle_full)
+            t_full = np.arange(n_full) / fs_hz
+            angle_full = np.asarray(speeds[b].angle_rad(t_full))
+            if it.sensor.shaft is not None:
+                speed_full = np.asarray(speeds[b].speed_rad_s(t_full))
+        acc = it.sensor.apply(accel[b], fs_sim, rng=rng, shaft_angle_rad=angle_full,
+                              shaft_speed_rad_s=speed_full)
         acc = acc[pad_out:pad_out + n_out]
         if acc.size != n_out:
             raise RuntimeError(f"internal: got {acc.size} samples, expected {n_out}")
@@ -270,6 +275,10 @@ def simulate_batch(items: list[SimulationInput], duration_s: float, fs_hz: float
         if it.sensor.second_stage is not None:
             meta["second_stage_order"] = it.sensor.second_stage.order
             meta["second_stage_amplitude_ratio"] = it.sensor.second_stage.amplitude_ratio
+        if it.sensor.shaft is not None:
+            w0 = float(it.speed.start_rpm) * math.pi / 30.0
+            meta["shaft_unbalance_forces_n"] = [float(f) for o, f, _ in
+                                                it.sensor.shaft.lines(w0)[:len(it.sensor.shaft.rotor_orders)]]
         out.append(Recording({"acceleration_m_s2": acc, "tach_v": tach, "speed_rpm": rpm},
                              float(fs_hz), meta))
     return out
