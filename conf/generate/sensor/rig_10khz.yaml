@@ -12,3 +12,7 @@ housing:
 # experiment/rig_sim.yaml. Absent means off; it is not written here as null, because a new
 # key would change the config hash of every existing dataset. On the command line:
 # +sensor.second_stage='{order:19.2,n_harmonics:3,amplitude_ratio_range:[0.005,0.1],harmonic_weight_range:[0.1,1.0],am_order:0.3,am_depth_range:[0.0,0.3]}'
+# Optional: shaft (housing acceleration of shaft unbalance, ISO 21940-11 balance grades, and
+# coupling misalignment harmonics through the mount's accelerance;
+# gearml.signals.sensor.ShaftExcitation), set in experiment/rig_sim_errors.yaml; absent = off,
+# for the same reason.
