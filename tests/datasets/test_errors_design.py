@@ -104,5 +104,7 @@ def test_error_experiments_are_the_originals_with_errors_on(compose):
         a, b = compose("generate", [f"experiment={name}"]), compose("generate", [f"experiment={name}_errors"])
         assert b["name"] == f"{name}_errors" and b["errors"]["kind"] == "iso1328"
         assert a["errors"] == {"kind": "none"}
+        # rig_sim_errors also turns the shaft unbalance / misalignment lines on (sensor.shaft)
+        b["sensor"].pop("shaft", None)
         assert {k: v for k, v in a.items() if k not in ("name", "output_dir", "errors")} == \
             {k: v for k, v in b.items() if k not in ("name", "output_dir", "errors")}

@@ -31,7 +31,7 @@ from gearml.physics.dynamics import dynamic_preset, DYNAMIC_PRESETS, METHODS
 from gearml.physics.faults import (active_flank_x_range_m, BrokenTooth, Pit, PittedTooth, random_pitted_tooth)
 from gearml.physics.geometry import GEAR_PAIR_PRESETS, GearPair, gear_pair_preset
 from gearml.physics.speed import SpeedProfile
-from gearml.signals.sensor import SensorModel, ShaftLockedTone
+from gearml.signals.sensor import SensorModel, ShaftExcitation, ShaftLockedTone
 from gearml.signals.transfer import DRIVES, FORCE_PATH_PRESETS, ForcePath, force_path_preset
 from gearml.physics.stiffness import CONTACT_EXTENSIONS, mesh_stiffness
 from gearml.signals.simulate import SimulationInput, deviation_metadata
@@ -47,6 +47,8 @@ __all__ = ["BrokenToothConfig", "ConfigError", "DynamicsConfig", "ERROR_KINDS", 
 ERROR_KINDS = ("none", "iso1328")
 #: spawn key of the gear-deviation stream of a recording (SeedSequence([seed, index]))
 _ERRORS_STREAM = 1328
+#: spawn key of the shaft-excitation stream (sensor.shaft; ISO 21940 balance grades)
+_SHAFT_STREAM = 21940
 #: the integrator step the checks assume when dynamics.step_s is null (rk4's default)
 _CHECK_STEP_S = 1.0 / 160_000.0
 
@@ -339,6 +341,61 @@ class SecondStageConfig:
         object.__setattr__(self, "am_depth_range", _pair(f"{key}.am_depth_range", self.am_depth_range, 0.0, 0.99))
 
 
+@dataclass(frozen=True)
+class ShaftConfig:
+    """``sensor.shaft`` (``conf/generate/experiment/rig_sim_errors.yaml``): residual unbalance
+    of each shaft (ISO 21940-11 balance grade G: ``e Omega = G`` at the service speed) and
+    coupling misalignment harmonics, through a mount accelerance, drawn per recording
+    (:meth:`gearml.signals.sensor.ShaftExcitation.randomized`). Every key is required."""
+
+    service_speed_rpm: float                 # speed the balance grade refers to
+    balance_grade_mm_s_range: Range          # G (mm/s), uniform in [low, high]
+    rotor_orders: tuple[float, ...]          # each rotor's speed in input-shaft orders
+    rotor_masses_kg: tuple[float, ...]       # one mass per rotor
+    misalignment_order: float                # coupling order (input shaft) of the harmonics
+    misalignment_force_n_ranges: tuple[Range, ...]  # per harmonic: [0, 0] (none) or log-uniform [low, high] N
+    mount_mass_kg_range: Range               # mount modal mass (kg)
+    mount_frequency_hz_range: Range          # mount natural frequency (Hz)
+    mount_damping_range: Range               # mount damping ratio
+
+    def __post_init__(self) -> None:
+        key = "sensor.shaft"
+        _num(f"{key}.service_speed_rpm", self.service_speed_rpm, 0, allow_equal_lo=False)
+        _range(f"{key}.balance_grade_mm_s_range", self.balance_grade_mm_s_range, 0.0, 4000.0)
+        _nonempty(f"{key}.rotor_orders", self.rotor_orders)
+        _nonempty(f"{key}.rotor_masses_kg", self.rotor_masses_kg)
+        if len(self.rotor_orders) != len(self.rotor_masses_kg):
+            _fail(f"{key}.rotor_masses_kg", list(self.rotor_masses_kg), "must hold one mass per rotor_orders entry")
+        for v in self.rotor_orders:
+            _num(f"{key}.rotor_orders[]", v, 0, allow_equal_lo=False)
+        for v in self.rotor_masses_kg:
+            _num(f"{key}.rotor_masses_kg[]", v, 0, allow_equal_lo=False)
+        _num(f"{key}.misalignment_order", self.misalignment_order, 0, allow_equal_lo=False)
+        for i, r in enumerate(self.misalignment_force_n_ranges):
+            lo, hi = _range(f"{key}.misalignment_force_n_ranges[{i}]", r, 0.0)
+            if lo == 0 and hi > 0:
+                _fail(f"{key}.misalignment_force_n_ranges[{i}]", _shown(r),
+                      "must be [0, 0] (no line) or strictly positive (log-uniform)")
+        for name in ("mount_mass_kg_range", "mount_frequency_hz_range"):
+            if _range(f"{key}.{name}", getattr(self, name), 0.0)[0] <= 0:
+                _fail(f"{key}.{name}", _shown(getattr(self, name)), "must be positive")
+        if _range(f"{key}.mount_damping_range", self.mount_damping_range, 0.0, 0.99)[0] <= 0:
+            _fail(f"{key}.mount_damping_range", _shown(self.mount_damping_range), "must lie in (0, 1)")
+
+    def draw(self, rng: np.random.Generator):
+        """``(ShaftExcitation, balance grades)`` of one recording."""
+        return ShaftExcitation.randomized(
+            rng, rotor_orders=[float(v) for v in self.rotor_orders],
+            rotor_masses_kg=[float(v) for v in self.rotor_masses_kg],
+            service_speed_rpm=float(self.service_speed_rpm),
+            balance_grade_mm_s_range=tuple(self.balance_grade_mm_s_range),
+            misalignment_order=float(self.misalignment_order),
+            misalignment_force_n_ranges=[tuple(r) for r in self.misalignment_force_n_ranges],
+            mount_mass_kg_range=tuple(self.mount_mass_kg_range),
+            mount_frequency_hz_range=tuple(self.mount_frequency_hz_range),
+            mount_damping_range=tuple(self.mount_damping_range))
+
+
 _PATH_KEYS = ("housing_mass_kg", "mount_stiffness_n_per_m", "damping_ratio", "drive")
 
 
@@ -402,6 +459,7 @@ class SensorConfig:
     snr_db: tuple[float | None, ...] | None = None  # grid factor: SNR (dB); None / null item: noiseless
     second_stage: SecondStageConfig | None = None   # shaft-locked tone of an unmodelled stage
     path: PathConfig | None = None                  # force-driven housing mode before the housing modes
+    shaft: ShaftConfig | None = None                # shaft unbalance / misalignment lines
 
     def __post_init__(self) -> None:
         _num("sensor.fs_hz", self.fs_hz, 0, allow_equal_lo=False)
@@ -693,6 +751,24 @@ def _spec(cfg: GenerateConfig, pair: GearPair, index: int, cell: dict, replicate
         res = sen.path.resolved()
         spec.update({f"path_{k}": (str(res[k]) if k == "drive" else float(res[k]))
                      for k in _PATH_KEYS})
+    if sen.shaft is not None:
+        # Shaft unbalance / misalignment, from a stream of its own (absent: no key, nothing
+        # drawn, ids unchanged; present: no other draw moves)
+        srng = np.random.default_rng(np.random.SeedSequence([int(cfg.seed), index], spawn_key=(_SHAFT_STREAM,)))
+        exc, grades = sen.shaft.draw(srng)
+        spec.update({
+            "shaft_rotor_orders": list(exc.rotor_orders),
+            "shaft_rotor_masses_kg": list(exc.rotor_masses_kg),
+            "shaft_balance_grades_mm_s": list(grades),
+            "shaft_eccentricities_m": list(exc.eccentricities_m),
+            "shaft_unbalance_phases_rad": list(exc.unbalance_phases_rad),
+            "shaft_misalignment_order": exc.misalignment_order,
+            "shaft_misalignment_forces_n": list(exc.misalignment_forces_n),
+            "shaft_misalignment_phases_rad": list(exc.misalignment_phases_rad),
+            "shaft_mount_mass_kg": exc.mount_mass_kg,
+            "shaft_mount_frequency_hz": exc.mount_frequency_hz,
+            "shaft_mount_damping_ratio": exc.mount_damping_ratio,
+        })
     for key, scale_range in cfg.dynamics.nuisance_ranges():
         # Nuisance for sim -> real: bearing stiffness and gear masses set the modes a tooth
         # fault rings, and a real gearbox's are unknown. Log-uniform factors, drawn last so
@@ -836,7 +912,15 @@ def spec_sensor(spec: dict, params=None) -> SensorModel:
                          spec["path_damping_ratio"], drive=spec.get("path_drive", "mesh_force"))
         if params is not None:
             path = path.with_source(params)
+    shaft = None
+    if isinstance(spec.get("shaft_rotor_orders"), (list, tuple, np.ndarray)):
+        shaft = ShaftExcitation(
+            tuple(spec["shaft_rotor_orders"]), tuple(spec["shaft_rotor_masses_kg"]),
+            tuple(spec["shaft_eccentricities_m"]), tuple(spec["shaft_unbalance_phases_rad"]),
+            spec["shaft_misalignment_order"], tuple(spec["shaft_misalignment_forces_n"]),
+            tuple(spec["shaft_misalignment_phases_rad"]), spec["shaft_mount_mass_kg"],
+            spec["shaft_mount_frequency_hz"], spec["shaft_mount_damping_ratio"])
     return SensorModel(resonances_hz=tuple(spec["housing_resonances_hz"]),
                        damping_ratios=tuple(spec["housing_damping_ratios"]),
                        gains=tuple(spec["housing_gains"]), fs_out_hz=spec["fs_hz"],
-                       snr_db=spec["snr_db"], second_stage=tone, path=path)
+                       snr_db=spec["snr_db"], second_stage=tone, path=path, shaft=shaft)
