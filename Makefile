@@ -20,11 +20,17 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e ".[dev]"
 	touch $(STAMP)
 
+# the seed's figures, then the units demo: 40 gearboxes over their life, a boosting detector
+# on baseline-relative features and a CNN on the whitened TSA residual, scored on held-out
+# units; the registry's candidate (the better validation score) is promoted to champion, so
+# `python -m gearml.predict` finds models:/gearml-detector@champion
 demo: $(STAMP)
 	$(PY) -m gearml.demo
-	$(PY) -m gearml.generate
-	$(PY) -m gearml.train model=hgb
-	$(PY) -m gearml.train model=cnn
+	$(PY) -m gearml.generate experiment=demo_units
+	$(PY) -m gearml.train experiment=demo_units
+	$(PY) -m gearml.train experiment=demo_units_cnn
+	$(PY) -m gearml.registry promote gearml-detector @candidate
+	$(PY) -m gearml.registry promote gearml-grader @candidate
 
 test: $(STAMP)
 	$(PY) -m pytest

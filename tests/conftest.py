@@ -55,6 +55,17 @@ def ci_root(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="session")
+def ci_units_root(tmp_path_factory) -> Path:
+    """A data_root holding ``datasets/ci_units`` (generate experiment=ci_units: 4 gearboxes
+    x 2 baseline + 1 healthy + 1 severe state, 1 s), generated once per session. Read-only."""
+    from gearml.datasets.generation import generate
+    root = tmp_path_factory.mktemp("ci_units_root")
+    generate(compose_config("generate", ["experiment=ci_units", f"data_root={root}", "executor.n_jobs=1"]),
+             show_progress=False)
+    return root
+
+
+@pytest.fixture(scope="session")
 def trained_models(ci_root) -> dict:
     """The session's trained models, in the sqlite store ``<ci_root>/mlflow.db``:
 

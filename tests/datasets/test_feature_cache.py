@@ -178,3 +178,45 @@ def test_dict_and_typed_config_compute_the_same_features():
     b = recording_scalar_features(acc, 1e4, feats, (19, 48), tach_v=tach, rpm=300.0)
     assert len(a) == 2 and pd.DataFrame(a).equals(pd.DataFrame(b))     # NaN where no TSA
     np.testing.assert_array_equal(recording_images(acc, 1e4, raw), recording_images(acc, 1e4, feats))
+
+
+def _rewrite(ds, recording_id, rng):
+    """Replace one recording's acceleration in its shard with new noise (in a copy)."""
+    row = ds.manifest.set_index("recording_id").loc[recording_id]
+    arr = np.load(ds.root / row.shard)
+    ia = list(ds.channels).index("acceleration_m_s2")
+    arr[row.shard_row, ia] = rng.normal(0.0, 50.0, arr.shape[-1]).astype(arr.dtype)
+    np.save(ds.root / row.shard, arr)
+
+
+def test_baseline_features_see_only_the_units_own_baseline(ci_units_root, tmp_path):
+    """Changing a later state's recording changes no other recording's baseline-relative
+    features; changing a baseline recording changes only its own unit's."""
+    import shutil
+    from gearml.datasets.feature_cache import BASELINE_COLUMNS, baseline_table
+    from gearml.datasets.store import open_dataset
+    src = ci_units_root / "datasets" / "ci_units"
+    ref = baseline_table(open_dataset(src), {"tsa_angle": "speed"}, n_jobs=1, progress=False)
+    man = open_dataset(src).manifest
+    assert list(ref.columns) == ["recording_id", "n_baseline", *BASELINE_COLUMNS]
+    assert (ref.set_index("recording_id").n_baseline == man.set_index("recording_id").n_baseline).all()
+    rng = np.random.default_rng(0)
+    later = man[(man.unit_id == "u0001") & (man.state == man.state.max())].recording_id.iloc[0]
+    first = man[(man.unit_id == "u0002") & man.baseline].recording_id.iloc[0]
+    for changed, affected in ((later, {later}), (first, set(man.recording_id[man.unit_id == "u0002"]))):
+        copy = tmp_path / f"ds_{changed}"
+        shutil.copytree(src, copy, ignore=shutil.ignore_patterns("features"))
+        ds = open_dataset(copy)
+        _rewrite(ds, changed, rng)
+        new = baseline_table(ds, {"tsa_angle": "speed"}, n_jobs=1, progress=False).set_index("recording_id")
+        old = ref.set_index("recording_id")
+        moved = {r for r in old.index if not np.allclose(old.loc[r, list(BASELINE_COLUMNS)].astype(float),
+                                                           new.loc[r, list(BASELINE_COLUMNS)].astype(float),
+                                                           equal_nan=True)}
+        assert moved and moved <= affected, (changed, moved - affected)
+
+
+def test_baseline_features_need_a_units_design(ci_dataset):
+    from gearml.datasets.feature_cache import baseline_table
+    with pytest.raises(ValueError, match="manifest has no column 'unit_id'.*design=units"):
+        baseline_table(ci_dataset, None, n_jobs=1, progress=False)

@@ -89,3 +89,23 @@ def test_needs_two_revolutions():
     rng = np.random.default_rng(4)
     with pytest.raises(ValueError, match="at least 2 revolutions"):
         tsa_noise_power(_result(np.zeros(SPR), rng, m=1))
+
+
+def test_recording_to_recording_variation_seen_in_the_baseline_is_not_a_fault():
+    """Healthy recordings that differ by more than noise (a band of orders whose phase moves
+    from run to run, as speed wobble moves the body-mode ringing): the baseline's own spread
+    sets the null there, so healthy z stay small; a tooth transient still stands out."""
+    rng = np.random.default_rng(6)
+    sig = _unit_signal()
+    a = 2 * np.pi * np.arange(SPR) / SPR
+
+    def run(extra=0.0):
+        wobble = sum(0.8 * np.cos(k * a + rng.uniform(0, 2 * np.pi)) for k in range(150, 200))
+        return _result(sig + wobble + extra, rng)
+    healthy = [baseline_statistics(run(), tsa_baseline([run() for _ in range(3)]), Z)["rel_z"] for _ in range(60)]
+    assert np.median(healthy) < 2.0 and np.percentile(healthy, 95) < 6.0
+    bump = np.zeros(SPR)
+    bump[7 * SPR // Z + 4:7 * SPR // Z + 16] = 1.5 * np.hanning(12)
+    faulty = [baseline_statistics(run(bump), tsa_baseline([run() for _ in range(3)]), Z) for _ in range(30)]
+    assert np.median([f["rel_z"] for f in faulty]) > np.percentile(healthy, 95)
+    assert np.mean([f["rel_sector_argmax"] == 7 for f in faulty]) > 0.8

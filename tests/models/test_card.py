@@ -80,3 +80,13 @@ def test_a_legacy_card_without_a_version_is_read_as_version_0():
     # a card of the last unversioned trainer: every field present, read as is
     full = {k: v for k, v in _card().to_dict().items() if k != "schema_version"}
     assert ModelCard.from_dict(full) == _card(schema_version=0)
+
+
+def test_a_version_1_card_serves_the_cold_task_and_version_2_says_which():
+    """Version 2 added ``monitoring``; a version-1 card (no such field) is a cold model."""
+    v1 = {k: v for k, v in _card().to_dict().items() if k != "monitoring"} | {"schema_version": 1}
+    assert ModelCard.from_dict(v1).monitoring == "cold"
+    rel = _card(monitoring="baseline")
+    assert ModelCard.from_json(rel.to_json()) == rel and rel.to_dict()["schema_version"] == SCHEMA_VERSION == 2
+    with pytest.raises(ModelCardError, match=r"field 'monitoring' = 'relative': must be one of \['cold', 'baseline'\]"):
+        _card(monitoring="relative")

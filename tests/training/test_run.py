@@ -169,3 +169,36 @@ def test_tsa_cnn_experiment_composes(compose):
     assert cfg["model"]["global_pool"] == "max"
     assert cfg["features"]["image"]["kind"] == "tsa_residual" and cfg["features"]["tsa_angle"] == "speed"
     assert cfg["features"]["image"]["n_freq"] == 64          # the rest of the group is kept
+
+
+@pytest.mark.slow
+def test_units_run_scores_held_out_units_with_baseline_relative_inputs(compose, ci_units_root, tmp_path):
+    """design=units + features.baseline: split by unit, baseline recordings never scored,
+    the baseline-relative columns used, the card and tags say it serves that task."""
+    import mlflow
+    import shutil
+    from gearml.models.card import ModelCard
+    from gearml.training.run import train
+    root = tmp_path / "root"
+    shutil.copytree(ci_units_root, root)
+    cfg = compose("train", ["data=demo_units", "data.dataset=${data_root}/datasets/ci_units", f"data_root={root}",
+                            f"logger.tracking_uri=sqlite:///{root}/mlflow.db", "features.baseline=true",
+                            "features.tsa_angle=speed", "model.n_estimators=20", "trainer.progress=false"])
+    cfg["_cwd"] = str(root)
+    res = train(cfg)
+    client = mlflow.MlflowClient(res["tracking_uri"])
+    run = client.get_run(res["run_id"])
+    assert run.info.run_name == "hgb|ci_units|unit-split|baseline"
+    assert run.data.tags["monitoring"] == "baseline" and run.data.tags["split.by"] == "unit"
+    local = mlflow.artifacts.download_artifacts(run_id=res["run_id"], artifact_path="tables",
+                                                tracking_uri=res["tracking_uri"])
+    preds = pd.read_parquet(Path(local) / "test_predictions.parquet")
+    man = open_dataset(root / "datasets/ci_units").manifest.set_index("recording_id")
+    assert not man.loc[preds.recording_id, "baseline"].any()                 # never scored
+    assert man.loc[preds.recording_id, "unit_id"].nunique() == 1             # one held-out unit
+    det = mlflow.pyfunc.load_model(f"models:/gearml-detector/{res['registered']['gearml-detector']}")
+    cols = [c.name for c in det.metadata.get_input_schema().inputs]
+    assert any(c.startswith("rel_") for c in cols) and "rel_sector_argmax" not in cols
+    card = ModelCard.read(Path(mlflow.artifacts.download_artifacts(
+        f"models:/gearml-detector/{res['registered']['gearml-detector']}")) / "extra_files" / "feature_config.json")
+    assert card.monitoring == "baseline" and card.features["baseline"] is True

@@ -14,3 +14,6 @@ image:                 # CNN input: Kaiser(256, beta 5) STFT -> fixed-size dB im
   window_len: 256
   beta: 5.0
   dynamic_range_db: 80.0
+# true: add each recording's statistics against its own unit's healthy baseline (units
+# designs, boosting): the model then serves the baseline-relative task
+baseline: false

@@ -28,7 +28,8 @@ from gearml.common.checks import fail
 from gearml.common.config import from_dict, to_dict
 from gearml.physics.deviations import ISO1328_CLASSES, draw_pair_deviations, iso1328_tolerances
 from gearml.physics.dynamics import dynamic_preset, DYNAMIC_PRESETS, METHODS
-from gearml.physics.faults import (active_flank_x_range_m, BrokenTooth, Pit, PittedTooth, random_pitted_tooth)
+from gearml.physics.faults import (active_flank_x_range_m, BrokenTooth, growing_pitted_tooth, Pit, PittedTooth,
+                                   random_pitted_tooth)
 from gearml.physics.geometry import GEAR_PAIR_PRESETS, GearPair, gear_pair_preset
 from gearml.physics.speed import SpeedProfile
 from gearml.signals.sensor import SensorModel, ShaftExcitation, ShaftLockedTone
@@ -49,6 +50,8 @@ ERROR_KINDS = ("none", "iso1328")
 _ERRORS_STREAM = 1328
 #: spawn key of the shaft-excitation stream (sensor.shaft; ISO 21940 balance grades)
 _SHAFT_STREAM = 21940
+#: spawn key of a unit's life-long draws (design=units): SeedSequence([seed, unit], spawn_key=(it,))
+_UNITS_STREAM = 7
 #: the integrator step the checks assume when dynamics.step_s is null (rk4's default)
 _CHECK_STEP_S = 1.0 / 160_000.0
 
@@ -528,6 +531,31 @@ class ExecutorConfig:
 
 
 @dataclass(frozen=True)
+class UnitsConfig:
+    """``units`` (``design: units``; ``conf/generate/experiment/demo_units.yaml``): gearboxes
+    watched over their life. Each unit draws its nuisance once (manufacturing deviations,
+    housing, sensor gain and SNR, speed wobble, dynamics factors, the pitted tooth and its pit
+    sizes); its life is ``baseline_states`` healthy states (the unit's baseline), then
+    ``healthy_states`` more healthy ones, then ``states_per_grade`` states in each pitting
+    grade's area range, in order, one tooth's pits only growing
+    (:func:`gearml.physics.faults.growing_pitted_tooth`). Every state is recorded at every
+    operating point of ``operating`` (``replicates`` times each); units cycle through the
+    ``sensor.snr_db`` levels."""
+
+    n_units: int                       # gearboxes
+    baseline_states: int = 3           # healthy states given as the unit's baseline
+    healthy_states: int = 1            # further healthy states (monitored like the faulty ones)
+    states_per_grade: int = 1          # faulty states drawn in each pitting grade's area range
+    pit_growth: float = 1.25           # largest factor an existing pit's radius grows by per state
+
+    def __post_init__(self) -> None:
+        for name, lo in (("n_units", 1), ("baseline_states", 1), ("healthy_states", 0), ("states_per_grade", 1)):
+            if getattr(self, name) < lo:
+                _fail(f"units.{name}", getattr(self, name), f"must be an integer >= {lo}")
+        _num("units.pit_growth", self.pit_growth, 1.0, 4.0)
+
+
+@dataclass(frozen=True)
 class GenerateConfig:
     """The generate app's resolved config (``conf/generate/config.yaml`` and its groups).
 
@@ -546,8 +574,10 @@ class GenerateConfig:
     data_root: str = "data"          # <data_root>/datasets/<name> (via output_dir)
     output_dir: str | None = None    # the dataset folder; relative: from the command's directory
     seed: int = 0                    # root seed of every recording's SeedSequence([seed, index])
-    design: str = "grid"             # grid: every combination x replicates | random: n_recordings draws
-    replicates: int = 1              # grid: seeds per grid cell
+    design: str = "grid"             # grid: every combination x replicates | random: n_recordings
+                                     # draws | units: gearboxes over their life (units)
+    replicates: int = 1              # grid: seeds per grid cell; units: recordings per state and point
+    units: UnitsConfig | None = None # design=units only
     n_recordings: int | None = None  # random: recordings drawn
     shard_size: int = 16             # recordings per .npy shard
     overwrite: bool = False          # delete and regenerate an existing dataset
@@ -560,9 +590,14 @@ class GenerateConfig:
             _fail("dynamics.contact_extension", self.dynamics.contact_extension,
                   "not with gear errors (errors: none only)")
         self._check_against_pair_and_step(self.gear.pair(), self.dynamics.check_step_s)
-        if self.design not in ("grid", "random"):
-            _fail("design", self.design, "must be grid or random")
-        if self.design == "grid":
+        if self.design not in ("grid", "random", "units"):
+            _fail("design", self.design, "must be grid, random or units")
+        if (self.design == "units") != (self.units is not None):
+            _fail("units", None if self.units is None else "...",
+                  "is required with design=units and only then")
+        if self.design == "units":
+            self._check_units()
+        if self.design in ("grid", "units"):
             if self.replicates < 1:
                 _fail("replicates", self.replicates, "must be an integer >= 1")
         elif self.n_recordings is None or self.n_recordings < 1:
@@ -571,6 +606,19 @@ class GenerateConfig:
             _fail("seed", self.seed, "must be an integer >= 0")
         if self.shard_size < 1:
             _fail("shard_size", self.shard_size, "must be an integer >= 1")
+
+    def _check_units(self) -> None:
+        if self.faults.broken_tooth.enabled:
+            _fail("faults.broken_tooth.enabled", True, "not with design=units (units grow pits)")
+        if not any(g.healthy for g in self.faults.grades):
+            _fail("faults.grades", [g.name for g in self.faults.grades], "need a healthy grade for design=units")
+        pitting = sorted((g for g in self.faults.grades if not g.healthy), key=lambda g: g.area_fraction[0])
+        if not pitting:
+            _fail("faults.grades", [g.name for g in self.faults.grades], "need a pitting grade for design=units")
+        for a, b in zip(pitting, pitting[1:]):
+            if float(b.area_fraction[0]) < float(a.area_fraction[1]):
+                _fail("faults.grades", [g.name for g in pitting],
+                      f"area ranges of {a.name} and {b.name} overlap: a growing pit must pass them in order")
 
     def _check_against_pair_and_step(self, pair: GearPair, step: float) -> None:
         faults, sen = self.faults, self.sensor
@@ -703,13 +751,7 @@ def _spec(cfg: GenerateConfig, pair: GearPair, index: int, cell: dict, replicate
         "broken_remaining_width_fraction": remaining,
     })
     speed = cell["speed_rpm"]
-    span = float(op.ramp_span)
-    if cell["profile"] == "ramp":
-        # alternate run-up and run-down across replicates
-        lo, hi = speed * (1 - span / 2), speed * (1 + span / 2)
-        start, end = (lo, hi) if replicate % 2 == 0 else (hi, lo)
-    else:
-        start = end = speed
+    start, end = _profile_speeds(op, cell["profile"], speed, replicate)
     ia = op.initial_angle
     spec.update({
         "speed_profile": cell["profile"], "speed_rpm": speed,
@@ -718,16 +760,29 @@ def _spec(cfg: GenerateConfig, pair: GearPair, index: int, cell: dict, replicate
         "initial_angle_rad": float(rng.uniform(0, 2 * math.pi)) if ia == "random" else float(ia),
         "torque_nm": cell["torque_nm"],
     })
+    spec.update({"snr_db": cell["snr_db"], "fs_hz": float(sen.fs_hz), "duration_s": float(sen.duration_s),
+                 **_housing_draws(rng, sen), "seed": int(rng.integers(2**31))})
+    spec.update(_unit_nuisance(cfg, pair, rng, stream_key=(int(cfg.seed), index)))
+    spec["recording_id"] = _recording_id(spec)
+    return spec
+
+
+def _housing_draws(rng: np.random.Generator, sen: SensorConfig) -> dict:
+    """The housing modes of a recording (or of a unit), from ``rng``."""
     hous = sen.housing
     n_modes = int(hous.n_modes)
-    spec.update({
-        "snr_db": cell["snr_db"],
-        "fs_hz": float(sen.fs_hz), "duration_s": float(sen.duration_s),
-        "housing_resonances_hz": sorted(float(v) for v in rng.uniform(*hous.resonance_range_hz, n_modes)),
-        "housing_damping_ratios": [float(v) for v in rng.uniform(*hous.damping_range, n_modes)],
-        "housing_gains": [float(v) for v in rng.uniform(*hous.gain_range, n_modes)],
-        "seed": int(rng.integers(2**31)),
-    })
+    return {"housing_resonances_hz": sorted(float(v) for v in rng.uniform(*hous.resonance_range_hz, n_modes)),
+            "housing_damping_ratios": [float(v) for v in rng.uniform(*hous.damping_range, n_modes)],
+            "housing_gains": [float(v) for v in rng.uniform(*hous.gain_range, n_modes)]}
+
+
+def _unit_nuisance(cfg: GenerateConfig, pair: GearPair, rng: np.random.Generator, stream_key: tuple) -> dict:
+    """The draws after the housing and the noise seed, in this order: the second-stage tone
+    and the dynamics factors from ``rng``; the force path (no draw); the shaft lines and the
+    gear deviations from streams of their own, ``SeedSequence(stream_key)`` spawned by their
+    keys. A grid row calls it with its own stream (``(seed, index)``), a unit once for life."""
+    sen = cfg.sensor
+    spec: dict[str, Any] = {}
     if sen.second_stage is not None:
         # drawn after everything else, so the other nuisances of a recording do not move
         # when the tone is switched on; absent keys (tone off) leave existing ids unchanged
@@ -754,7 +809,7 @@ def _spec(cfg: GenerateConfig, pair: GearPair, index: int, cell: dict, replicate
     if sen.shaft is not None:
         # Shaft unbalance / misalignment, from a stream of its own (absent: no key, nothing
         # drawn, ids unchanged; present: no other draw moves)
-        srng = np.random.default_rng(np.random.SeedSequence([int(cfg.seed), index], spawn_key=(_SHAFT_STREAM,)))
+        srng = np.random.default_rng(np.random.SeedSequence(list(stream_key), spawn_key=(_SHAFT_STREAM,)))
         exc, grades = sen.shaft.draw(srng)
         spec.update({
             "shaft_rotor_orders": list(exc.rotor_orders),
@@ -782,13 +837,11 @@ def _spec(cfg: GenerateConfig, pair: GearPair, index: int, cell: dict, replicate
         # drawn, ids unchanged; present, the recording's other draws do not move). The
         # classes and the deviation seed redraw them exactly (spec_deviations); their sizes
         # are labels.
-        erng = np.random.default_rng(np.random.SeedSequence([int(cfg.seed), index],
-                                                            spawn_key=(_ERRORS_STREAM,)))
+        erng = np.random.default_rng(np.random.SeedSequence(list(stream_key), spawn_key=(_ERRORS_STREAM,)))
         grades = tuple(int(erng.integers(lo, hi + 1)) for lo, hi in cfg.errors.classes())
         dev_seed = int(erng.integers(2**31))
         spec.update({"errors": str(cfg.errors.kind), "deviation_seed": dev_seed,
                      **deviation_metadata(draw_pair_deviations(pair, grades, dev_seed), grades)})
-    spec["recording_id"] = _recording_id(spec)
     return spec
 
 
@@ -804,11 +857,101 @@ def build_design(cfg: GenerateConfig | Mapping) -> tuple[GearPair, list[dict]]:
         for cell in cells:
             for r in range(int(cfg.replicates)):
                 specs.append(_spec(cfg, pair, len(specs), cell, r))
+    elif cfg.design == "units":
+        for u in range(cfg.units.n_units):
+            specs += _unit_specs(cfg, pair, u, len(specs))
     else:
         pick = np.random.default_rng(np.random.SeedSequence([int(cfg.seed), 2**31]))
         for i in range(int(cfg.n_recordings)):
             specs.append(_spec(cfg, pair, i, cells[int(pick.integers(len(cells)))], i))
     return pair, specs
+
+
+def _life(cfg: GenerateConfig, rng: np.random.Generator) -> list[dict]:
+    """A unit's states in order: ``{"state", "grade", "grade_name", "area"}``; the pitted
+    areas are drawn uniformly in each grade's range and sorted, so they rise through the grades."""
+    healthy = next(g for g in cfg.faults.grades if g.healthy)
+    pitting = sorted((g for g in cfg.faults.grades if not g.healthy), key=lambda g: g.area_fraction[0])
+    u = cfg.units
+    states = [{"grade": int(healthy.grade), "grade_name": healthy.name, "area": 0.0}
+              for _ in range(u.baseline_states + u.healthy_states)]
+    for g in pitting:
+        areas = np.sort(rng.uniform(*g.area_fraction, u.states_per_grade))
+        states += [{"grade": int(g.grade), "grade_name": g.name, "area": float(a)} for a in areas]
+    return [{"state": i, **st} for i, st in enumerate(states)]
+
+
+def _unit_specs(cfg: GenerateConfig, pair: GearPair, unit: int, first_index: int) -> list[dict]:
+    """The design rows of gearbox ``unit``: every state of its life at every operating point.
+
+    The unit's nuisance is drawn once from its own stream; each recording draws only its
+    start angle and its noise / speed-wobble seed from ``SeedSequence([seed, index])``.
+    """
+    rng = np.random.default_rng(np.random.SeedSequence([int(cfg.seed), unit], spawn_key=(_UNITS_STREAM,)))
+    faults, op, sen, u = cfg.faults, cfg.operating, cfg.sensor, cfg.units
+    levels = sen.snr_levels_db
+    snr = levels[unit % len(levels)]
+    tooth = int(rng.integers(pair.pinion.teeth)) if faults.tooth == "random" else int(faults.tooth)
+    radius = float(rng.uniform(*faults.pit_radius_m))
+    depth_last = float(rng.uniform(*faults.pit_depth_m))
+    life = _life(cfg, rng)
+    faulty = [st for st in life if st["area"] > 0]
+    layouts = growing_pitted_tooth(pair, [st["area"] for st in faulty], radius,
+                                   (float(faults.pit_depth_m[0]), depth_last), seed=int(rng.integers(2**31)),
+                                   tooth=tooth, radius_jitter=float(faults.pit_radius_jitter),
+                                   growth=float(u.pit_growth))
+    layout_of = {st["state"]: lay for st, lay in zip(faulty, layouts)}
+    constant = {
+        "unit_id": f"u{unit:04d}", "gear_pair": pair.name, "dynamics": cfg.dynamics.preset,
+        "speed_fluctuation_rel": float(rng.uniform(*op.speed_fluctuation_rel)),
+        "snr_db": None if snr is None else float(snr), "fs_hz": float(sen.fs_hz), "duration_s": float(sen.duration_s),
+        **_housing_draws(rng, sen),
+        **_unit_nuisance(cfg, pair, rng, stream_key=(int(cfg.seed), _UNITS_STREAM, unit)),
+    }
+    n_states = len(life)
+    points = list(itertools.product(op.profiles, op.speeds_rpm, op.torques_nm))
+    n_base = u.baseline_states * int(cfg.replicates)
+    specs = []
+    for st in life:
+        lay = layout_of.get(st["state"])
+        pits = [] if lay is None else [[p.radius_m, p.depth_m, p.center_radius_m, p.center_z_m] for p in lay.pits]
+        is_base = st["state"] < u.baseline_states
+        for profile, speed, torque in points:
+            for r in range(int(cfg.replicates)):
+                index = first_index + len(specs)
+                rec = np.random.default_rng(np.random.SeedSequence([int(cfg.seed), index]))
+                start, end = _profile_speeds(op, profile, float(speed), r)
+                ia = op.initial_angle
+                spec = {
+                    "index": index, "replicate": r, "state": st["state"],
+                    "age": st["state"] / max(n_states - 1, 1), "baseline": is_base,
+                    # baseline recordings a monitored recording here is compared with (a
+                    # baseline recording itself: with the others)
+                    "n_baseline": n_base - 1 if is_base else n_base,
+                    "fault_type": "pitting" if pits else "healthy", "grade": st["grade"],
+                    "grade_name": st["grade_name"],
+                    "faulty_tooth": tooth if pits else -1, "faulty_gear": "pinion" if pits else "",
+                    "pitted_area_fraction": st["area"], "n_pits": len(pits),
+                    "pit_radius_mean_m": float(np.mean([p[0] for p in pits])) if pits else 0.0,
+                    "pit_depth_m": float(pits[0][1]) if pits else 0.0, "pits": pits,
+                    "broken_remaining_width_fraction": 1.0,
+                    "speed_profile": profile, "speed_rpm": float(speed),
+                    "start_speed_rpm": start, "end_speed_rpm": end,
+                    "initial_angle_rad": float(rec.uniform(0, 2 * math.pi)) if ia == "random" else float(ia),
+                    "torque_nm": float(torque), "seed": int(rec.integers(2**31)),
+                    **constant,
+                }
+                spec["recording_id"] = _recording_id(spec)
+                specs.append(spec)
+    return specs
+
+
+def _profile_speeds(op: OperatingConfig, profile: str, speed: float, replicate: int) -> tuple[float, float]:
+    """Start and end speed of a recording (a ramp alternates run-up and run-down by replicate)."""
+    if profile != "ramp":
+        return speed, speed
+    lo, hi = speed * (1 - op.ramp_span / 2), speed * (1 + op.ramp_span / 2)
+    return (lo, hi) if replicate % 2 == 0 else (hi, lo)
 
 
 # --- from a spec to simulator inputs -------------------------------------------------------

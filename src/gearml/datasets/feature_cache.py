@@ -46,7 +46,9 @@ __all__ = ["BASELINE_COLUMNS", "OPERATING_POINT", "baseline_table", "DEFAULT_FEA
 #: The default ``features`` mapping (:class:`FeatureConfig`'s defaults).
 DEFAULT_FEATURES = to_dict(FeatureConfig())
 LABEL_COLUMNS = ("recording_id", "fault_type", "grade", "grade_name", "pitted_area_fraction",
-                 "speed_rpm", "torque_nm", "snr_db", "replicate", "speed_profile")
+                 "speed_rpm", "torque_nm", "snr_db", "replicate", "speed_profile",
+                 # units designs only (absent from other manifests)
+                 "unit_id", "state", "age")
 
 
 #: what makes a baseline recording comparable with a recording of its unit

@@ -13,7 +13,13 @@ Conventions. Spectra are ``rfft(tsa) / samples_per_rev`` (independent of the TSA
 TSAs of slightly different lengths (speed fluctuation) compare order by order up to the lower
 Nyquist order. The noise left in a TSA is measured from its own revolutions (the
 revolution-to-revolution scatter divided by the number averaged, ``M``); the noise in the
-difference ``D_k = Y_k - mean_b Y_{b,k}`` is ``N_k = N_{x,k} + Σ_b N_{b,k} / B²``. For a
+difference ``D_k = Y_k - mean_b Y_{b,k}`` is ``N_k = N_{x,k} + Σ_b N_{b,k} / B²`` -- with a
+single baseline recording. Healthy recordings of one unit differ by more than noise (the
+speed wobble of each run and the dynamic response to it move the high orders; content
+locked to the other shaft shows in the revolution scatter but repeats from run to run), so
+with two or more baseline recordings the null is measured on the baseline itself:
+``N_k = v_k (1 + 1/B)``, ``v_k`` the variance of the baseline spectra about their mean,
+averaged over ±8 orders (:data:`SPREAD_HALF_WIDTH`; ``2 (B - 1) 17`` degrees of freedom). For a
 healthy unit ``|D_k|² / N_k`` is then about exponentially distributed with mean 1 in every
 order, at any speed, load or noise level, so the statistics below are z-scores (≈ N(0, 1)
 healthy) that need no calibration per unit.
@@ -29,6 +35,9 @@ Statistics (:func:`baseline_statistics`, keys :data:`BASELINE_KEYS`):
   autocovariance) -- a pit on one tooth concentrates its difference in one sector;
 * ``rel_sector_argmax``: the index of that sector (which tooth, for the tooth's angle in the
   TSA's reference);
+* ``rel_band_sector_z_max``: the same with each order weighted by the unit's transfer shape
+  (the baseline's mesh-harmonic power, smoothed over ±2 mesh harmonics): a pit's transient
+  rings where the mesh excitation rings, so this weights orders as a matched filter would;
 * ``rel_excess_db``: ``10 log10(Σ_k max(|D_k|² - N_k, 0) / Σ_k |Ȳ_{b,k}|²)``: the size of the
   change relative to the baseline's power (floored at -120 dB), a grading feature.
 """
@@ -48,8 +57,10 @@ __all__ = ["BASELINE_KEYS", "TSABaseline", "baseline_statistics", "tsa_baseline"
 
 #: keys of :func:`baseline_statistics`, in order
 BASELINE_KEYS = ("rel_z", "rel_mesh_z", "rel_nonmesh_z", "rel_sector_z_max", "rel_sector_argmax",
-                 "rel_excess_db")
+                 "rel_band_sector_z_max", "rel_excess_db")
 _FLOOR_DB = -120.0
+#: orders each side over which the baseline's recording-to-recording spread is averaged
+SPREAD_HALF_WIDTH = 8
 
 
 class TSABaseline(NamedTuple):
@@ -59,6 +70,10 @@ class TSABaseline(NamedTuple):
     noise: np.ndarray      #: (K,) noise power left in that mean, per order
     n_recordings: int      #: B, the baseline recordings averaged
     noise_dof: np.ndarray  #: (K,) degrees of freedom of the noise estimate (Satterthwaite)
+    #: (K,) variance of one baseline recording's spectrum about the mean (smoothed over
+    #: +-SPREAD_HALF_WIDTH orders): all that varies between healthy recordings of the unit
+    #: (noise, speed wobble, their dynamic response); None for a single recording
+    spread: np.ndarray | None = None
 
 
 def tsa_spectrum(result: TSAResult) -> np.ndarray:
@@ -85,7 +100,18 @@ def tsa_baseline(results: Sequence[TSAResult]) -> TSABaseline:
     noise = np.array([tsa_noise_power(r)[:k] for r in results]) / len(results) ** 2
     dof = np.array([2.0 * (r.n_averages - 1) for r in results])[:, None]
     total = noise.sum(axis=0)
-    return TSABaseline(spectra.mean(axis=0), total, len(results), _satterthwaite(noise, dof))
+    mean = spectra.mean(axis=0)
+    spread = None
+    if len(results) >= 2:
+        raw = np.sum(np.abs(spectra - mean) ** 2, axis=0) / (len(results) - 1)
+        spread = _smooth(raw)
+    return TSABaseline(mean, total, len(results), _satterthwaite(noise, dof), spread)
+
+
+def _smooth(v: np.ndarray) -> np.ndarray:
+    """Moving average over +-:data:`SPREAD_HALF_WIDTH` orders (edges repeated)."""
+    w = SPREAD_HALF_WIDTH
+    return np.convolve(np.pad(v, w, mode="edge"), np.ones(2 * w + 1) / (2 * w + 1), mode="valid")
 
 
 def _satterthwaite(parts: np.ndarray, dof: np.ndarray) -> np.ndarray:
@@ -97,6 +123,29 @@ def _satterthwaite(parts: np.ndarray, dof: np.ndarray) -> np.ndarray:
 
 def _z(ratio: np.ndarray) -> float:
     return float(np.sum(ratio - 1.0) / math.sqrt(ratio.size)) if ratio.size else float("nan")
+
+
+def _sector_z(white: np.ndarray, gain: np.ndarray, z: int) -> tuple[float, int]:
+    """Largest of the Z angular sectors' energy z-scores of ``irfft(gain * white)`` (orders
+    1 .. k-1 of unit noise power) and its sector: the energy has mean ``n c(0)`` and variance
+    ``2 n Σ c(τ)²`` with ``c`` the autocovariance of the gained noise (Gaussian, n >> its
+    correlation length)."""
+    k = white.size + 1
+    n = 2 * k                                  # no kept order is the grid's Nyquist order
+    spec = np.zeros(k + 1, complex)
+    spec[1:k] = gain * white
+    w = np.fft.irfft(spec, n=n)
+    power = np.zeros(k + 1)
+    power[1:k] = gain ** 2
+    # E[w_t w_t+tau] = (2/n²) Σ_j g_j² cos(2π j tau / n) = irfft(g²) / n
+    c = np.fft.irfft(power, n=n) / n
+    n_sec = n // z
+    if n_sec < 1 or c[0] <= 0:
+        return float("nan"), -1
+    e = np.sum(w[: n_sec * z].reshape(z, n_sec) ** 2, axis=1)
+    sz = (e - n_sec * c[0]) / np.sqrt(2.0 * n_sec * np.sum(c ** 2))
+    best = int(np.argmax(sz))
+    return float(sz[best]), best
 
 
 def baseline_statistics(result: TSAResult, baseline: TSABaseline, teeth: int) -> dict[str, float]:
@@ -117,30 +166,33 @@ def baseline_statistics(result: TSAResult, baseline: TSABaseline, teeth: int) ->
     m = result.n_averages
     nu = _satterthwaite(np.array([N[1:k], baseline.noise[1:k]]),
                         np.array([np.full(k - 1, 2.0 * (m - 1)), baseline.noise_dof[1:k]]))
+    if baseline.spread is not None:
+        # the null is what healthy recordings of this unit vary by, measured on the baseline
+        # itself: E|Y - mean|² = v (1 + 1/B) for a recording varying like one baseline
+        # recording (noise, and whatever else moves from run to run: speed wobble and its
+        # dynamic response, content not locked to this shaft). The revolution scatter
+        # would count wheel-locked content that repeats between runs as noise.
+        b = baseline.n_recordings
+        noise = np.maximum(baseline.spread[1:k], np.finfo(float).tiny) * (1.0 + 1.0 / b)
+        nu = np.full(k - 1, 2.0 * (b - 1) * (2 * SPREAD_HALF_WIDTH + 1))
     ratio = np.abs(D) ** 2 / noise * np.where(nu > 2, (nu - 2) / nu, 1.0)
     orders = np.arange(1, k)
     near_mesh = np.isin(orders % z, (0, 1, z - 1))
     # whitened difference, back in the angle domain: unit noise power in orders 1 .. k-1,
     # on a grid of n = 2k angles (so none of them is the grid's Nyquist order)
-    n = 2 * k
-    white = np.zeros(k + 1, complex)
-    white[1:k] = D / np.sqrt(noise)
-    w = np.fft.irfft(white, n=n)
-    # E[w_t w_t+tau] = (2/n²) Σ_j cos(2π j tau / n) over the orders kept = irfft(mask) / n
-    mask = np.zeros(k + 1)
-    mask[1:k] = 1.0
-    c = np.fft.irfft(mask, n=n) / n
-    n_sec = n // z
-    if n_sec >= 1:
-        e = np.sum(w[: n_sec * z].reshape(z, n_sec) ** 2, axis=1)
-        sector_z = (e - n_sec * c[0]) / np.sqrt(2.0 * n_sec * np.sum(c ** 2))
-        best = int(np.argmax(sector_z))
-        sector_max = float(sector_z[best])
-    else:
-        best, sector_max = -1, float("nan")
+    white = D / np.sqrt(noise)
+    sector_max, best = _sector_z(white, np.ones(k - 1), z)
+    # the same with each order weighted by the unit's transfer shape (the baseline's
+    # mesh-harmonic power, smoothed over +-2 mesh harmonics): a pit's transient rings where
+    # the mesh excitation rings, so this is the matched filter's weighting in frequency
+    mesh = orders[orders % z == 0]
+    shape = np.interp(orders, mesh, np.abs(baseline.spectrum[mesh]) ** 2)
+    shape = np.convolve(shape, np.ones(4 * z) / (4 * z), mode="same")
+    shape = shape / shape.max() if shape.max() > 0 else np.ones_like(shape)
+    band_max, _ = _sector_z(white, np.sqrt(shape), z)
     excess = float(np.sum(np.maximum(np.abs(D) ** 2 - noise, 0.0)))
     base_power = float(np.sum(np.abs(baseline.spectrum[1:k]) ** 2))
     excess_db = 10.0 * math.log10(excess / base_power) if excess > 0 and base_power > 0 else _FLOOR_DB
     return {"rel_z": _z(ratio), "rel_mesh_z": _z(ratio[near_mesh]), "rel_nonmesh_z": _z(ratio[~near_mesh]),
-            "rel_sector_z_max": sector_max, "rel_sector_argmax": float(best),
+            "rel_sector_z_max": sector_max, "rel_sector_argmax": float(best), "rel_band_sector_z_max": band_max,
             "rel_excess_db": max(excess_db, _FLOOR_DB)}

@@ -51,6 +51,10 @@ class FeatureConfig:
     # integrated with 64 marks a revolution (an encoder-grade speed channel)
     tsa_angle: Literal["tach", "speed"] = "tach"
     image: ImageConfig = field(default_factory=ImageConfig)
+    # true: add the baseline-relative statistics of each recording against its own unit's
+    # healthy baseline (gearml.features.baseline; units designs, boosting); the model then
+    # serves the baseline-relative task (ModelCard.monitoring)
+    baseline: bool = False
 
     @classmethod
     def from_dict(cls, data, owner: str = "features") -> FeatureConfig:

@@ -83,9 +83,15 @@ class BoostingConfig:
     learning_rate: float = 0.05
     max_depth: int | None = None       # None: the kind's own default
     max_leaf_nodes: int = 31
+    # feature columns used: those starting with one of these prefixes (None: every feature
+    # column). A few self-calibrated statistics generalise to new units where a hundred
+    # raw levels let a small training set be memorised.
+    columns: tuple[str, ...] | None = None
 
     def __post_init__(self):
         choice("model", "kind", self.kind, BOOSTING_KINDS, f"choose one of {list(BOOSTING_KINDS)}")
+        if self.columns is not None and (not self.columns or not all(isinstance(c, str) and c for c in self.columns)):
+            raise ValueError(f"model.columns = {list(self.columns)!r}: must be a non-empty list of column prefixes or null")
 
     def estimator_kw(self, seed: int, n_jobs: int) -> dict:
         return dict(seed=seed, n_estimators=self.n_estimators, learning_rate=self.learning_rate,
@@ -114,11 +120,12 @@ class BoostingFamily:
 
     @classmethod
     def from_config(cls, model: dict, seed: int, num_threads: int) -> BoostingFamily:
-        md = model.get("max_depth")
+        md, cols = model.get("max_depth"), model.get("columns")
         return cls(BoostingConfig(kind=str(model["kind"]), n_estimators=int(model["n_estimators"]),
                                   learning_rate=float(model["learning_rate"]),
                                   max_depth=None if md is None else int(md),
-                                  max_leaf_nodes=int(model["max_leaf_nodes"])),
+                                  max_leaf_nodes=int(model["max_leaf_nodes"]),
+                                  columns=None if cols is None else tuple(str(c) for c in cols)),
                    seed=int(seed), n_jobs=int(num_threads))
 
     def fit(self, train: Split, val: Split, n_grades: int, *, on_epoch=None, progress: bool = False):
@@ -126,7 +133,12 @@ class BoostingFamily:
         kind, kw = self.config.kind, self.config.estimator_kw(self.seed, self.n_jobs)
         # features undefined on every training window (e.g. a wheel TSA of windows shorter than
         # one wheel revolution) carry no information and break histogram binning
-        self.columns_ = [c for c in feature_columns(X) if X[c].notna().any()]
+        prefixes = self.config.columns
+        self.columns_ = [c for c in feature_columns(X) if X[c].notna().any()
+                         and (prefixes is None or c.startswith(prefixes))]
+        if not self.columns_:
+            raise ValueError(f"model.columns = {list(prefixes)!r}: no feature column starts with any of them "
+                             f"(columns: {feature_columns(X)[:8]} ...)")
         X = X[self.columns_]
         self.detector_ = make_classifier(kind, **kw).fit(
             X, y.detect, sample_weight=compute_sample_weight("balanced", y.detect))

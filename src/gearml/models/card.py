@@ -6,7 +6,10 @@ reads it back, and ``predict``/``evaluate`` use only the typed :class:`ModelCard
 
 Versions (``schema_version``):
 
-- **1**: every field written by train since the card was typed (this module).
+- **2**: adds ``monitoring``: ``cold`` (a recording of a gearbox never seen) or ``baseline``
+  (the model's inputs compare the recording with its own unit's healthy baseline recordings,
+  which inference must be given).
+- **1**: every field written by train since the card was typed; read as ``monitoring`` cold.
 - **0**: a card written before it had a version (no ``schema_version`` key). Such a card
   is *read* (compatibility path): its fields are the same, and the three that older
   trainers did not write take the values readers assumed then -- ``detect_threshold``
@@ -24,17 +27,21 @@ import math
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
-__all__ = ["CARD_FILE", "SCHEMA_VERSION", "TASKS", "ModelCard", "ModelCardError"]
+__all__ = ["CARD_FILE", "MONITORING", "SCHEMA_VERSION", "TASKS", "ModelCard", "ModelCardError"]
 
 #: The card's file name among a logged model's ``extra_files``.
 CARD_FILE = "feature_config.json"
 #: The version this gearml writes (and the newest it reads).
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 #: A card describes one task model: the detector or the grader.
 TASKS = ("detect", "grade")
 
 # the fields a version-0 card may lack, and the value readers assumed when it did
 _LEGACY_DEFAULTS = {"detect_threshold": 0.5, "grade_area_fraction": None, "recording_duration_s": None}
+#: the task every card before version 2 serves
+_V1_DEFAULTS = {"monitoring": "cold"}
+#: ModelCard.monitoring: what a model needs besides the recording
+MONITORING = ("cold", "baseline")
 
 
 class ModelCardError(ValueError):
@@ -61,6 +68,8 @@ class ModelCard:
     dataset_hash: str | None         # content hash of the training dataset
     task: str                        # detect or grade
     detect_threshold: float          # P(faulty) threshold chosen on the validation split
+    # cold: the recording alone; baseline: the recording and its unit's healthy baseline
+    monitoring: str = "cold"
 
     def __post_init__(self):
         _validate(self, "model card")
@@ -95,6 +104,8 @@ class ModelCard:
                                  "retrain with python -m gearml.train")
         if version == 0:
             d = {**_LEGACY_DEFAULTS, **d}
+        if version < 2:
+            d = {**_V1_DEFAULTS, **d}
         names = {f.name for f in fields(cls)} - {"schema_version"}
         unknown = sorted(set(d) - names)
         if unknown:
@@ -177,6 +188,8 @@ def _validate(card: ModelCard, source: str) -> None:
         bad("dataset_hash", "must be a string or null")
     if card.task not in TASKS:
         bad("task", f"must be one of {list(TASKS)}")
+    if card.monitoring not in MONITORING:
+        bad("monitoring", f"must be one of {list(MONITORING)}")
     t = card.detect_threshold
     if not _number(t) or math.isnan(t) or not 0.0 <= t <= 1.0:
         bad("detect_threshold", "must be a probability in [0, 1]")

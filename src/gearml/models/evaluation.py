@@ -21,7 +21,8 @@ from gearml.models.family import Predictions, TaskLabels
 __all__ = ["NON_FEATURE_COLUMNS", "baseline_metrics", "choose_threshold",
            "evaluate_predictions", "feature_columns", "flat_metrics", "task_labels"]
 
-NON_FEATURE_COLUMNS = set(LABEL_COLUMNS) | {"window", "split"}
+# a sector index (which tooth) is a location, not evidence of a fault
+NON_FEATURE_COLUMNS = set(LABEL_COLUMNS) | {"window", "split", "rel_sector_argmax", "rel_wheel_sector_argmax"}
 
 
 def feature_columns(table: pd.DataFrame) -> list[str]:

@@ -31,7 +31,8 @@ from gearml.common.config import from_dict
 from gearml.datasets.config import DataConfig
 from gearml.datasets.store import open_dataset
 from gearml.datasets.splits import check_no_leak
-from gearml.datasets.feature_cache import feature_table, image_cache
+from gearml.datasets.feature_cache import baseline_table, feature_table, image_cache
+from gearml.features.config import FeatureConfig
 from gearml.models.card import CARD_FILE, TASKS, ModelCard
 from gearml.models.evaluation import (baseline_metrics, choose_threshold, evaluate_predictions, flat_metrics,
                                       task_labels)
@@ -148,7 +149,8 @@ def _card(cfg: TrainConfig, ds, grades: list[int], grade_names: list[str], thres
         gear_pair=ds.card["gear_pair"]["preset"], fs_hz=ds.fs_hz,
         # predict windows longer files by this when features.window_s is null
         recording_duration_s=float(ds.manifest["duration_s"].iloc[0]),
-        dataset_hash=ds.card["content_hash"], task="detect", detect_threshold=threshold)
+        dataset_hash=ds.card["content_hash"], task="detect", detect_threshold=threshold,
+        monitoring="baseline" if FeatureConfig.from_dict(cfg.features).baseline else "cold")
 
 
 def _card_files(card: ModelCard, folder: Path) -> dict[str, list[str]]:
@@ -185,18 +187,24 @@ def train(raw: dict) -> dict:
     split_of = dict(zip(manifest.recording_id, split))
     grades = sorted(int(g) for g in manifest.grade.unique() if g >= 0)
     grade_names = [manifest.loc[manifest.grade == g, "grade_name"].iloc[0] for g in grades]
-    table = feature_table(ds, cfg.features, n_jobs=trainer.n_jobs, progress=trainer.progress)
+    feats = FeatureConfig.from_dict(cfg.features)
+    table = _model_table(ds, feats, trainer)
+    if family.input_kind == "images" and feats.baseline:
+        raise TrainConfigError("features.baseline = true: baseline-relative inputs are scalar "
+                               f"features, for the boosting family (model.family = {family.name!r})")
     table["split"] = table.recording_id.map(split_of)
     check_no_leak(table.recording_id, table.split)
     test_rows = table[table.split == "test"].reset_index(drop=True)
 
     uri = cfg.logger.uri(cfg.data_root, ctx.cwd)
     setup_mlflow(uri, cfg.logger.experiment, cfg.data_root, ctx.cwd)
-    run_name = f"{cfg.model_name}|{ds.card.get('name')}|condition-split"
+    run_name = (f"{cfg.model_name}|{ds.card.get('name')}|{cfg.data.split.by}-split"
+                + ("|baseline" if feats.baseline else ""))
     tags = {"model.family": family.name, "model.name": cfg.model_name,
             "dataset.name": str(ds.card.get("name")), "dataset.hash": ds.card["content_hash"],
             "dataset.path": str(ds_path.resolve()), "git.commit": git_commit(),
-            "hydra.overrides": " ".join(ctx.overrides), "task": "detect+grade+area"}
+            "hydra.overrides": " ".join(ctx.overrides), "task": "detect+grade+area",
+            "monitoring": "baseline" if feats.baseline else "cold", "split.by": cfg.data.split.by}
     results: dict = {}
     with mlflow.start_run(run_name=run_name, tags=tags) as run:
         # params and config/resolved_config.yaml: the config as Hydra resolved it
@@ -212,6 +220,11 @@ def train(raw: dict) -> dict:
 
         if family.input_kind == "images":
             images, rows = image_cache(ds, cfg.features, n_jobs=trainer.n_jobs, progress=trainer.progress)
+            if "baseline" in ds.manifest:
+                # a unit's baseline recordings are its reference, not monitored recordings
+                base_ids = set(ds.manifest.recording_id[ds.manifest.baseline.astype(bool)])
+                keep = ~rows.recording_id.isin(base_ids).to_numpy()
+                images, rows = _Rows(images, np.flatnonzero(keep)), rows[keep].reset_index(drop=True)
             rows["split"] = rows.recording_id.map(split_of)
             check_no_leak(rows.recording_id, rows.split)
             inputs = images
@@ -263,6 +276,24 @@ def train(raw: dict) -> dict:
                    "wall_s": time.perf_counter() - t0}
     _print_summary(results, run_name)
     return results
+
+
+def _model_table(ds, feats: FeatureConfig, trainer: TrainerConfig) -> pd.DataFrame:
+    """The scalar feature table the models see: one row per window, a units design's
+    baseline recordings left out (they are each unit's reference, never scored), and with
+    ``features.baseline`` the recording's baseline-relative statistics as more columns."""
+    table = feature_table(ds, feats, n_jobs=trainer.n_jobs, progress=trainer.progress)
+    man = ds.manifest
+    if "baseline" in man:
+        base_ids = set(man.recording_id[man.baseline.astype(bool)])
+        table = table[~table.recording_id.isin(base_ids)].reset_index(drop=True)
+    if feats.baseline:
+        try:
+            rel = baseline_table(ds, feats, n_jobs=trainer.n_jobs, progress=trainer.progress)
+        except ValueError as exc:
+            raise TrainConfigError(f"features.baseline = true: {exc}") from None
+        table = table.merge(rel.drop(columns=["n_baseline"]), on="recording_id", how="left")
+    return table
 
 
 #: the validation score each task model's registry alias is chosen by (larger is better)
