@@ -190,3 +190,18 @@ def test_baseline_relative_bound_matches_a_monte_carlo_matched_filter(n_baseline
     assert float(d_rel) == pytest.approx(np.linalg.norm(d) / sigma / math.sqrt(1 + 1 / n_baseline))
     assert abs(auc - known_signal_auroc(d_rel)) < 0.012
     assert np.isnan(baseline_relative_deflection(1.0, 1.0, 1.0, 0))
+
+
+def test_units_dataset_prints_the_baseline_and_grading_bounds(ci_units_root, capsys):
+    """On a units design the CLI job adds the baseline-relative columns and the grading
+    bound between neighbouring states; the grading pairs are healthy -> severe here."""
+    from gearml._app import compose_config
+    from gearml.validation.detectability import run
+    cfg = compose_config("detectability", ["data=demo_units", "data.dataset=${data_root}/datasets/ci_units",
+                                           f"data_root={ci_units_root}", "split=all", "progress=false"])
+    table = run(cfg)
+    out = capsys.readouterr().out
+    assert "baseline_auroc_bound" in table and "Grading bound" in out and "0->3" in out
+    row = table[(table.grade_name == "all") & (table.snr_db == "all")].iloc[0]
+    # B = 2 baseline recordings: d_rel ~ d / sqrt(1.5), so the baseline bound is the lower
+    assert row.baseline_auroc_bound <= row.auroc_bound

@@ -305,6 +305,7 @@ def bound(cfg: DetectabilityConfig, cwd: Path = Path(".")) -> pd.DataFrame:
     if cfg.split != "all":
         man["split"] = cfg.data.split.assign(man).to_numpy()
         man = man[man.split == cfg.split]
+    monitored = man[~man.baseline.astype(bool)] if "baseline" in man else man
     man = man[man.fault_type != "healthy"]
     if cfg.max_recordings:
         man = man.sample(n=min(cfg.max_recordings, len(man)), random_state=cfg.seed)
@@ -315,6 +316,13 @@ def bound(cfg: DetectabilityConfig, cwd: Path = Path(".")) -> pd.DataFrame:
     print(f"Known-signal detection bound, {ds.root.name} split={cfg.split} "
           f"({len(per)} faulty recordings, each against its noiseless healthy twin):")
     print(table.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+    if "unit_id" in monitored and not cfg.max_recordings:
+        # units design: telling each state from the next one of the same unit
+        pairs = grading_deflections([spec_from_manifest_row(r) for r in monitored.to_dict("records")],
+                                    ds.card["config"]["dynamics"], progress=cfg.progress)
+        print(f"\nGrading bound, neighbouring states of a unit ({len(pairs)} pairs; accuracy of the "
+              "known-signal test between the two states' noiseless recordings):")
+        print(grading_bound_table(pairs).to_string(index=False, float_format=lambda v: f"{v:.3f}"))
     if cfg.output:
         out = Path(cfg.output)
         out = out if out.is_absolute() else cwd / out
