@@ -22,7 +22,8 @@ same formulas for its AUROC and balanced accuracy (:func:`baseline_relative_defl
 
 **Grading** (:func:`grading_deflections`): on a unit's trajectory, telling a state from the
 next one at the same operating point is the known-signal test between the two noiseless
-recordings, ``d = ||f_(k+1) - f_k|| / sigma``; ``Phi(d / 2)`` bounds the accuracy of that
+recordings under identical conditions, ``d = ||f_(k+1) - f_k|| / sigma`` (``f_k``: the later
+recording's twin with the earlier state's pits); ``Phi(d / 2)`` bounds the accuracy of that
 pairwise decision, hence of grading between those neighbouring grades.
 
 A real detector knows neither the fault's waveform nor the nuisance parameters, so these
@@ -48,7 +49,7 @@ from scipy.special import ndtr, ndtri
 from gearml.common.atomic import atomic_write_parquet
 from gearml.common.config import from_dict
 from gearml.datasets.config import DataConfig
-from gearml.datasets.design import spec_input, spec_pair_and_dynamics, spec_sensor
+from gearml.datasets.design import spec_faults, spec_input, spec_pair_and_dynamics, spec_sensor
 from gearml.datasets.store import open_dataset
 from gearml.signals.simulate import simulate_batch
 
@@ -162,11 +163,14 @@ _SAME_POINT = ("unit_id", "speed_profile", "speed_rpm", "torque_nm", "replicate"
 def grading_deflections(specs: list[dict], dynamics: dict, batch_size: int = 16,
                         progress: bool = False) -> pd.DataFrame:
     """Deflection ``||f_(k+1) - f_k|| / sigma`` between consecutive states of every unit's
-    trajectory at each operating point (design rows with ``unit_id`` and ``state``; the
-    recordings simulated without noise, ``sigma`` that of the later state's recording).
+    trajectory at each operating point (design rows with ``unit_id`` and ``state``).
 
-    One row per pair whose grades differ (``grade_lo``, ``grade_hi``), with ``deflection``
-    and ``accuracy_bound`` = ``Phi(d / 2)``. Raises ValueError for specs without units.
+    ``f_(k+1)`` is the later state's recording simulated without noise and ``f_k`` its twin
+    with the earlier state's pits (same start angle, wobble, unit): the known-signal test
+    between the two states under identical conditions; ``sigma`` is the later recording's
+    noise. One row per pair whose grades differ (``grade_lo``, ``grade_hi``), with
+    ``deflection`` and ``accuracy_bound`` = ``Phi(d / 2)``. Raises ValueError for specs
+    without units.
     """
     if not specs or any("unit_id" not in s or "state" not in s for s in specs):
         raise ValueError("grading_deflections needs a units design (rows with unit_id and state)")
@@ -175,25 +179,25 @@ def grading_deflections(specs: list[dict], dynamics: dict, batch_size: int = 16,
     groups: dict[tuple, list[dict]] = {}
     for s in specs:
         groups.setdefault(tuple(s.get(k) for k in _SAME_POINT), []).append(s)
-    todo = [sorted(g, key=lambda s: s["state"]) for g in groups.values() if len(g) > 1]
-    flat = [s for g in todo for s in g]
-    signals: dict[str, np.ndarray] = {}
-    it = range(0, len(flat), batch_size)
+    pairs = [(lo, hi) for g in groups.values() for lo, hi in
+             zip(sorted(g, key=lambda s: s["state"]), sorted(g, key=lambda s: s["state"])[1:])
+             if lo["grade"] != hi["grade"]]
+    rows = []
+    it = range(0, len(pairs), batch_size)
     if progress:
         from tqdm import tqdm
-        it = tqdm(it, desc="noiseless states", unit="batch")
+        it = tqdm(it, desc="noiseless state pairs", unit="batch")
     for b0 in it:
-        chunk = flat[b0:b0 + batch_size]
-        items = [spec_input(s, pair, params, sensor=dataclasses.replace(spec_sensor(s), snr_db=None))
-                 for s in chunk]
-        recs = simulate_batch(items, chunk[0]["duration_s"], chunk[0]["fs_hz"], method=method, step_s=step_s)
-        signals.update({s["recording_id"]: r.signals["acceleration_m_s2"] for s, r in zip(chunk, recs)})
-    rows = []
-    for g in todo:
-        for lo, hi in zip(g, g[1:]):
-            if lo["grade"] == hi["grade"]:
-                continue
-            f_lo, f_hi = signals[lo["recording_id"]], signals[hi["recording_id"]]
+        chunk = pairs[b0:b0 + batch_size]
+        items = []
+        for lo, hi in chunk:
+            sensor = dataclasses.replace(spec_sensor(hi), snr_db=None)
+            items += [spec_input(hi, pair, params, sensor=sensor),
+                      spec_input(hi, pair, params, faults=spec_faults(lo), sensor=sensor)]
+        recs = simulate_batch(items, chunk[0][1]["duration_s"], chunk[0][1]["fs_hz"], method=method, step_s=step_s)
+        for i, (lo, hi) in enumerate(chunk):
+            f_hi = recs[2 * i].signals["acceleration_m_s2"]
+            f_lo = recs[2 * i + 1].signals["acceleration_m_s2"]
             snr = hi.get("snr_db")
             sigma = (float(np.sqrt(np.mean(f_hi ** 2))) * 10.0 ** (-float(snr) / 20.0)
                      if snr is not None and not _isnan(snr) else 0.0)
