@@ -102,3 +102,14 @@ def test_bad_inputs_raise():
         ml.learning_curve_figure([{"train_loss": 1.0}], 0)
     with pytest.raises(IndexError):
         ml.importance_figure(["a"], [0.1, 0.2], "x")
+
+
+def test_reliability_figure(tmp_path):
+    from gearml.models.metrics import expected_calibration_error, reliability_table
+    y, p = [0, 0, 1, 1, 1, 0], [0.1, 0.3, 0.8, 0.9, 0.6, 0.55]
+    fig = ml.reliability_figure(reliability_table(y, p), expected_calibration_error(y, p))
+    ax = fig.axes[0]
+    assert ax.get_xlabel().startswith("mean predicted") and ax.get_ylabel() == "observed fraction faulty"
+    assert "ECE" in ax.get_legend().get_texts()[1].get_text()
+    fig.savefig(tmp_path / "r.png")
+    assert (tmp_path / "r.png").stat().st_size > 0

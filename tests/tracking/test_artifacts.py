@@ -35,6 +35,7 @@ def test_plots_and_tables_of_one_evaluation(tmp_path):
     assert "roc" in ev
     assert _logged(tmp_path, ev, baseline_roc=(np.array([0, 1.0]), np.array([0, 1.0]), 0.5)) == {
         "plots/confusion_detect.png", "plots/confusion_grade.png", "plots/roc_detect.png",
+        "plots/reliability_detect.png",
         "plots/accuracy_per_condition_detect.png", "plots/accuracy_per_condition_grade.png",
         "tables/per_condition.csv", "tables/per_snr.csv", "tables/test_predictions.parquet"}
 

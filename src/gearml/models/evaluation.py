@@ -65,6 +65,7 @@ def evaluate_predictions(rows: pd.DataFrame, pred: Predictions, grades, grade_na
     if len(np.unique(yr.detect)) == 2:
         fpr, tpr, _ = roc_curve(yr.detect, pr_det)
         out["roc"] = (fpr, tpr, out["recording"]["detect"]["auroc"])
+    out["reliability"] = M.reliability_table(yr.detect, pr_det)
     rec = rec.assign(p_faulty=pr_det, pred_grade=[grades[i] for i in pred_grade],
                      pred_grade_name=[grade_names[i] for i in pred_grade], pred_area=pr_area,
                      correct_detect=(pr_det >= threshold).astype(int) == yr.detect,

@@ -10,7 +10,8 @@ import numpy as np
 import pandas as pd
 from sklearn import metrics as skm
 
-__all__ = ["classification_metrics", "confusion_counts", "detection_metrics", "grading_metrics",
+__all__ = ["classification_metrics", "confusion_counts", "detection_metrics", "expected_calibration_error",
+           "grading_metrics", "reliability_table",
            "per_group_accuracy", "regression_metrics", "aggregate_by_recording"]
 
 
@@ -29,7 +30,33 @@ def detection_metrics(y_true, p_faulty, threshold: float = 0.5) -> dict:
     p = np.asarray(p_faulty, dtype=float)
     out = classification_metrics(y_true, (p >= threshold).astype(int))
     out["auroc"] = float(skm.roc_auc_score(y_true, p)) if len(np.unique(y_true)) == 2 else float("nan")
+    out["ece"] = expected_calibration_error(y_true, p)
     return out
+
+
+#: equal-width probability bins of the reliability diagram and the ECE
+N_CALIBRATION_BINS = 10
+
+
+def reliability_table(y_true, p_faulty, n_bins: int = N_CALIBRATION_BINS) -> pd.DataFrame:
+    """Per equal-width bin of P(faulty): ``n``, mean predicted probability and observed
+    fraction faulty (the reliability diagram; empty bins left out)."""
+    y = np.asarray(y_true).astype(float)
+    p = np.clip(np.asarray(p_faulty, dtype=float), 0.0, 1.0)
+    b = np.minimum((p * n_bins).astype(int), n_bins - 1)
+    rows = [{"bin": k, "lo": k / n_bins, "hi": (k + 1) / n_bins, "n": int(np.sum(b == k)),
+             "p_mean": float(p[b == k].mean()), "faulty_fraction": float(y[b == k].mean())}
+            for k in range(n_bins) if np.any(b == k)]
+    return pd.DataFrame(rows, columns=["bin", "lo", "hi", "n", "p_mean", "faulty_fraction"])
+
+
+def expected_calibration_error(y_true, p_faulty, n_bins: int = N_CALIBRATION_BINS) -> float:
+    """ECE = Σ_bins (n_b / N) |observed faulty fraction - mean P(faulty)| over equal-width bins
+    (Naeini, Cooper & Hauskrecht 2015; Guo et al. 2017). NaN for no recordings."""
+    t = reliability_table(y_true, p_faulty, n_bins)
+    if t.empty:
+        return float("nan")
+    return float(np.sum(t.n * np.abs(t.faulty_fraction - t.p_mean)) / t.n.sum())
 
 
 def confusion_counts(y_true, p_faulty, threshold: float = 0.5) -> dict:

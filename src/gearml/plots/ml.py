@@ -8,7 +8,7 @@ from matplotlib.figure import Figure
 
 from gearml.plots.canvas import new_figure
 
-__all__ = ["confusion_figure", "roc_figure", "condition_heatmap_figure", "learning_curve_figure",
+__all__ = ["confusion_figure", "roc_figure", "reliability_figure", "condition_heatmap_figure", "learning_curve_figure",
            "importance_figure", "examples_figure", "indicator_auroc_figure"]
 
 
@@ -42,6 +42,27 @@ def roc_figure(curves: dict[str, tuple[np.ndarray, np.ndarray, float]]) -> Figur
     ax.set_ylabel("true positive rate")
     ax.set_title("detection ROC, test recordings", fontsize=9)
     ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def reliability_figure(table: pd.DataFrame, ece: float) -> Figure:
+    """Reliability diagram of P(faulty) per test recording: observed faulty fraction against
+    the mean predicted probability per bin (``gearml.models.metrics.reliability_table``),
+    marker area by the bin's count, the diagonal = perfectly calibrated."""
+    fig = _fig()
+    ax = fig.add_subplot()
+    ax.plot([0, 1], [0, 1], "k:", lw=0.8, label="calibrated")
+    if len(table):
+        ax.plot(table.p_mean, table.faulty_fraction, "-", color="C0", lw=1)
+        ax.scatter(table.p_mean, table.faulty_fraction, s=12 + 60 * table.n / table.n.max(), color="C0",
+                   label=f"model (ECE {ece:.3f}; marker area: recordings per bin)")
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0, 1)
+    ax.set_xlabel("mean predicted P(faulty) in the bin")
+    ax.set_ylabel("observed fraction faulty")
+    ax.set_title("detection reliability, test recordings (10 equal-width bins)", fontsize=9)
+    ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
     return fig
 

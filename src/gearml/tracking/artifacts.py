@@ -6,7 +6,7 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
-from gearml.plots.ml import condition_heatmap_figure, confusion_figure, roc_figure
+from gearml.plots.ml import condition_heatmap_figure, confusion_figure, reliability_figure, roc_figure
 
 __all__ = ["log_evaluation_artifacts"]
 
@@ -24,6 +24,9 @@ def log_evaluation_artifacts(ev: dict, grade_names, baseline_roc=None) -> None:
         if baseline_roc is not None:
             curves["RMS/kurtosis threshold"] = baseline_roc
         mlflow.log_figure(roc_figure(curves), "plots/roc_detect.png")
+    if "reliability" in ev:
+        mlflow.log_figure(reliability_figure(ev["reliability"], ev["recording"]["detect"]["ece"]),
+                          "plots/reliability_detect.png")
     pc = ev["per_condition"].rename(columns={"detect_accuracy": "accuracy"})
     mlflow.log_figure(condition_heatmap_figure(pc, "detection accuracy per condition (test)"),
                       "plots/accuracy_per_condition_detect.png")
