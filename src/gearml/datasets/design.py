@@ -762,7 +762,7 @@ def _spec(cfg: GenerateConfig, pair: GearPair, index: int, cell: dict, replicate
     })
     spec.update({"snr_db": cell["snr_db"], "fs_hz": float(sen.fs_hz), "duration_s": float(sen.duration_s),
                  **_housing_draws(rng, sen), "seed": int(rng.integers(2**31))})
-    spec.update(_unit_nuisance(cfg, pair, rng, stream_key=(int(cfg.seed), index)))
+    spec.update(_nuisance_draws(cfg, pair, rng, stream_key=(int(cfg.seed), index)))
     spec["recording_id"] = _recording_id(spec)
     return spec
 
@@ -776,7 +776,7 @@ def _housing_draws(rng: np.random.Generator, sen: SensorConfig) -> dict:
             "housing_gains": [float(v) for v in rng.uniform(*hous.gain_range, n_modes)]}
 
 
-def _unit_nuisance(cfg: GenerateConfig, pair: GearPair, rng: np.random.Generator, stream_key: tuple) -> dict:
+def _nuisance_draws(cfg: GenerateConfig, pair: GearPair, rng: np.random.Generator, stream_key: tuple) -> dict:
     """The draws after the housing and the noise seed, in this order: the second-stage tone
     and the dynamics factors from ``rng``; the force path (no draw); the shaft lines and the
     gear deviations from streams of their own, ``SeedSequence(stream_key)`` spawned by their
@@ -906,7 +906,7 @@ def _unit_specs(cfg: GenerateConfig, pair: GearPair, unit: int, first_index: int
         "speed_fluctuation_rel": float(rng.uniform(*op.speed_fluctuation_rel)),
         "snr_db": None if snr is None else float(snr), "fs_hz": float(sen.fs_hz), "duration_s": float(sen.duration_s),
         **_housing_draws(rng, sen),
-        **_unit_nuisance(cfg, pair, rng, stream_key=(int(cfg.seed), _UNITS_STREAM, unit)),
+        **_nuisance_draws(cfg, pair, rng, stream_key=(int(cfg.seed), _UNITS_STREAM, unit)),
     }
     n_states = len(life)
     points = list(itertools.product(op.profiles, op.speeds_rpm, op.torques_nm))
