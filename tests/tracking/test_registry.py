@@ -85,10 +85,10 @@ def test_candidate_alias_goes_to_the_better_validation_score(tmp_path, monkeypat
     mlflow.set_tracking_uri(uri)
     mlflow.set_experiment("alias-choice")
     clf = DummyClassifier().fit([[0], [1]], [0, 1])
+    with mlflow.start_run():
+        info = mlflow.sklearn.log_model(clf, name="m")   # one logged model, registered again and again
 
     def reg(score, data="h1"):
-        with mlflow.start_run():
-            info = mlflow.sklearn.log_model(clf, name="m")
         mv, moved = register_model(info.model_uri, "det", "candidate", score=score, dataset_hash=data)
         return int(mv.version), moved
 
