@@ -32,11 +32,13 @@ demo: $(STAMP)
 	$(PY) -m gearml.registry promote gearml-detector @candidate
 	$(PY) -m gearml.registry promote gearml-grader @candidate
 
+# two pytest-xdist workers (this project's reference machine has 2 cores; each worker
+# builds its own session dataset and models, tests/conftest.py)
 test: $(STAMP)
-	$(PY) -m pytest
+	$(PY) -m pytest -n 2
 
 test-fast: $(STAMP)
-	$(PY) -m pytest -m "not slow"
+	$(PY) -m pytest -m "not slow" -n 2
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do $(PY) $$b || exit 1; done
