@@ -144,3 +144,26 @@ def test_baseline_metrics_majority_and_threshold_detector():
     assert not any(k.startswith("baseline_threshold_") and "_grade_" in k for k in m)
     fpr, tpr, auc = m["baseline_threshold_roc"]
     assert auc == pytest.approx(1.0)
+
+
+def test_onset_is_the_first_state_above_the_false_alarm_threshold():
+    """Four units over healthy states 0-1 and pitted states 2-4 (areas 0.05, 0.12, 0.25).
+    Healthy scores are 0.1 but one 0.5, so the 99 % quantile threshold is 0.472: unit a fires
+    at its first pitted state, b at its last, c never, d on a healthy state (a false alarm)."""
+    import pandas as pd
+    from gearml.models.evaluation import onset_summary, onset_table, onset_threshold
+    areas = [0.0, 0.0, 0.05, 0.12, 0.25]
+    p = {"a": [0.1, 0.1, 0.9, 0.9, 0.9], "b": [0.1, 0.1, 0.2, 0.3, 0.95], "c": [0.1, 0.1, 0.2, 0.2, 0.2],
+         "d": [0.1, 0.5, 0.9, 0.9, 0.9]}
+    rec = pd.DataFrame([{"unit_id": u, "state": s, "pitted_area_fraction": areas[s], "grade": int(areas[s] > 0),
+                         "p_faulty": v, "snr_db": 20.0} for u, ps in p.items() for s, v in enumerate(ps)])
+    assert onset_threshold(rec.p_faulty[rec.grade == 0]) == pytest.approx(0.1 + 0.93 * 0.4)
+    t = onset_table(rec).set_index("unit_id")
+    assert t.loc["a", "onset_state"] == 2 and t.loc["a", "onset_area_fraction"] == 0.05
+    assert t.loc["b", "onset_state"] == 4 and t.loc["b", "onset_area_fraction"] == 0.25
+    assert np.isnan(t.loc["c", "onset_state"]) and not t.loc["c", "false_alarm"]
+    assert t.loc["d", "false_alarm"] and t.loc["d", "onset_state"] == 1
+    assert onset_summary(t.reset_index()) == pytest.approx(
+        {"area_median": 0.15, "before_10pct_fraction": 0.25, "missed_fraction": 0.25, "false_alarm_fraction": 0.25})
+    with pytest.raises(ValueError, match="healthy recordings"):
+        onset_threshold([])

@@ -18,7 +18,8 @@ from gearml.models import metrics as M
 from gearml.models.baselines import MajorityClassifier, ThresholdDetector
 from gearml.models.family import Predictions, TaskLabels
 
-__all__ = ["NON_FEATURE_COLUMNS", "baseline_metrics", "choose_threshold",
+__all__ = ["NON_FEATURE_COLUMNS", "ONSET_FALSE_ALARM_RATE", "baseline_metrics", "choose_threshold",
+           "onset_summary", "onset_table", "onset_threshold",
            "evaluate_predictions", "feature_columns", "flat_metrics", "task_labels"]
 
 # a sector index (which tooth) is a location, not evidence of a fault
@@ -79,7 +80,56 @@ def evaluate_predictions(rows: pd.DataFrame, pred: Predictions, grades, grade_na
                       .agg(detect_accuracy=("correct_detect", "mean"),
                            grade_accuracy=("correct_grade", "mean"), n=("recording_id", "size"))
                       .reset_index())
+    if "unit_id" in rec and "state" in rec:
+        out["onset"] = onset_table(rec)
+        out["recording"]["onset"] = onset_summary(out["onset"])
     return out
+
+
+#: false alarms per healthy recording at which onset is read (the issue's 1 per 100)
+ONSET_FALSE_ALARM_RATE = 0.01
+
+
+def onset_threshold(p_healthy, false_alarm_rate: float = ONSET_FALSE_ALARM_RATE) -> float:
+    """The P(faulty) threshold that ``false_alarm_rate`` of the healthy recordings exceed: their
+    ``1 - rate`` quantile (linear interpolation; with fewer than ``1 / rate`` healthy recordings
+    this is about their maximum, so the rate is only bounded by ``1 / n``)."""
+    p = np.asarray(p_healthy, dtype=float)
+    if p.size == 0:
+        raise ValueError("onset needs healthy recordings to set the false-alarm threshold")
+    return float(np.quantile(p, 1.0 - false_alarm_rate))
+
+
+def onset_table(rec: pd.DataFrame, false_alarm_rate: float = ONSET_FALSE_ALARM_RATE) -> pd.DataFrame:
+    """Per test unit (``rec``: one row per recording with ``unit_id``, ``state``,
+    ``pitted_area_fraction``, ``grade``, ``p_faulty``, ``snr_db``): the first state at which
+    the detector fires -- any recording of the state above :func:`onset_threshold` of the
+    healthy recordings of all test units -- and the pitted area then. A healthy state that
+    fires is a false alarm (``false_alarm`` true, area 0); a unit that never fires has NaN."""
+    thr = onset_threshold(rec.p_faulty[rec.grade == 0], false_alarm_rate)
+    rows = []
+    for uid, g in rec.groupby("unit_id", sort=True):
+        fired = g[g.p_faulty > thr].sort_values("state")
+        first = fired.iloc[0] if len(fired) else None
+        rows.append({"unit_id": uid, "snr_db": g.snr_db.iloc[0], "threshold": thr,
+                     "onset_state": np.nan if first is None else int(first.state),
+                     "onset_area_fraction": np.nan if first is None else float(first.pitted_area_fraction),
+                     "false_alarm": bool(first is not None and first.grade == 0),
+                     "first_faulty_area_fraction": float(g.pitted_area_fraction[g.grade > 0].min())
+                     if (g.grade > 0).any() else np.nan})
+    return pd.DataFrame(rows)
+
+
+def onset_summary(onset: pd.DataFrame, area: float = 0.10) -> dict[str, float]:
+    """``area_median`` (pitted area at onset over the units that fired on a fault),
+    ``before_10pct_fraction`` (units detected on a fault before ``area``), ``missed_fraction``,
+    ``false_alarm_fraction`` (units whose first alarm was on a healthy state)."""
+    hit = onset[~onset.false_alarm & onset.onset_area_fraction.notna()]
+    n = max(len(onset), 1)
+    return {"area_median": float(hit.onset_area_fraction.median()) if len(hit) else float("nan"),
+            "before_10pct_fraction": float(np.sum(hit.onset_area_fraction < area)) / n,
+            "missed_fraction": float(onset.onset_area_fraction.isna().sum()) / n,
+            "false_alarm_fraction": float(onset.false_alarm.sum()) / n}
 
 
 def choose_threshold(rows: pd.DataFrame, p_faulty: np.ndarray) -> float:

@@ -41,3 +41,7 @@ def log_evaluation_artifacts(ev: dict, grade_names, baseline_roc=None) -> None:
         p = Path(tmp) / "test_predictions.parquet"
         ev["predictions"].to_parquet(p, index=False)
         mlflow.log_artifact(str(p), "tables")
+        if "onset" in ev:
+            p = Path(tmp) / "onset.csv"
+            ev["onset"].to_csv(p, index=False)
+            mlflow.log_artifact(str(p), "tables")
