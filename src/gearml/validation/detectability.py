@@ -49,6 +49,7 @@ from scipy.special import ndtr, ndtri
 from gearml.common.atomic import atomic_write_parquet
 from gearml.common.config import from_dict
 from gearml.datasets.config import DataConfig
+from gearml.datasets.feature_cache import OPERATING_POINT
 from gearml.datasets.design import spec_faults, spec_input, spec_pair_and_dynamics, spec_sensor
 from gearml.datasets.store import open_dataset
 from gearml.signals.simulate import simulate_batch
@@ -106,6 +107,37 @@ def pooled_balanced_accuracy_bound(deflections, n_grid: int = 2001) -> float:
     return float(np.max((tnr + tpr) / 2.0))
 
 
+def _noiseless_twins(jobs: list[tuple[dict, tuple]], dynamics: dict, batch_size: int, progress: bool,
+                     desc: str):
+    """For each ``(spec, twin_faults)``: the spec's recording and its twin with ``twin_faults``
+    instead of its own faults, both simulated without noise (the noise is what the bounds are
+    taken against), in batches; yields ``(spec, f, twin)`` acceleration arrays in order."""
+    if not jobs:
+        return
+    pair, params = spec_pair_and_dynamics(jobs[0][0]["gear_pair"], dynamics)
+    method, step_s = dynamics["method"], dynamics.get("step_s")
+    it = range(0, len(jobs), batch_size)
+    if progress:
+        from tqdm import tqdm
+        it = tqdm(it, desc=desc, unit="batch")
+    for b0 in it:
+        chunk = jobs[b0:b0 + batch_size]
+        items = []
+        for s, twin_faults in chunk:
+            sensor = dataclasses.replace(spec_sensor(s), snr_db=None)
+            items += [spec_input(s, pair, params, sensor=sensor),
+                      spec_input(s, pair, params, faults=twin_faults, sensor=sensor)]
+        recs = simulate_batch(items, chunk[0][0]["duration_s"], chunk[0][0]["fs_hz"],
+                              method=method, step_s=step_s)
+        for i, (s, _) in enumerate(chunk):
+            yield s, recs[2 * i].signals["acceleration_m_s2"], recs[2 * i + 1].signals["acceleration_m_s2"]
+
+
+def _noise_sigma(rms: float, snr) -> float:
+    """The dataset's white-noise sigma for a recording of ``rms`` at ``snr`` dB (0: noiseless)."""
+    return rms * 10.0 ** (-float(snr) / 20.0) if snr is not None and not _isnan(snr) else 0.0
+
+
 def deflections(specs: list[dict], dynamics: dict, batch_size: int = 16,
                 progress: bool = False) -> pd.DataFrame:
     """Deflection ``||f - h|| / sigma`` of every faulty spec (dataset design rows).
@@ -118,46 +150,29 @@ def deflections(specs: list[dict], dynamics: dict, batch_size: int = 16,
     faulty = [s for s in specs if s["fault_type"] != "healthy"]
     if not faulty:
         raise ValueError("no faulty recordings in the selection: nothing to bound")
-    pair, params = spec_pair_and_dynamics(faulty[0]["gear_pair"], dynamics)
-    method, step_s = dynamics["method"], dynamics.get("step_s")
     rows = []
-    it = range(0, len(faulty), batch_size)
-    if progress:
-        from tqdm import tqdm
-        it = tqdm(it, desc="noiseless twins", unit="batch")
-    for b0 in it:
-        chunk = faulty[b0:b0 + batch_size]
-        items = []
-        for s in chunk:
-            # the same sensor without noise: the noise is what the bound is taken against
-            sensor = dataclasses.replace(spec_sensor(s), snr_db=None)
-            items += [spec_input(s, pair, params, sensor=sensor),               # faulty
-                      spec_input(s, pair, params, faults=(), sensor=sensor)]    # its healthy twin
-        recs = simulate_batch(items, chunk[0]["duration_s"], chunk[0]["fs_hz"],
-                              method=method, step_s=step_s)
-        for i, s in enumerate(chunk):
-            f = recs[2 * i].signals["acceleration_m_s2"]
-            h = recs[2 * i + 1].signals["acceleration_m_s2"]
-            rms = float(np.sqrt(np.mean(f ** 2)))
-            snr = s.get("snr_db")
-            sigma = rms * 10.0 ** (-float(snr) / 20.0) if snr is not None and not _isnan(snr) else 0.0
-            diff = float(np.linalg.norm(f - h))
-            # the baseline's noise is referenced to the healthy recording's own RMS
-            sigma_h = float(np.sqrt(np.mean(h ** 2))) * sigma / rms if rms > 0 else 0.0
-            n_base = int(s.get("n_baseline") or 0)
-            rows.append({"recording_id": s["recording_id"], "grade": s["grade"],
-                         "grade_name": s["grade_name"], "pitted_area_fraction": s["pitted_area_fraction"],
-                         "speed_rpm": s["speed_rpm"], "torque_nm": s["torque_nm"],
-                         "snr_db": snr, "rms_m_s2": rms, "diff_rms_m_s2": diff / math.sqrt(f.size),
-                         "sigma_m_s2": sigma,
-                         "deflection": diff / sigma if sigma > 0 else math.inf,
-                         "n_baseline": n_base,
-                         "baseline_deflection": float(baseline_relative_deflection(diff, sigma, sigma_h, n_base))})
+    # each faulty recording against its healthy twin (no faults)
+    for s, f, h in _noiseless_twins([(s, ()) for s in faulty], dynamics, batch_size, progress, "noiseless twins"):
+        rms = float(np.sqrt(np.mean(f ** 2)))
+        snr = s.get("snr_db")
+        sigma = _noise_sigma(rms, snr)
+        diff = float(np.linalg.norm(f - h))
+        # the baseline's noise is referenced to the healthy recording's own RMS
+        sigma_h = float(np.sqrt(np.mean(h ** 2))) * sigma / rms if rms > 0 else 0.0
+        n_base = int(s.get("n_baseline") or 0)
+        rows.append({"recording_id": s["recording_id"], "grade": s["grade"],
+                     "grade_name": s["grade_name"], "pitted_area_fraction": s["pitted_area_fraction"],
+                     "speed_rpm": s["speed_rpm"], "torque_nm": s["torque_nm"],
+                     "snr_db": snr, "rms_m_s2": rms, "diff_rms_m_s2": diff / math.sqrt(f.size),
+                     "sigma_m_s2": sigma,
+                     "deflection": diff / sigma if sigma > 0 else math.inf,
+                     "n_baseline": n_base,
+                     "baseline_deflection": float(baseline_relative_deflection(diff, sigma, sigma_h, n_base))})
     return pd.DataFrame(rows)
 
 
 #: what makes two recordings the same unit at the same operating point (grading pairs)
-_SAME_POINT = ("unit_id", "speed_profile", "speed_rpm", "torque_nm", "replicate")
+_SAME_POINT = ("unit_id", *OPERATING_POINT, "replicate")
 
 
 def grading_deflections(specs: list[dict], dynamics: dict, batch_size: int = 16,
@@ -174,39 +189,25 @@ def grading_deflections(specs: list[dict], dynamics: dict, batch_size: int = 16,
     """
     if not specs or any("unit_id" not in s or "state" not in s for s in specs):
         raise ValueError("grading_deflections needs a units design (rows with unit_id and state)")
-    pair, params = spec_pair_and_dynamics(specs[0]["gear_pair"], dynamics)
-    method, step_s = dynamics["method"], dynamics.get("step_s")
     groups: dict[tuple, list[dict]] = {}
     for s in specs:
         groups.setdefault(tuple(s.get(k) for k in _SAME_POINT), []).append(s)
-    pairs = [(lo, hi) for g in groups.values() for lo, hi in
-             zip(sorted(g, key=lambda s: s["state"]), sorted(g, key=lambda s: s["state"])[1:])
-             if lo["grade"] != hi["grade"]]
+    pairs = []
+    for g in groups.values():
+        g = sorted(g, key=lambda s: s["state"])
+        pairs += [(lo, hi) for lo, hi in zip(g, g[1:]) if lo["grade"] != hi["grade"]]
     rows = []
-    it = range(0, len(pairs), batch_size)
-    if progress:
-        from tqdm import tqdm
-        it = tqdm(it, desc="noiseless state pairs", unit="batch")
-    for b0 in it:
-        chunk = pairs[b0:b0 + batch_size]
-        items = []
-        for lo, hi in chunk:
-            sensor = dataclasses.replace(spec_sensor(hi), snr_db=None)
-            items += [spec_input(hi, pair, params, sensor=sensor),
-                      spec_input(hi, pair, params, faults=spec_faults(lo), sensor=sensor)]
-        recs = simulate_batch(items, chunk[0][1]["duration_s"], chunk[0][1]["fs_hz"], method=method, step_s=step_s)
-        for i, (lo, hi) in enumerate(chunk):
-            f_hi = recs[2 * i].signals["acceleration_m_s2"]
-            f_lo = recs[2 * i + 1].signals["acceleration_m_s2"]
-            snr = hi.get("snr_db")
-            sigma = (float(np.sqrt(np.mean(f_hi ** 2))) * 10.0 ** (-float(snr) / 20.0)
-                     if snr is not None and not _isnan(snr) else 0.0)
-            d = float(np.linalg.norm(f_hi - f_lo)) / sigma if sigma > 0 else math.inf
-            rows.append({"unit_id": hi["unit_id"], "state_lo": lo["state"], "state_hi": hi["state"],
-                         "grade_lo": lo["grade"], "grade_hi": hi["grade"],
-                         "area_lo": lo["pitted_area_fraction"], "area_hi": hi["pitted_area_fraction"],
-                         "speed_rpm": hi["speed_rpm"], "torque_nm": hi["torque_nm"], "snr_db": snr,
-                         "deflection": d, "accuracy_bound": float(ndtr(d / 2.0))})
+    twins = _noiseless_twins([(hi, spec_faults(lo)) for lo, hi in pairs], dynamics, batch_size, progress,
+                             "noiseless state pairs")
+    for (lo, hi), (_, f_hi, f_lo) in zip(pairs, twins):
+        snr = hi.get("snr_db")
+        sigma = _noise_sigma(float(np.sqrt(np.mean(f_hi ** 2))), snr)
+        d = float(np.linalg.norm(f_hi - f_lo)) / sigma if sigma > 0 else math.inf
+        rows.append({"unit_id": hi["unit_id"], "state_lo": lo["state"], "state_hi": hi["state"],
+                     "grade_lo": lo["grade"], "grade_hi": hi["grade"],
+                     "area_lo": lo["pitted_area_fraction"], "area_hi": hi["pitted_area_fraction"],
+                     "speed_rpm": hi["speed_rpm"], "torque_nm": hi["torque_nm"], "snr_db": snr,
+                     "deflection": d, "accuracy_bound": float(ndtr(d / 2.0))})
     return pd.DataFrame(rows)
 
 
