@@ -732,7 +732,7 @@ def _spec(cfg: GenerateConfig, pair: GearPair, index: int, cell: dict, replicate
         layout = random_pitted_tooth(pair, target, radius, depth,
                                      seed=int(rng.integers(2**31)), tooth=tooth,
                                      radius_jitter=float(faults.pit_radius_jitter))
-        pits = [[p.radius_m, p.depth_m, p.center_radius_m, p.center_z_m] for p in layout.pits]
+        pits = _pit_rows(layout)
     broken_gear, remaining = "", 1.0
     if cls["fault_type"] == "broken_tooth":
         b = faults.broken_tooth
@@ -744,20 +744,16 @@ def _spec(cfg: GenerateConfig, pair: GearPair, index: int, cell: dict, replicate
         "faulty_tooth": tooth if cls["fault_type"] != "healthy" else -1,
         "faulty_gear": ("pinion" if cls["fault_type"] == "pitting" else broken_gear),
         "pitted_area_fraction": target,
-        "n_pits": len(pits),
-        "pit_radius_mean_m": float(np.mean([p[0] for p in pits])) if pits else 0.0,
-        "pit_depth_m": float(pits[0][1]) if pits else 0.0,
-        "pits": pits,
+        **_pit_labels(pits),
         "broken_remaining_width_fraction": remaining,
     })
     speed = cell["speed_rpm"]
     start, end = _profile_speeds(op, cell["profile"], speed, replicate)
-    ia = op.initial_angle
     spec.update({
         "speed_profile": cell["profile"], "speed_rpm": speed,
         "start_speed_rpm": float(start), "end_speed_rpm": float(end),
         "speed_fluctuation_rel": float(rng.uniform(*op.speed_fluctuation_rel)),
-        "initial_angle_rad": float(rng.uniform(0, 2 * math.pi)) if ia == "random" else float(ia),
+        "initial_angle_rad": _initial_angle(op, rng),
         "torque_nm": cell["torque_nm"],
     })
     spec.update({"snr_db": cell["snr_db"], "fs_hz": float(sen.fs_hz), "duration_s": float(sen.duration_s),
@@ -914,14 +910,13 @@ def _unit_specs(cfg: GenerateConfig, pair: GearPair, unit: int, first_index: int
     specs = []
     for st in life:
         lay = layout_of.get(st["state"])
-        pits = [] if lay is None else [[p.radius_m, p.depth_m, p.center_radius_m, p.center_z_m] for p in lay.pits]
+        pits = [] if lay is None else _pit_rows(lay)
         is_base = st["state"] < u.baseline_states
         for profile, speed, torque in points:
             for r in range(int(cfg.replicates)):
                 index = first_index + len(specs)
                 rec = np.random.default_rng(np.random.SeedSequence([int(cfg.seed), index]))
                 start, end = _profile_speeds(op, profile, float(speed), r)
-                ia = op.initial_angle
                 spec = {
                     "index": index, "replicate": r, "state": st["state"],
                     "age": st["state"] / max(n_states - 1, 1), "baseline": is_base,
@@ -931,19 +926,36 @@ def _unit_specs(cfg: GenerateConfig, pair: GearPair, unit: int, first_index: int
                     "fault_type": "pitting" if pits else "healthy", "grade": st["grade"],
                     "grade_name": st["grade_name"],
                     "faulty_tooth": tooth if pits else -1, "faulty_gear": "pinion" if pits else "",
-                    "pitted_area_fraction": st["area"], "n_pits": len(pits),
-                    "pit_radius_mean_m": float(np.mean([p[0] for p in pits])) if pits else 0.0,
-                    "pit_depth_m": float(pits[0][1]) if pits else 0.0, "pits": pits,
+                    "pitted_area_fraction": st["area"], **_pit_labels(pits),
                     "broken_remaining_width_fraction": 1.0,
                     "speed_profile": profile, "speed_rpm": float(speed),
                     "start_speed_rpm": start, "end_speed_rpm": end,
-                    "initial_angle_rad": float(rec.uniform(0, 2 * math.pi)) if ia == "random" else float(ia),
+                    "initial_angle_rad": _initial_angle(op, rec),
                     "torque_nm": float(torque), "seed": int(rec.integers(2**31)),
                     **constant,
                 }
                 spec["recording_id"] = _recording_id(spec)
                 specs.append(spec)
     return specs
+
+
+def _initial_angle(op: OperatingConfig, rng: np.random.Generator) -> float:
+    """The pinion angle at t = 0: drawn uniformly from ``rng`` (``initial_angle: random``) or fixed."""
+    ia = op.initial_angle
+    return float(rng.uniform(0, 2 * math.pi)) if ia == "random" else float(ia)
+
+
+def _pit_rows(layout: PittedTooth) -> list[list[float]]:
+    """A pit layout as the spec stores it: ``[radius_m, depth_m, center_radius_m, center_z_m]`` per pit."""
+    return [[p.radius_m, p.depth_m, p.center_radius_m, p.center_z_m] for p in layout.pits]
+
+
+def _pit_labels(pits: list[list[float]]) -> dict:
+    """The pit columns of a spec (in manifest order): count, mean radius, depth, the layout."""
+    return {"n_pits": len(pits),
+            "pit_radius_mean_m": float(np.mean([p[0] for p in pits])) if pits else 0.0,
+            "pit_depth_m": float(pits[0][1]) if pits else 0.0,
+            "pits": pits}
 
 
 def _profile_speeds(op: OperatingConfig, profile: str, speed: float, replicate: int) -> tuple[float, float]:
