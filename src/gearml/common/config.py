@@ -51,7 +51,7 @@ def from_dict(cls: type[T], data: Any, *, owner: str = "", error_cls: type[Value
     ``owner.field``, the value and (for a mistyped key) the closest field name.
     """
     if not isinstance(data, Mapping):
-        raise error_cls(f"{owner or cls.__name__} = {data!r}: must be a mapping of settings")
+        raise error("", owner or cls.__name__, data, "must be a mapping of settings", cls=error_cls)
     hints = get_type_hints(cls)
     known = [f.name for f in dataclasses.fields(cls) if f.init]
     for key in data:
@@ -88,10 +88,6 @@ def to_dict(obj: Any) -> Any:
     return obj
 
 
-def _wrong(label: str, value: Any, why: str, error_cls: type[ValueError]) -> ValueError:
-    return error_cls(f"{label} = {value!r}: {why}")
-
-
 def _convert(tp: Any, value: Any, label: str, error_cls: type[ValueError]) -> Any:
     """``value`` converted to the type ``tp`` (a type hint), or ``error_cls`` naming ``label``."""
     if tp is Any:
@@ -109,19 +105,19 @@ def _convert(tp: Any, value: Any, label: str, error_cls: type[ValueError]) -> An
                 errors.append(exc)
         if len(errors) == 1:
             raise errors[0]
-        raise _wrong(label, value, f"must be {' or '.join(_name(a) for a in args)}", error_cls)
+        raise error("", label, value, f"must be {' or '.join(_name(a) for a in args)}", cls=error_cls)
     if origin is Literal:
         if value not in args:
-            raise _wrong(label, value, f"must be one of {list(args)}", error_cls)
+            raise error("", label, value, f"must be one of {list(args)}", cls=error_cls)
         return value
     if dataclasses.is_dataclass(tp):
         return from_dict(tp, value, owner=label, error_cls=error_cls)
     if origin in (tuple, list):
         if not isinstance(value, (list, tuple)):
-            raise _wrong(label, value, f"must be a list ({_name(tp)})", error_cls)
+            raise error("", label, value, f"must be a list ({_name(tp)})", cls=error_cls)
         if origin is tuple and args and args[-1] is not Ellipsis:
             if len(value) != len(args):
-                raise _wrong(label, value, f"must be a list of {len(args)} values ({_name(tp)})", error_cls)
+                raise error("", label, value, f"must be a list of {len(args)} values ({_name(tp)})", cls=error_cls)
             items = [_convert(a, v, f"{label}[{i}]", error_cls) for i, (a, v) in enumerate(zip(args, value))]
         else:
             item = args[0] if args else Any
@@ -129,24 +125,24 @@ def _convert(tp: Any, value: Any, label: str, error_cls: type[ValueError]) -> An
         return tuple(items) if origin is tuple else items
     if origin in (dict, Mapping) or tp in (dict, Mapping):
         if not isinstance(value, Mapping):
-            raise _wrong(label, value, "must be a mapping", error_cls)
+            raise error("", label, value, "must be a mapping", cls=error_cls)
         vt = args[1] if len(args) == 2 else Any
         return {k: _convert(vt, v, f"{label}.{k}", error_cls) for k, v in value.items()}
     if tp is bool:
         if not isinstance(value, bool):
-            raise _wrong(label, value, "must be true or false", error_cls)
+            raise error("", label, value, "must be true or false", cls=error_cls)
         return value
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or int(value) != value:
-            raise _wrong(label, value, "must be an integer", error_cls)
+            raise error("", label, value, "must be an integer", cls=error_cls)
         return int(value)
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise _wrong(label, value, "must be a number", error_cls)
+            raise error("", label, value, "must be a number", cls=error_cls)
         return float(value)
     if tp is str:
         if not isinstance(value, str):
-            raise _wrong(label, value, "must be a string", error_cls)
+            raise error("", label, value, "must be a string", cls=error_cls)
         return value
     raise TypeError(f"{label}: field type {tp!r} is not supported by gearml.common.config")
 
