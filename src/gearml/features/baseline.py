@@ -148,24 +148,9 @@ def _sector_z(white: np.ndarray, gain: np.ndarray, z: int) -> tuple[float, int]:
     return float(sz[best]), best
 
 
-def baseline_statistics(result: TSAResult, baseline: TSABaseline, teeth: int) -> dict[str, float]:
-    """Statistics of ``result``'s TSA minus the ``baseline`` (see the module docstring).
-
-    ``teeth``: teeth of the gear on the averaged shaft (sets the mesh orders and the sectors).
-    Orders above the lower of the two Nyquist orders are left out; the Nyquist order itself
-    is too (it has no phase).
-    """
-    z = positive_int("", "teeth", teeth, 1)
-    Y, N = tsa_spectrum(result), tsa_noise_power(result)
-    k = min(Y.size, baseline.spectrum.size) - 1
-    D = Y[1:k] - baseline.spectrum[1:k]
-    noise = N[1:k] + baseline.noise[1:k]
-    noise = np.where(noise > 0, noise, np.min(noise[noise > 0]) if np.any(noise > 0) else 1.0)
-    # |D|²/N̂ with an estimated N̂ has mean ν/(ν-2), not 1 (ν: the estimate's degrees of
-    # freedom, 2(M-1) per TSA for a complex order): scale it back so healthy z stay centred
-    m = result.n_averages
-    nu = _satterthwaite(np.array([N[1:k], baseline.noise[1:k]]),
-                        np.array([np.full(k - 1, 2.0 * (m - 1)), baseline.noise_dof[1:k]]))
+def _null(result: TSAResult, baseline: TSABaseline, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(N, ν)``: the expected |D|² of a healthy recording in orders 1 .. k-1 and the degrees
+    of freedom of that estimate."""
     if baseline.spread is not None:
         # the null is what healthy recordings of this unit vary by, measured on the baseline
         # itself: E|Y - mean|² = v (1 + 1/B) for a recording varying like one baseline
@@ -174,7 +159,33 @@ def baseline_statistics(result: TSAResult, baseline: TSABaseline, teeth: int) ->
         # would count wheel-locked content that repeats between runs as noise.
         b = baseline.n_recordings
         noise = np.maximum(baseline.spread[1:k], np.finfo(float).tiny) * (1.0 + 1.0 / b)
-        nu = np.full(k - 1, 2.0 * (b - 1) * (2 * SPREAD_HALF_WIDTH + 1))
+        return noise, np.full(k - 1, 2.0 * (b - 1) * (2 * SPREAD_HALF_WIDTH + 1))
+    # one baseline recording: the noise both TSAs show revolution to revolution, 2(M-1)
+    # degrees of freedom per TSA for a complex order
+    N = tsa_noise_power(result)[1:k]
+    noise = N + baseline.noise[1:k]
+    noise = np.where(noise > 0, noise, np.min(noise[noise > 0]) if np.any(noise > 0) else 1.0)
+    nu = _satterthwaite(np.array([N, baseline.noise[1:k]]),
+                        np.array([np.full(k - 1, 2.0 * (result.n_averages - 1)), baseline.noise_dof[1:k]]))
+    return noise, nu
+
+
+def baseline_statistics(result: TSAResult, baseline: TSABaseline, teeth: int) -> dict[str, float]:
+    """Statistics of ``result``'s TSA minus the ``baseline`` (see the module docstring).
+
+    ``teeth``: teeth of the gear on the averaged shaft (sets the mesh orders and the sectors).
+    Orders above the lower of the two Nyquist orders are left out; the Nyquist order itself
+    is too (it has no phase).
+    """
+    z = positive_int("", "teeth", teeth, 1)
+    require(result.n_averages >= 2, "", "result.n_averages", result.n_averages,
+            "must be at least 2 revolutions to measure the noise")
+    Y = tsa_spectrum(result)
+    k = min(Y.size, baseline.spectrum.size) - 1
+    D = Y[1:k] - baseline.spectrum[1:k]
+    noise, nu = _null(result, baseline, k)
+    # |D|²/N̂ with an estimated N̂ has mean ν/(ν-2), not 1 (ν: the estimate's degrees of
+    # freedom): scale it back so healthy z stay centred
     ratio = np.abs(D) ** 2 / noise * np.where(nu > 2, (nu - 2) / nu, 1.0)
     orders = np.arange(1, k)
     near_mesh = np.isin(orders % z, (0, 1, z - 1))
