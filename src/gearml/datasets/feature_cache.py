@@ -245,16 +245,19 @@ def _unit_baseline_rows(root: str, rows: list[dict], feats: FeatureConfig, teeth
         tsas[r["recording_id"]] = _recording_tsas(arr[r["shard_row"]], channels, fs, feats, teeth)
     out = []
     nan = {k: float("nan") for k in BASELINE_COLUMNS}
+    means: dict[tuple, object] = {}     # one baseline per (shaft, recordings): the states share it
     for r in rows:
         point = tuple(r[k] for k in OPERATING_POINT)
-        base = [b["recording_id"] for b in rows if b["baseline"] and b["recording_id"] != r["recording_id"]
-                and tuple(b[k] for k in OPERATING_POINT) == point]
+        base = tuple(b["recording_id"] for b in rows if b["baseline"] and b["recording_id"] != r["recording_id"]
+                     and tuple(b[k] for k in OPERATING_POINT) == point)
         values = dict(nan)
         for shaft, (prefix, z) in enumerate((("rel_", teeth[0]), ("rel_wheel_", teeth[1]))):
             mine, theirs = tsas[r["recording_id"]][shaft], [tsas[b][shaft] for b in base]
             theirs = [t for t in theirs if t is not None]
             if mine is not None and theirs:
-                st = baseline_statistics(mine, tsa_baseline(theirs), z)
+                if (shaft, base) not in means:
+                    means[shaft, base] = tsa_baseline(theirs)
+                st = baseline_statistics(mine, means[shaft, base], z)
                 values.update({prefix + k[len("rel_"):]: v for k, v in st.items()})
         out.append({"recording_id": r["recording_id"], "n_baseline": len(base), **values})
     return out
