@@ -136,7 +136,8 @@ def _split(rows: pd.DataFrame, inputs, name: str, grades) -> Split:
     return Split(part, x, task_labels(part, grades))
 
 
-def _card(cfg: TrainConfig, ds, grades: list[int], grade_names: list[str], threshold: float) -> ModelCard:
+def _card(cfg: TrainConfig, ds, grades: list[int], grade_names: list[str], threshold: float,
+          monitoring: str) -> ModelCard:
     """What a user of the logged models needs to rebuild their inputs from recordings."""
     ranges = {int(g["grade"]): [float(v) for v in g["area_fraction"]]
               for g in ds.card["config"]["faults"]["grades"]}
@@ -150,7 +151,7 @@ def _card(cfg: TrainConfig, ds, grades: list[int], grade_names: list[str], thres
         # predict windows longer files by this when features.window_s is null
         recording_duration_s=float(ds.manifest["duration_s"].iloc[0]),
         dataset_hash=ds.card["content_hash"], task="detect", detect_threshold=threshold,
-        monitoring="baseline" if FeatureConfig.from_dict(cfg.features).baseline else "cold")
+        monitoring=monitoring)
 
 
 def _card_files(card: ModelCard, folder: Path) -> dict[str, list[str]]:
@@ -220,10 +221,8 @@ def train(raw: dict) -> dict:
 
         if family.input_kind == "images":
             images, rows = image_cache(ds, cfg.features, n_jobs=trainer.n_jobs, progress=trainer.progress)
-            if "baseline" in ds.manifest:
-                # a unit's baseline recordings are its reference, not monitored recordings
-                base_ids = set(ds.manifest.recording_id[ds.manifest.baseline.astype(bool)])
-                keep = ~rows.recording_id.isin(base_ids).to_numpy()
+            keep = ~rows.recording_id.isin(_baseline_ids(ds)).to_numpy()
+            if not keep.all():
                 images, rows = _Rows(images, np.flatnonzero(keep)), rows[keep].reset_index(drop=True)
             rows["split"] = rows.recording_id.map(split_of)
             check_no_leak(rows.recording_id, rows.split)
@@ -246,7 +245,7 @@ def train(raw: dict) -> dict:
         val_metrics = flat_metrics(evaluate_predictions(val_rows, pred_val, grades, grade_names, threshold), "val_")
         family.log_diagnostics(parts["val"], parts["test"], pred, grade_names)
         with tempfile.TemporaryDirectory() as tmp:
-            card = _card(cfg, ds, grades, grade_names, threshold)
+            card = _card(cfg, ds, grades, grade_names, threshold, "baseline" if feats.baseline else "cold")
             infos = family.log_models(parts["test"].inputs, _card_files(card, Path(tmp)))
 
         ev = evaluate_predictions(test_rows, pred, grades, grade_names, threshold)
@@ -278,14 +277,20 @@ def train(raw: dict) -> dict:
     return results
 
 
+def _baseline_ids(ds) -> set[str]:
+    """The recordings of a units design's baselines: each unit's reference, never a model's
+    training or test row (none for other designs)."""
+    man = ds.manifest
+    return set(man.recording_id[man.baseline.astype(bool)]) if "baseline" in man else set()
+
+
 def _model_table(ds, feats: FeatureConfig, trainer: TrainerConfig) -> pd.DataFrame:
     """The scalar feature table the models see: one row per window, a units design's
     baseline recordings left out (they are each unit's reference, never scored), and with
     ``features.baseline`` the recording's baseline-relative statistics as more columns."""
     table = feature_table(ds, feats, n_jobs=trainer.n_jobs, progress=trainer.progress)
-    man = ds.manifest
-    if "baseline" in man:
-        base_ids = set(man.recording_id[man.baseline.astype(bool)])
+    base_ids = _baseline_ids(ds)
+    if base_ids:
         table = table[~table.recording_id.isin(base_ids)].reset_index(drop=True)
     if feats.baseline:
         try:
