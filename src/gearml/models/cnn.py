@@ -24,6 +24,7 @@ from typing import ClassVar
 
 import numpy as np
 import torch
+from sklearn.metrics import roc_auc_score
 from torch import nn
 from tqdm.auto import tqdm
 
@@ -175,19 +176,10 @@ _CONSTANT_OUTPUT_STD = 1e-3
 
 
 def _auroc(y: np.ndarray, p: np.ndarray) -> float:
-    """Detection AUROC (Mann-Whitney, ties counted half); NaN without both classes."""
-    pos, neg = p[y == 1], p[y == 0]
-    if not pos.size or not neg.size:
+    """Detection AUROC (ties counted half); NaN without both classes."""
+    if len(np.unique(y)) < 2:
         return float("nan")
-    order = np.argsort(np.concatenate([neg, pos]), kind="mergesort")
-    ranks = np.empty(order.size)
-    allp = np.concatenate([neg, pos])[order]
-    # average ranks of ties
-    _, inv, counts = np.unique(allp, return_inverse=True, return_counts=True)
-    first = np.cumsum(counts) - counts
-    ranks[order] = (first + (counts - 1) / 2.0)[inv] + 1.0
-    r_pos = ranks[neg.size:].sum()
-    return float((r_pos - pos.size * (pos.size + 1) / 2.0) / (pos.size * neg.size))
+    return float(roc_auc_score(y, p))
 
 
 def _score(row: dict, select_on: str) -> tuple:
