@@ -75,3 +75,9 @@ def test_closest():
     assert closest("acceleraton", ["acceleration", "tach"]) == "acceleration"
     assert closest("qqq", ["acceleration", "tach"]) is None
 
+
+
+def test_without_runtime_drops_only_the_apps_runtime_keys():
+    from gearml.common.config import RUNTIME_KEYS, without_runtime
+    raw = {"seed": 0, "_cwd": "/w", "_overrides": ["a=1"], "_hydra_dir": None, "data": {"_cwd": "kept"}}
+    assert without_runtime(raw) == {"seed": 0, "data": {"_cwd": "kept"}} and set(RUNTIME_KEYS) <= set(raw)

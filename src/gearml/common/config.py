@@ -32,9 +32,18 @@ from typing import Any, Literal, TypeVar, Union, get_args, get_origin, get_type_
 
 from gearml.common.checks import error, field_label
 
-__all__ = ["closest", "from_dict", "to_dict"]
+__all__ = ["RUNTIME_KEYS", "closest", "from_dict", "to_dict", "without_runtime"]
+
+#: The keys ``gearml._app.run_hydra_app`` adds to an app's resolved config: the run's
+#: context (start directory, command-line overrides, Hydra output folder), not settings.
+RUNTIME_KEYS = ("_cwd", "_overrides", "_hydra_dir")
 
 T = TypeVar("T")
+
+
+def without_runtime(raw: Mapping) -> dict:
+    """The resolved config ``raw`` less :data:`RUNTIME_KEYS`: what ``from_dict`` types."""
+    return {k: v for k, v in raw.items() if k not in RUNTIME_KEYS}
 
 
 def closest(name: str, known) -> str | None:

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from gearml.common.config import without_runtime
 from gearml.datasets.feature_cache import iter_recording_images, recording_scalar_features
 from gearml.features.tach import rpm_from_tach
 from gearml.io.readers import RecordingReadError
@@ -28,17 +29,14 @@ from gearml.io.streaming import resampled
 from gearml.physics.geometry import gear_pair_preset
 from gearml.plots.features import plot_spectrograms
 
-__all__ = ["RUNTIME_KEYS", "ChannelsConfig", "FileError", "RecordingSettings", "channel_specs",
+__all__ = ["ChannelsConfig", "FileError", "RecordingSettings", "channel_specs",
            "predict_file", "read_table", "split_runtime"]
 
-#: The keys :func:`gearml._app.run_hydra_app` adds to an app's resolved config (no settings).
-RUNTIME_KEYS = ("_cwd", "_overrides", "_hydra_dir")
-
-
 def split_runtime(raw: dict) -> tuple[dict, Path]:
-    """``(settings, cwd)``: the resolved config less :data:`RUNTIME_KEYS`, and the directory
-    the command was started in (``_cwd``; ``.`` when called without it)."""
-    return {k: v for k, v in raw.items() if k not in RUNTIME_KEYS}, Path(raw.get("_cwd", "."))
+    """``(settings, cwd)``: the resolved config less the runtime keys
+    (:func:`gearml.common.config.without_runtime`), and the directory the command was started
+    in (``_cwd``; ``.`` when called without it)."""
+    return without_runtime(raw), Path(raw.get("_cwd", "."))
 
 
 @dataclass(frozen=True)

@@ -47,7 +47,7 @@ import numpy as np
 import pandas as pd
 from scipy.special import ndtr, ndtri
 from gearml.common.atomic import atomic_write_parquet
-from gearml.common.config import from_dict
+from gearml.common.config import from_dict, without_runtime
 from gearml.datasets.config import DataConfig
 from gearml.datasets.feature_cache import OPERATING_POINT
 from gearml.datasets.design import spec_faults, spec_input, spec_pair_and_dynamics, spec_sensor
@@ -267,8 +267,6 @@ class DetectabilityConfigError(ValueError):
     """A detectability setting that is no field, has the wrong type, or names no dataset."""
 
 
-#: Keys ``gearml._app.run_hydra_app`` adds to the config: the run's context, not settings.
-RUNTIME_KEYS = ("_cwd", "_overrides", "_hydra_dir")
 
 
 @dataclass(frozen=True)
@@ -294,7 +292,7 @@ class DetectabilityConfig:
 def run(cfg: dict) -> pd.DataFrame:
     """The job of ``python -m gearml.detectability``: ``cfg`` is the resolved config (a plain
     dict, with the runtime key ``_cwd``: relative paths are taken from there)."""
-    config = DetectabilityConfig.from_dict({k: v for k, v in cfg.items() if k not in RUNTIME_KEYS})
+    config = DetectabilityConfig.from_dict(without_runtime(cfg))
     return bound(config, cwd=Path(cfg.get("_cwd", ".")))
 
 

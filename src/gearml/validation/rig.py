@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from gearml.common.config import from_dict, to_dict
+from gearml.common.config import from_dict, to_dict, without_runtime
 from gearml.validation.rig_data import (RigConfigError, RigDataConfig, RigFeaturesConfig, RigImageConfig,
                                        make_model, real_windows, sim_windows)
 from gearml.models import metrics as M
@@ -55,7 +55,6 @@ from gearml.tracking.conventions import LoggerConfig, git_commit, setup_mlflow, 
 from gearml.validation.indicators import IndicatorsConfig, run_indicators
 
 EXPERIMENTS = ("indicators", "real_to_real", "sim_to_real", "sim_to_real_adapted")
-RUNTIME_KEYS = ("_cwd", "_overrides", "_hydra_dir")    # gearml._app's, beside the config
 
 
 def _features(df: pd.DataFrame) -> list[str]:
@@ -419,7 +418,7 @@ def run(cfg: dict) -> dict:
     """The ``rig`` job on the plain resolved config (plus gearml._app's runtime keys): the
     config is typed once here (:class:`RigConfig`), then :func:`run_rig`."""
     cwd = cfg.get("_cwd")                        # where the command ran (None: the current directory)
-    return run_rig(RigConfig.from_dict({k: v for k, v in cfg.items() if k not in RUNTIME_KEYS}), cwd)
+    return run_rig(RigConfig.from_dict(without_runtime(cfg)), cwd)
 
 
 def run_rig(cfg: RigConfig, cwd: str | Path | None = None) -> dict:
