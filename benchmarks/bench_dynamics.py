@@ -24,7 +24,9 @@
   with errors on (each recording its own errors) against the same batch with errors off
   (the MeshStiffness path), in the same run, interleaved, best of ``--repeats`` each:
   ``errors_throughput_ratio`` = on / off. ``--errors-batch-only`` runs only this
-  comparison (no reference solves). The 1-minute load average before and after is printed
+  comparison (no reference solves); ``--contact-extension loaded`` builds the errors batch
+  with ``mesh_excitation(contact_extension="loaded")`` (pitch errors, corner contact in the
+  one-sided contact). The 1-minute load average before and after is printed
   with it (``os.getloadavg``): the machine is shared.
 
 Numba compile time is excluded: every compiled path is warmed up first. Wall times of
@@ -45,7 +47,8 @@ from gearml.physics import dynamics as dyn
 from gearml.physics.excitation import MeshExcitation
 from gearml.physics.geometry import gear_pair_preset
 from gearml.physics.speed import SpeedProfile
-from gearml.physics.stiffness import mesh_stiffness, pair_compliance
+from gearml.physics.deviations import GearDeviations
+from gearml.physics.stiffness import mesh_excitation, mesh_stiffness, pair_compliance
 
 OUT_HZ = 20_000.0
 
@@ -110,7 +113,13 @@ def errors_batch(pair, params, table, args):
     on a shared machine the load drifts between runs. Returns the RESULT fields."""
     B, dur = args.batch, args.duration
     speeds, torques, run_batch = batch_case(pair, params, table, B, dur)
-    excs = [pair_excitation(pair, args.pitch_um * 1e-6, seed=b) for b in range(B)]
+    if args.contact_extension == "loaded":
+        # the library's builder with corner contact in the one-sided contact (issue #14)
+        excs = [mesh_excitation(pair, deviations=(GearDeviations.from_cumulative_pitch(
+                    np.random.default_rng(b).uniform(-1, 1, pair.pinion.teeth) * args.pitch_um * 1e-6),
+                    None), contact_extension="loaded") for b in range(B)]
+    else:
+        excs = [pair_excitation(pair, args.pitch_um * 1e-6, seed=b) for b in range(B)]
     run_batch_errors = lambda: dyn.simulate_dynamics_batch(pair, params, excs, speeds, torques,
                                                            dur, store_extras=False)
     run_batch()
@@ -139,6 +148,8 @@ def main() -> None:
     ap.add_argument("--errors-duration", type=float, default=0.1)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--errors-batch-only", action="store_true")
+    ap.add_argument("--contact-extension", choices=("none", "loaded"), default="none",
+                    help="errors batch: pitch errors through mesh_excitation with corner contact")
     args = ap.parse_args()
     load_before = os.getloadavg()[0]
 

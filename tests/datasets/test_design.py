@@ -193,8 +193,10 @@ def test_contact_extension_is_recorded_only_where_configured(compose):
     assert spec_input(demo[0], pair, params).contact_extension == "none"
     with pytest.raises(ConfigError, match="contact_extension"):
         build_design(compose("generate", ["experiment=seed_rig", "dynamics.contact_extension=ramp"]))
-    with pytest.raises(ConfigError, match="gear errors"):
-        build_design(compose("generate", ["experiment=seed_rig", "errors=iso1328"]))
+    # with gear errors the corner contact goes into the one-sided per-pair contact
+    _, with_errors = build_design(compose("generate", ["experiment=seed_rig", "errors=iso1328"]))
+    item = spec_input(with_errors[0], pair, params)
+    assert item.has_errors and item.contact_extension == "loaded"
 
 
 def test_shaft_excitation_is_drawn_only_where_configured(compose):

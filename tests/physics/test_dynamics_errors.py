@@ -11,7 +11,8 @@ from gearml.physics import dynamics as dyn
 from gearml.physics.excitation import MeshExcitation
 from gearml.physics.geometry import gear_pair_preset
 from gearml.physics.speed import SpeedProfile
-from gearml.physics.stiffness import MeshStiffness, mesh_stiffness, pair_compliance
+from gearml.physics.deviations import GearDeviations
+from gearml.physics.stiffness import MeshStiffness, mesh_excitation, mesh_stiffness, pair_compliance
 
 T_SEED = 11.9  # N m, the seed's operating torque
 
@@ -224,7 +225,18 @@ CASES = {
     # the same errors at 2 N m (static deflection 0.3 um): pairs open, and the teeth
     # separate completely (free flight, then impact)
     "errors_separation": (1e-6, 2.0),
+    # 3 um pitch errors with corner contact in the one-sided contact (mesh_excitation
+    # contact_extension="loaded"): advanced teeth touch early on their tip corners
+    "corner_contact": (3e-6, T_SEED),
 }
+
+
+def case_excitation(pair, name, amp):
+    if name != "corner_contact":
+        return pair_tables(pair, pitch_errors(pair, amp))
+    f = np.random.default_rng(1).uniform(-1, 1, pair.pinion.teeth) * amp / math.cos(pair.pressure_angle_rad)
+    dev = GearDeviations.from_cumulative_pitch(f)
+    return mesh_excitation(pair, deviations=(dev, None), contact_extension="loaded")
 
 
 @pytest.fixture(scope="module")
@@ -234,7 +246,7 @@ def reference_runs(pair, physical):
     speed = SpeedProfile.constant(400.0)
     t = np.arange(6401) / 160e3  # 0.04 s: five mesh periods
     for name, (amp, torque) in CASES.items():
-        exc = pair_tables(pair, pitch_errors(pair, amp))
+        exc = case_excitation(pair, name, amp)
         out[name] = exc, speed, torque, dyn.solve_reference(pair, physical, exc, speed, torque, t)
     return out
 

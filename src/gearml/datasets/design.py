@@ -586,9 +586,6 @@ class GenerateConfig:
     def __post_init__(self) -> None:
         if self.errors is None:
             object.__setattr__(self, "errors", ErrorsConfig())
-        if self.dynamics.contact_extension not in (None, "none") and self.errors.enabled:
-            _fail("dynamics.contact_extension", self.dynamics.contact_extension,
-                  "not with gear errors (errors: none only)")
         self._check_against_pair_and_step(self.gear.pair(), self.dynamics.check_step_s)
         if self.design not in ("grid", "random", "units"):
             _fail("design", self.design, "must be grid, random or units")

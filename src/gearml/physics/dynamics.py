@@ -1211,19 +1211,25 @@ def _fill_exc(k0t, dkt, e0t, det, off, n, per, mu, phib, omb, cnt, tb):
 #   K(f)  = sum k_s                       = K0 + dK f
 #   KE(f) = sum k_s (e_s + mo de_s)       = A + f (B + C f) + mo (D + C f)
 #   EMAX  = max e_s over the cell's ends, of the slots with k > 0 at either end
-# delta > EMAX means every pair in contact touches (exactly the set the per-slot law
-# selects: slots with k = 0 over the whole cell add nothing either way); otherwise the
-# per-slot tables decide (:func:`_slot_force`; the step logic is in :func:`_rk4x_one`).
+#   EMIN  = min e_s over the cell's ends of the corner-contact slots (MeshExcitation.
+#           pair_on_path False at either end; inf if none): they are left out of the sums
+# EMAX < delta < EMIN means every pair on its path touches and no corner pair does (exactly
+# the set the per-slot law selects: slots with k = 0 over the whole cell add nothing either
+# way); otherwise the per-slot tables decide (:func:`_slot_force`; the step logic is in
+# :func:`_rk4x_one`). Without corner slots the sums and EMAX are as before bit for bit.
 #   JUMP  = sum k_s |de_s(i) - de_s(i-1)| at the cell's first point: times mo, the jump of
-#           the damping force where the error's slope changes (a sharp error step)
-_CK0, _CDK, _CA, _CB, _CC, _CD, _CEMAX, _CJUMP = range(8)
-_NCELL = 8  # row length of the cell-sum table (64 bytes: all a step reads of the tables)
+#           the damping force where the error's slope changes (a sharp error step); over
+#           the slots on their path (JUMP sets EMAX = inf) and over the corner slots (JUMPC,
+#           which only a per-slot step, where a corner pair may touch, adds for its sub-steps)
+_CK0, _CDK, _CA, _CB, _CC, _CD, _CEMAX, _CJUMP, _CEMIN, _CJUMPC = range(10)
+_NCELL = 10  # row length of the cell-sum table (80 bytes: all a step reads of the tables)
 
 
 @njit(cache=True)
-def _fill_cell_sums(k0, dk, e0, de, out):
+def _fill_cell_sums(k0, dk, e0, de, corner, out):
     """Per-cell sums of :func:`_rk4x_one` from the (n, n_slots) cell tables into ``out``
-    (n, _NCELL)."""
+    (n, _NCELL); ``corner`` (n, n_slots) is True where the slot holds corner contact at
+    either end of the cell."""
     n, ns = k0.shape
     for i in range(n):
         kk = 0.0
@@ -1233,7 +1239,11 @@ def _fill_cell_sums(k0, dk, e0, de, out):
         c = 0.0
         d = 0.0
         emax = -math.inf
+        emin = math.inf
         for s in range(ns):
+            if corner[i, s]:
+                emin = min(emin, e0[i, s], e0[i, s] + de[i, s])
+                continue
             kk += k0[i, s]
             dkk += dk[i, s]
             a += k0[i, s] * e0[i, s]
@@ -1249,18 +1259,24 @@ def _fill_cell_sums(k0, dk, e0, de, out):
         out[i, _CC] = c
         out[i, _CD] = d
         out[i, _CEMAX] = emax
+        out[i, _CEMIN] = emin
         jump = 0.0  # of the error slopes at the cell's first point, weighted by the stiffness
+        jumpc = 0.0  # the same of the corner slots (their gap is quadratic: slopes change)
         ip = i - 1 if i > 0 else n - 1
         for s in range(ns):
-            jump += k0[i, s] * abs(de[i, s] - de[ip, s])
+            if corner[i, s]:
+                jumpc += k0[i, s] * abs(de[i, s] - de[ip, s])
+            else:
+                jump += k0[i, s] * abs(de[i, s] - de[ip, s])
         out[i, _CJUMP] = jump
+        out[i, _CJUMPC] = jumpc
 
 
 @njit(cache=True, fastmath={"contract"})
-def _fill_sums(ct, off, n, per, mu, thr, phib, omb, cnt, kb, keb, emb):
-    """K, KE and EMAX (see ``_NCELL``) at the angles ``phib`` (speeds ``omb``); EMAX = inf
-    in a cell whose first point carries a jump of the force (the damping term's, where the
-    error's slope jumps) above ``thr``: the steps there take the per-slot law."""
+def _fill_sums(ct, off, n, per, mu, thr, phib, omb, cnt, kb, keb, emb, enb):
+    """K, KE, EMAX and EMIN (see ``_NCELL``) at the angles ``phib`` (speeds ``omb``); EMAX =
+    inf in a cell whose first point carries a jump of the force (the damping term's, where
+    the error's slope jumps) above ``thr``: the steps there take the per-slot law."""
     inv_dphi = n / per
     mi = mu * inv_dphi
     for j in range(cnt):
@@ -1276,6 +1292,7 @@ def _fill_sums(ct, off, n, per, mu, thr, phib, omb, cnt, kb, keb, emb):
         kb[j] = ct[r, _CK0] + ct[r, _CDK] * f
         keb[j] = ct[r, _CA] + f * (ct[r, _CB] + cf) + mo * (ct[r, _CD] + cf)
         emb[j] = ct[r, _CEMAX] if mo * ct[r, _CJUMP] <= thr else math.inf
+        enb[j] = ct[r, _CEMIN]
 
 
 @njit(cache=True, inline="always")
@@ -1326,7 +1343,7 @@ def _rk4x_force(law, j, row, d, dd, mu, sums, tabs):
     per-slot law at ``row = (table row, fraction, mo)``. ``law`` is a literal at each call
     site, so the branch folds away."""
     if law == 0:
-        kb, keb, _ = sums
+        kb, keb = sums[0], sums[1]
         return kb[j] * (d + mu * dd) - keb[j], 0
     k0t, dkt, e0t, det = tabs
     r, f, mo = row
@@ -1360,10 +1377,11 @@ def _rk4x_step(law, c, mu, h, half, h6, js, als, rows, sums, tabs,
     r2 = c[16]
     jn, jh, j1 = js
     emb = sums[2]
+    enb = sums[3]
     # stage 1
     d = u0 - u1 + r1 * u2 - r2 * u3
     wn, m1 = _rk4x_force(law, jn, rows[0], d, v0 - v1 + r1 * v2 - r2 * v3, mu, sums, tabs)
-    low = d <= emb[jn]
+    low = (d <= emb[jn]) | (d >= enb[jn])
     a0, a1, a2, a3, a4, a5 = _acc6w(c, wn, als[0], u0, u1, u2, u3, u4, u5,
                                     v0, v1, v2, v3, v4, v5)
     # stage 2
@@ -1379,7 +1397,7 @@ def _rk4x_step(law, c, mu, h, half, h6, js, als, rows, sums, tabs,
     x3 = u3 + half * v3
     d = x0 - x1 + r1 * x2 - r2 * x3
     w, m2 = _rk4x_force(law, jh, rows[1], d, w20 - w21 + r1 * w22 - r2 * w23, mu, sums, tabs)
-    low = low | (d <= emb[jh])
+    low = low | (d <= emb[jh]) | (d >= enb[jh])
     b20, b21, b22, b23, b24, b25 = _acc6w(c, w, als[1], x0, x1, x2, x3, u4 + half * v4,
                                           u5 + half * v5, w20, w21, w22, w23, w24, w25)
     # stage 3
@@ -1395,7 +1413,7 @@ def _rk4x_step(law, c, mu, h, half, h6, js, als, rows, sums, tabs,
     x3 = u3 + half * w23
     d = x0 - x1 + r1 * x2 - r2 * x3
     w, m3 = _rk4x_force(law, jh, rows[1], d, w30 - w31 + r1 * w32 - r2 * w33, mu, sums, tabs)
-    low = low | (d <= emb[jh])
+    low = low | (d <= emb[jh]) | (d >= enb[jh])
     b30, b31, b32, b33, b34, b35 = _acc6w(c, w, als[1], x0, x1, x2, x3, u4 + half * w24,
                                           u5 + half * w25, w30, w31, w32, w33, w34, w35)
     # stage 4
@@ -1411,7 +1429,7 @@ def _rk4x_step(law, c, mu, h, half, h6, js, als, rows, sums, tabs,
     x3 = u3 + h * w33
     d = x0 - x1 + r1 * x2 - r2 * x3
     w, m4 = _rk4x_force(law, j1, rows[2], d, w40 - w41 + r1 * w42 - r2 * w43, mu, sums, tabs)
-    low = low | (d <= emb[j1])
+    low = low | (d <= emb[j1]) | (d >= enb[j1])
     b40, b41, b42, b43, b44, b45 = _acc6w(c, w, als[2], x0, x1, x2, x3, u4 + h * w34,
                                           u5 + h * w35, w40, w41, w42, w43, w44, w45)
     n0 = u0 + h6 * (v0 + 2.0 * (w20 + w30) + w40)
@@ -1569,8 +1587,9 @@ def _rk4x_one(p, ct, k0t, dkt, e0t, det, off, n, per, coef, h, n_steps, every, n
     kb = np.empty(m2)
     keb = np.empty(m2)
     emb = np.empty(m2)
+    enb = np.empty(m2)
     bufs = (phib, omb, alb)
-    sums = (kb, keb, emb)
+    sums = (kb, keb, emb, enb)
     tabs = (k0t, dkt, e0t, det)
     no_rows = ((0, 0.0, 0.0), (0, 0.0, 0.0), (0, 0.0, 0.0))
     # force jumps at cell boundaries (error slope changes) that call for sub-steps: above
@@ -1584,7 +1603,7 @@ def _rk4x_one(p, ct, k0t, dkt, e0t, det, off, n, per, coef, h, n_steps, every, n
         nblk = min(_BLOCK, n_steps - s0)
         cnt = 2 * nblk + 1
         profile_fill_speed(coef, s0 * h, half, cnt, cs, sn, wk, sf0, sfe, phib, omb, alb)
-        _fill_sums(ct, off, n, per, mu, thr, phib, omb, cnt, kb, keb, emb)
+        _fill_sums(ct, off, n, per, mu, thr, phib, omb, cnt, kb, keb, emb, enb)
         for i in range(nblk):
             jn = 2 * i
             js = (jn, jn + 1, jn + 2)
@@ -1599,7 +1618,8 @@ def _rk4x_one(p, ct, k0t, dkt, e0t, det, off, n, per, coef, h, n_steps, every, n
                     1, c, mu, h, half, h6, js, als, rows, sums, tabs,
                     u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5)
                 re = rows[2][0]
-                if nsub > 1 and (chg or (re != rows[0][0] and rows[2][2] * ct[re, _CJUMP] > thr)):
+                if nsub > 1 and (chg or (re != rows[0][0]
+                                         and rows[2][2] * (ct[re, _CJUMP] + ct[re, _CJUMPC]) > thr)):
                     (n0, n1, n2, n3, n4, n5, m0, m1, m2_, m3, m4, m5) = _rk4x_substeps(
                         nsub, c, mu, h, jn, bufs, sums, tabs, off, n, per,
                         u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5)
@@ -2038,12 +2058,16 @@ def _run_excitation(pairs, params_l, excs, speeds, torques, h, n_steps, method, 
             rows += int(lens[b])
         offs[b] = first_use[id(x)]
     packed = [np.zeros((rows, _SLOTS)) for _ in range(4)]
+    corner = np.zeros((rows, _SLOTS), dtype=bool)   # per cell: corner contact at either end
     k_range = {}
     for o, x in uniq:
         k = np.asarray(x.pair_stiffness_n_per_m, dtype=float)
         sl = (slice(o, o + k.shape[0]), slice(0, k.shape[1]))
         k_range[o] = _fill_cells(k, np.asarray(x.pair_error_m, dtype=float),
                                  *(t[sl] for t in packed))
+        if x.pair_on_path is not None:
+            off_path = (k > 0) & ~np.asarray(x.pair_on_path)
+            corner[sl] = off_path | np.roll(off_path, -1, axis=0)
     k0t, dkt, e0t, det = packed
     pers = np.array([float(x.period_rad) for x in excs])
     coefs = _speed_coefs(speeds)
@@ -2075,7 +2099,7 @@ def _run_excitation(pairs, params_l, excs, speeds, torques, h, n_steps, method, 
     vs = np.empty((B, n_out if state else 0, 6))
     if method == "rk4":
         ct = np.empty((rows, _NCELL))
-        _fill_cell_sums(k0t, dkt, e0t, det, ct)
+        _fill_cell_sums(k0t, dkt, e0t, det, corner, ct)
         _rk4x_batch(par, ct, k0t, dkt, e0t, det, offs, lens, pers, coefs, h, n_steps,
                     int(output_every), int(RK4_CONTACT_SUBSTEPS), q0s, acc, phis, ks, dfl, frc,
                     ncon, qs, vs, bool(extras), bool(state))

@@ -39,12 +39,19 @@ class MeshExcitation:
         (m), positive = material missing; ignored where the slot's stiffness is 0.
     period_rad : the table repeats with this pinion angle (one revolution, or the hunting
         period ``lcm(Z1, Z2)`` meshes when wheel deviations or runout enter).
+    pair_on_path : (n, n_slots) bool or None: False where the slot holds a pair outside its
+        theoretical contact (corner contact: its error includes the rigid-body corner gap,
+        :func:`gearml.physics.stiffness.mesh_excitation` ``contact_extension="loaded"``),
+        so it touches only where the deflection closes that gap. None: every pair is on its
+        path. Physics is the same either way; the RK4 solver uses it to keep its fast law
+        where the corner pairs stay open.
     """
 
     pinion_angle_rad: np.ndarray
     pair_stiffness_n_per_m: np.ndarray
     pair_error_m: np.ndarray
     period_rad: float
+    pair_on_path: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = np.asarray(self.pinion_angle_rad).shape
@@ -57,6 +64,11 @@ class MeshExcitation:
             raise ValueError("MeshExcitation.pair_stiffness_n_per_m: must be finite and >= 0")
         if not np.all(np.isfinite(e)):
             raise ValueError("MeshExcitation.pair_error_m: must be finite")
+        if self.pair_on_path is not None:
+            on = np.asarray(self.pair_on_path)
+            if on.shape != k.shape or on.dtype != bool:
+                raise ValueError(f"MeshExcitation.pair_on_path: {on.dtype} {on.shape}; must be None "
+                                 f"or bool of the stiffness table's shape {k.shape}")
         if not (np.isfinite(self.period_rad) and self.period_rad > 0):
             raise ValueError(f"MeshExcitation.period_rad = {self.period_rad!r}: must be positive and finite")
 

@@ -35,6 +35,7 @@ __all__ = [
     "PairCompliance",
     "SAINSOT_2004_COEFFICIENTS",
     "corner_gap_m",
+    "corner_reach_gap_m",
     "extended_contact_fraction",
     "hertz_stiffness_n_per_m",
     "mesh_excitation",
@@ -437,52 +438,65 @@ def mesh_stiffness(pair: GearPair, faults=(), points_per_mesh: int = 256,
     return MeshStiffness(angle, total, period)
 
 
-def _loaded_contact(pair: GearPair, slots: _MeshSlots, total: np.ndarray, force: float) -> np.ndarray:
-    """The secant stiffness ``F / delta`` of :func:`mesh_stiffness` ``(contact_extension=
-    "loaded")``: ``total`` (pairs on the theoretical path) plus at most one approaching and
-    one receding pair per grid point, each with its corner gap."""
+def _corner_pairs(pair: GearPair, slots: _MeshSlots, max_offset_rad: float, max_gap_m: float):
+    """The two pairs just outside theoretical contact at each grid point, with their corner
+    gaps: the approaching pair (the engagement of the next mesh, ``n - phase`` steps before
+    its theoretical start; its wheel tip corner on the pinion flank) and the receding one
+    (the pair with local index ``l = phase + b n`` just past ``epsilon n``, ``l - epsilon n``
+    steps after its end; the pinion tip corner on the wheel flank).
+
+    Returns ``(approaching, receding)``, each ``(engagement, stiffness_n_per_m, gap_m)``
+    arrays over the grid: the engagement index (``0 .. n_meshes - 1``), the pair's stiffness
+    at its theoretical start / end point (corner contact carries the end point's compliance,
+    as in :func:`mesh_stiffness` ``(contact_extension="loaded")``), and its
+    :func:`corner_gap_m`; the gap is ``inf`` beyond ``max_offset_rad`` of pinion rotation,
+    above ``max_gap_m`` or where the corner falls inside the base circle (no contact).
+    """
     n, n_meshes = slots.n, slots.n_meshes
     size = n_meshes * n
     step = pair.mesh_period_rad / n
     eps_n = pair.contact_ratio * n
-    i = np.arange(size)
-    mesh_idx, phase = np.divmod(i, n)
+    mesh_idx, phase = np.divmod(np.arange(size), n)
     # each engagement's stiffness at its theoretical start (local 0: slot 0 at phase 0) and
     # end (last local index in contact, l_last = k n + p: slot k, k meshes later, phase p)
     k_start = slots.stiffness[0][np.arange(n_meshes) * n]
     l_last = int(math.ceil(eps_n)) - 1
     kb, pb = divmod(l_last, n)
     k_end = slots.stiffness[kb][(np.arange(n_meshes) + kb) % n_meshes * n + pb]
-    delta_max = force / float(np.min(total))   # the largest deflection: no gap wider counts
 
     def gaps(offsets_rad, at_start):
         g = np.full(offsets_rad.shape, np.inf)
         for j in np.unique(offsets_rad):
-            if j > 0.5 * pair.mesh_period_rad:
+            if j > max_offset_rad:
                 continue
             v = corner_gap_m(pair, float(j), at_start)
-            if math.isfinite(v) and v <= delta_max:
+            if math.isfinite(v) and v <= max_gap_m:
                 g[offsets_rad == j] = v
         return g
 
-    # approaching: the pair that engages at the next mesh, (n - phase) steps before its start
-    g_a = gaps((n - phase) * step, True)
-    k_a = k_start[(mesh_idx + 1) % n_meshes]
-    # receding: the pair with local index l = phase + b n just past eps n (b = the smallest
-    # such back), (l - eps n) steps after its end
+    eng_a = (mesh_idx + 1) % n_meshes
     back = np.ceil((eps_n - phase) / n).astype(np.int64)
-    g_r = gaps((phase + back * n - eps_n) * step, False)
-    k_r = k_end[(mesh_idx - back) % n_meshes]
+    eng_r = (mesh_idx - back) % n_meshes
+    return ((eng_a, k_start[eng_a], gaps((n - phase) * step, True)),
+            (eng_r, k_end[eng_r], gaps((phase + back * n - eps_n) * step, False)))
+
+
+def _loaded_contact(pair: GearPair, slots: _MeshSlots, total: np.ndarray, force: float) -> np.ndarray:
+    """The secant stiffness ``F / delta`` of :func:`mesh_stiffness` ``(contact_extension=
+    "loaded")``: ``total`` (pairs on the theoretical path) plus at most one approaching and
+    one receding pair per grid point, each with its corner gap."""
+    delta_max = force / float(np.min(total))   # the largest deflection: no gap wider counts
+    (_, k_a, g_a), (_, k_r, g_r) = _corner_pairs(pair, slots, 0.5 * pair.mesh_period_rad, delta_max)
     # load sharing with gaps: add candidates in increasing gap while the gap is below delta
     g = np.stack([g_a, g_r], axis=1)
     kk = np.stack([k_a, k_r], axis=1)
     order = np.argsort(g, axis=1)
     g = np.take_along_axis(g, order, axis=1)
     kk = np.take_along_axis(kk, order, axis=1)
-    num = np.full(size, force)
+    num = np.full(total.size, force)
     den = total.copy()
     delta = num / den
-    touched = np.zeros(size, dtype=bool)
+    touched = np.zeros(total.size, dtype=bool)
     for c in range(2):
         on = g[:, c] < delta
         num = np.where(on, num + kk[:, c] * g[:, c], num)
@@ -589,7 +603,7 @@ def extended_contact_fraction(pair: GearPair, torque_nm: float, stiffness=None,
 
 
 def mesh_excitation(pair: GearPair, faults=(), deviations=None, points_per_mesh: int = 256,
-                    fillet: bool = True) -> MeshExcitation:
+                    fillet: bool = True, contact_extension: str = "none") -> MeshExcitation:
     """Per-pair stiffness and composite error table of ``pair`` (see :class:`MeshExcitation`).
 
     ``faults`` as for :func:`mesh_stiffness`; ``deviations`` is ``None`` (perfect gears) or
@@ -607,8 +621,24 @@ def mesh_excitation(pair: GearPair, faults=(), deviations=None, points_per_mesh:
     The table spans one pinion revolution when only the pinion has deviations or faults, and
     ``lcm(Z1, Z2)`` meshes (the hunting period) when the wheel has deviations, runout or a
     broken tooth, so that every wheel tooth and the wheel's runout repeat with the table.
+
+    ``contact_extension="loaded"``: corner contact (Smith 2003, ch. 3) in the one-sided
+    contact itself. Each pair's slot also holds it just before its theoretical start and
+    just after its end, with the stiffness of its end point and the error of its end point
+    plus the rigid-body :func:`corner_gap_m`, so it carries load exactly while the dynamic
+    mesh deflection exceeds error + gap: no torque is needed (the deflection of the moment
+    decides), a pair whose pitch deviation puts it ahead of the others touches early
+    (premature contact), and with zero deviations the quasi-static deflection is that of
+    :func:`mesh_stiffness` ``(contact_extension="loaded")``. The extension reaches
+    ``(floor(epsilon) + 1 - epsilon) / 2`` mesh periods on each side (0.20 for
+    ``seed_19_48``), where the pair's slot could next be reused (:func:`_engagement_slots`);
+    the gap there (:func:`corner_reach_gap_m`) bounds the premature contact this table can
+    hold.
     """
     n = _check_points_per_mesh(points_per_mesh)
+    if contact_extension not in CONTACT_EXTENSIONS:
+        raise error("", "contact_extension", contact_extension,
+                    f"unknown; choose one of {list(CONTACT_EXTENSIONS)}")
     pinion_dev, wheel_dev = _check_deviations(pair, deviations)
     slots = _mesh_slots(pair, tuple(faults), n, fillet, hunting=not wheel_dev.is_zero)
     size = slots.n_meshes * n
@@ -618,7 +648,7 @@ def mesh_excitation(pair: GearPair, faults=(), deviations=None, points_per_mesh:
     mesh_idx = np.arange(size) // n
     rows = np.arange(size)
     stiffness = np.zeros((size, n_slots))
-    error = np.zeros_like(stiffness)
+    pair_error = np.zeros_like(stiffness)
     with_errors = not (pinion_dev.is_zero and wheel_dev.is_zero)
     eps_n = pair.contact_ratio * n
     for back, (k, ok, l, tp, tw) in enumerate(zip(slots.stiffness, slots.in_contact, slots.local,
@@ -627,9 +657,40 @@ def mesh_excitation(pair: GearPair, faults=(), deviations=None, points_per_mesh:
         r, slot = rows[ok], slot_of[np.mod(mesh_idx[ok] - back, slots.n_meshes)]
         stiffness[r, slot] = k[ok]
         if with_errors:
-            error[r, slot] = composite_error_m(pair, pinion_dev, wheel_dev, tp[ok], tw[ok],
+            pair_error[r, slot] = composite_error_m(pair, pinion_dev, wheel_dev, tp[ok], tw[ok],
                                                l[ok] / eps_n, angle[ok])
-    return MeshExcitation(angle, stiffness, error, slots.n_meshes * pair.mesh_period_rad)
+    on_path = None
+    if contact_extension == "loaded":
+        on_path = np.ones(stiffness.shape, dtype=bool)
+        z1, z2 = pair.pinion.teeth, pair.wheel.teeth
+        roll = (0.0, (math.ceil(eps_n) - 1) / eps_n)      # the theoretical end points
+        for (eng, k, gap), f in zip(_corner_pairs(pair, slots, _corner_reach_rad(pair), math.inf), roll):
+            on = np.isfinite(gap)
+            r, slot = rows[on], slot_of[eng[on]]
+            if np.any(stiffness[r, slot] > 0):      # cannot happen within the reach: a bug
+                raise AssertionError("corner contact overlaps a pair in its slot")
+            stiffness[r, slot] = k[on]
+            on_path[r, slot] = False
+            pair_error[r, slot] = gap[on] + composite_error_m(
+                pair, pinion_dev, wheel_dev, np.mod(eng[on], z1), np.mod(eng[on], z2),
+                np.full(r.size, f), angle[on])
+    return MeshExcitation(angle, stiffness, pair_error, slots.n_meshes * pair.mesh_period_rad,
+                          on_path)
+
+
+def _corner_reach_rad(pair: GearPair) -> float:
+    """Pinion rotation beyond each theoretical end point that a pair's slot may hold corner
+    contact: half the idle time ``floor(epsilon) + 1 - epsilon`` (mesh periods) of a slot
+    between two engagements (:func:`_engagement_slots`), so approach and recess never meet."""
+    return 0.5 * (math.floor(pair.contact_ratio) + 1 - pair.contact_ratio) * pair.mesh_period_rad
+
+
+def corner_reach_gap_m(pair: GearPair) -> dict:
+    """The corner gaps (m) at the reach of :func:`mesh_excitation` ``(contact_extension=
+    "loaded")``, ``{"start": ..., "end": ...}``: a pair can touch early only while its
+    deflection minus error stays below this (NaN: the corner leaves the base circle first)."""
+    reach = _corner_reach_rad(pair)
+    return {"start": corner_gap_m(pair, reach, True), "end": corner_gap_m(pair, reach, False)}
 
 
 def _check_deviations(pair: GearPair, deviations) -> tuple[GearDeviations, GearDeviations]:

@@ -98,10 +98,9 @@ class SimulationInput:
                 raise ValueError(f"SimulationInput.deviation_grades = {g!r}: must be None or "
                                  "(pinion grade, wheel grade)")
             object.__setattr__(self, "deviation_grades", tuple(int(v) for v in g))
-        if self.contact_extension != "none" and (self.stiffness is not None or self.has_errors):
+        if self.contact_extension != "none" and self.stiffness is not None:
             raise ValueError(f"SimulationInput.contact_extension = {self.contact_extension!r}: "
-                             "only for the linear TVMS built here (no prebuilt stiffness, no "
-                             "gear deviations: the per-pair contact model has no corner contact)")
+                             "only for the mesh tables built here (no prebuilt stiffness)")
 
     @property
     def has_errors(self) -> bool:
@@ -209,7 +208,11 @@ def simulate_batch(items: list[SimulationInput], duration_s: float, fs_hz: float
         if it.stiffness is not None:
             k = it.stiffness
         elif it.has_errors:
-            k = mesh_excitation(it.pair, it.faults, it.deviations)
+            # corner contact with errors: in the one-sided contact (a pair touches when the
+            # dynamic deflection exceeds its error + corner gap); without, the quasi-static
+            # load-sharing table below, as before
+            k = mesh_excitation(it.pair, it.faults, it.deviations,
+                                contact_extension=it.contact_extension)
         elif it.contact_extension != "none":
             k = mesh_stiffness(it.pair, it.faults, contact_extension=it.contact_extension,
                                torque_nm=it.torque_nm)
