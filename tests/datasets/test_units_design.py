@@ -89,3 +89,47 @@ def test_grid_designs_draw_exactly_as_before(compose, experiment, n, digest):
     _, specs = build_design(compose("generate", [f"experiment={experiment}"] if experiment else []))
     ids = json.dumps([s["recording_id"] for s in specs])
     assert len(specs) == n and hashlib.sha256(ids.encode()).hexdigest()[:16] == digest
+
+
+@pytest.mark.parametrize("experiment, n, digest", [
+    ("demo_units", 720, "ad745be5c12efa5b"), ("demo_units_errors", None, "912ac313bc5a5b5f"),
+    ("ci_units", 16, "6cf6972b6cbdb004")])
+def test_units_designs_draw_exactly_as_before(compose, experiment, n, digest):
+    """Per-unit duty points (units.operating_points) are drawn after every other unit draw:
+    the units designs on the operating grid keep their recording ids."""
+    _, specs = build_design(compose("generate", [f"experiment={experiment}"]))
+    ids = json.dumps([s["recording_id"] for s in specs])
+    assert n is None or len(specs) == n
+    assert hashlib.sha256(ids.encode()).hexdigest()[:16] == digest
+
+
+def test_fleet_units_run_at_their_own_duty_points(compose):
+    """experiment=fleet: each unit draws two constant-speed points in the ranges once and
+    records every state of its life there; units differ; SNR levels cycle over units."""
+    cfg = compose("generate", ["experiment=fleet", "units.n_units=12"])
+    _, specs = build_design(cfg)
+    df = pd.DataFrame(specs)
+    u = cfg["units"]
+    n_states = u["baseline_states"] + u["healthy_states"] + 4 * u["states_per_grade"]
+    assert len(df) == 12 * n_states * 2 and (df.speed_profile == "constant").all()
+    points = df.groupby("unit_id").apply(lambda g: frozenset(zip(g.speed_rpm, g.torque_nm)),
+                                         include_groups=False)
+    assert (points.map(len) == 2).all() and points.nunique() == 12
+    # every state at both points (so every monitored recording has its baseline there)
+    assert (df.groupby(["unit_id", "speed_rpm", "torque_nm"]).state.nunique() == n_states).all()
+    assert df.speed_rpm.between(200, 600).all() and df.torque_nm.between(5, 15).all()
+    assert (df.n_baseline[~df.baseline] == u["baseline_states"]).all()
+    assert sorted(df.groupby("unit_id").snr_db.first().value_counts().to_dict().items()) == \
+        [(0.0, 3), (10.0, 3), (20.0, 3), (30.0, 3)]
+
+
+def test_fleet_duty_point_settings_are_checked(compose):
+    for override, match in (
+            ("units.operating_points=0", r"units.operating_points = 0: must be an integer >= 1"),
+            ("units.speed_range_rpm=null", r"units.speed_range_rpm = None: is required"),
+            ("units.torque_range_nm=[15.0,5.0]", r"units.torque_range_nm"),
+            ("operating.profiles=[constant,ramp]", r"operating.profiles = \['constant', 'ramp'\]: must be \[constant\]")):
+        with pytest.raises(ConfigError, match=match):
+            build_design(compose("generate", ["experiment=fleet", "units.n_units=4", override]))
+    with pytest.raises(ConfigError, match="only with units.operating_points"):
+        build_design(compose("generate", ["experiment=ci_units", "+units.speed_range_rpm=[200.0,600.0]"]))

@@ -540,19 +540,41 @@ class UnitsConfig:
     grade's area range, in order, one tooth's pits only growing
     (:func:`gearml.physics.faults.growing_pitted_tooth`). Every state is recorded at every
     operating point of ``operating`` (``replicates`` times each); units cycle through the
-    ``sensor.snr_db`` levels."""
+    ``sensor.snr_db`` levels.
+
+    ``operating_points`` (a fleet: machines run at their own duty points): each unit draws
+    that many constant-speed points once, speed and torque uniform in ``speed_range_rpm`` and
+    ``torque_range_nm`` (``operating.profiles`` must be ``[constant]``), and records every
+    state there; None: the ``operating`` grid, the same for every unit."""
 
     n_units: int                       # gearboxes
     baseline_states: int = 3           # healthy states given as the unit's baseline
     healthy_states: int = 1            # further healthy states (monitored like the faulty ones)
     states_per_grade: int = 1          # faulty states drawn in each pitting grade's area range
     pit_growth: float = 1.25           # largest factor an existing pit's radius grows by per state
+    operating_points: int | None = None           # per-unit duty points drawn (None: the grid)
+    speed_range_rpm: tuple[float, float] | None = None   # with operating_points
+    torque_range_nm: tuple[float, float] | None = None   # with operating_points
 
     def __post_init__(self) -> None:
         for name, lo in (("n_units", 1), ("baseline_states", 1), ("healthy_states", 0), ("states_per_grade", 1)):
             if getattr(self, name) < lo:
                 _fail(f"units.{name}", getattr(self, name), f"must be an integer >= {lo}")
         _num("units.pit_growth", self.pit_growth, 1.0, 4.0)
+        drawn = (self.speed_range_rpm, self.torque_range_nm)
+        if self.operating_points is None:
+            if any(r is not None for r in drawn):
+                _fail("units.speed_range_rpm" if drawn[0] is not None else "units.torque_range_nm",
+                      _shown(drawn[0] if drawn[0] is not None else drawn[1]),
+                      "only with units.operating_points (per-unit duty points)")
+            return
+        if self.operating_points < 1:
+            _fail("units.operating_points", self.operating_points, "must be an integer >= 1 or null")
+        for name, r, lo, hi in (("speed_range_rpm", self.speed_range_rpm, 1.0, 1e5),
+                                ("torque_range_nm", self.torque_range_nm, 0.0, 1e5)):
+            if r is None:
+                _fail(f"units.{name}", None, "is required with units.operating_points")
+            _pair(f"units.{name}", r, lo, hi)
 
 
 @dataclass(frozen=True)
@@ -607,6 +629,9 @@ class GenerateConfig:
     def _check_units(self) -> None:
         if self.faults.broken_tooth.enabled:
             _fail("faults.broken_tooth.enabled", True, "not with design=units (units grow pits)")
+        if self.units.operating_points is not None and list(self.operating.profiles) != ["constant"]:
+            _fail("operating.profiles", list(self.operating.profiles),
+                  "must be [constant] with units.operating_points (drawn constant-speed duty points)")
         if not any(g.healthy for g in self.faults.grades):
             _fail("faults.grades", [g.name for g in self.faults.grades], "need a healthy grade for design=units")
         pitting = sorted((g for g in self.faults.grades if not g.healthy), key=lambda g: g.area_fraction[0])
@@ -902,7 +927,7 @@ def _unit_specs(cfg: GenerateConfig, pair: GearPair, unit: int, first_index: int
         **_nuisance_draws(cfg, pair, rng, stream_key=(int(cfg.seed), _UNITS_STREAM, unit)),
     }
     n_states = len(life)
-    points = list(itertools.product(op.profiles, op.speeds_rpm, op.torques_nm))
+    points = _unit_points(op, u, rng)
     n_base = u.baseline_states * int(cfg.replicates)
     specs = []
     for st in life:
@@ -934,6 +959,18 @@ def _unit_specs(cfg: GenerateConfig, pair: GearPair, unit: int, first_index: int
                 spec["recording_id"] = _recording_id(spec)
                 specs.append(spec)
     return specs
+
+
+def _unit_points(op: OperatingConfig, u: UnitsConfig, rng: np.random.Generator) -> list[tuple]:
+    """A unit's operating points ``(profile, speed_rpm, torque_nm)``: the ``operating`` grid,
+    or ``u.operating_points`` constant-speed duty points drawn uniformly (speed, torque) from
+    the unit's stream after every other unit draw (so grid designs draw exactly as before),
+    sorted by speed."""
+    if u.operating_points is None:
+        return list(itertools.product(op.profiles, op.speeds_rpm, op.torques_nm))
+    speeds = rng.uniform(*u.speed_range_rpm, u.operating_points)
+    torques = rng.uniform(*u.torque_range_nm, u.operating_points)
+    return sorted(("constant", round(float(v), 3), round(float(t), 3)) for v, t in zip(speeds, torques))
 
 
 def _initial_angle(op: OperatingConfig, rng: np.random.Generator) -> float:
