@@ -220,3 +220,39 @@ def test_unit_splits_refuse_what_cannot_split():
         assign_unit_splits(man, 0.5, 0.5)
     with pytest.raises(ValueError, match="units are too few"):
         assign_unit_splits(man[man.unit_id.isin(["u000", "u001"])])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_train_units_are_nested_balanced_subsets_and_leave_val_and_test_alone(seed):
+    """Learning curves: fewer training gearboxes, nothing else moves; each smaller set lies
+    inside the larger; the SNR levels stay in proportion; seeded."""
+    from gearml.datasets.config import SplitConfig
+    from gearml.datasets.splits import UNUSED, assign_unit_splits, limit_train_units
+    man = _units_manifest(np.random.default_rng(seed), 60)
+    full = assign_unit_splits(man, 0.2, 0.2, seed=seed)
+    n_train = man[full == "train"].unit_id.nunique()
+    kept = {}
+    for n in (3, 9, n_train):
+        split = SplitConfig(by="unit", test_fraction=0.2, val_fraction=0.2, seed=seed,
+                            train_units=n).assign(man)
+        assert split[full != "train"].equals(full[full != "train"])        # val, test untouched
+        assert set(split[full == "train"]) <= {"train", UNUSED}
+        kept[n] = set(man.unit_id[split == "train"])
+        assert len(kept[n]) == n
+        check_no_leak(man.unit_id, split)
+        assert split.equals(limit_train_units(man, full, n, seed))          # seeded
+    assert kept[3] < kept[9] < kept[n_train]
+    # round robin over the SNR levels: 9 units take 3 of each level present in training
+    snr = man.groupby("unit_id").snr_db.first()
+    levels = snr[list(kept[n_train])].value_counts()
+    if (levels >= 3).all() and len(levels) == 3:
+        assert (snr[list(kept[9])].value_counts() == 3).all()
+
+
+def test_train_units_refuse_what_cannot_be_kept():
+    from gearml.datasets.config import SplitConfig
+    man = _units_manifest(np.random.default_rng(0), 20)
+    with pytest.raises(ValueError, match=r"data.split.train_units = 500: must lie in 1\.\."):
+        SplitConfig(by="unit", train_units=500).assign(man)
+    with pytest.raises(ValueError, match="only with data.split.by = unit"):
+        SplitConfig(by="condition", train_units=5)

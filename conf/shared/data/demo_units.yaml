@@ -8,3 +8,4 @@ split:
   test_fraction: 0.25     # of the units, per SNR
   val_fraction: 0.25
   seed: 0
+  train_units: null        # (by: unit) keep this many training units: learning curves

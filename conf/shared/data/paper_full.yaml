@@ -6,3 +6,4 @@ split:
   test_fraction: 0.25     # by: unit -- fractions of the units (per SNR) for test and val
   val_fraction: 0.25
   seed: 0
+  train_units: null        # (by: unit) keep this many training units: learning curves

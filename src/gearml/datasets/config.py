@@ -9,7 +9,7 @@ from typing import Literal
 
 import pandas as pd
 
-from gearml.datasets.splits import assign_splits, assign_unit_splits
+from gearml.datasets.splits import assign_splits, assign_unit_splits, limit_train_units
 
 __all__ = ["DataConfig", "SplitConfig"]
 
@@ -23,7 +23,9 @@ class SplitConfig:
     ``val_replicates``: replicate indices (seeds) of the training cells used for validation
     (None: the last 25 %). ``by="unit"`` (:func:`gearml.datasets.splits.assign_unit_splits`,
     a units design): whole gearboxes, ``test_fraction`` and ``val_fraction`` of the units of
-    each SNR, shuffled with ``seed``.
+    each SNR, shuffled with ``seed``; ``train_units`` (learning curves) keeps that many of
+    the training units, nested subsets (:func:`gearml.datasets.splits.limit_train_units`),
+    the others in no split.
     """
 
     by: Literal["condition", "unit"] = "condition"
@@ -32,11 +34,21 @@ class SplitConfig:
     test_fraction: float = 0.25
     val_fraction: float = 0.25
     seed: int = 0
+    train_units: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.train_units is not None and self.by != "unit":
+            raise ValueError(f"data.split.train_units = {self.train_units!r}: only with "
+                             "data.split.by = unit (it keeps whole training gearboxes)")
 
     def assign(self, manifest: pd.DataFrame) -> pd.Series:
-        """The split label (train / val / test) of every manifest row."""
+        """The split label (train / val / test, or ``unused`` with ``train_units``) of every
+        manifest row."""
         if self.by == "unit":
-            return assign_unit_splits(manifest, self.test_fraction, self.val_fraction, self.seed)
+            split = assign_unit_splits(manifest, self.test_fraction, self.val_fraction, self.seed)
+            if self.train_units is not None:
+                split = limit_train_units(manifest, split, self.train_units, self.seed)
+            return split
         return assign_splits(manifest, self.test_conditions, self.val_replicates)
 
 

@@ -11,9 +11,12 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-__all__ = ["SPLITS", "assign_splits", "assign_unit_splits", "check_no_leak", "split_by_file"]
+__all__ = ["SPLITS", "UNUSED", "assign_splits", "assign_unit_splits", "check_no_leak",
+           "limit_train_units", "split_by_file"]
 
 SPLITS = ("train", "val", "test")
+#: the label of training units left out by :func:`limit_train_units` (in no split)
+UNUSED = "unused"
 
 
 def assign_splits(manifest: pd.DataFrame, test_conditions, val_replicates=None,
@@ -92,6 +95,36 @@ def assign_unit_splits(manifest: pd.DataFrame, test_fraction: float = 0.25, val_
         if not (out == name).any():
             raise ValueError(f"split {name!r} is empty: {units.shape[0]} units are too few for "
                              f"test_fraction {test_fraction} and val_fraction {val_fraction}")
+    return out
+
+
+def limit_train_units(manifest: pd.DataFrame, split: pd.Series, n_units: int, seed: int = 0,
+                      stratify: str | None = "snr_db") -> pd.Series:
+    """Keep ``n_units`` of the training units and label the others :data:`UNUSED` (a learning
+    curve: the same test and validation units, fewer training gearboxes).
+
+    The training units are put in one seeded order that interleaves the ``stratify`` levels
+    (a unit's SNR) round robin, each level shuffled, and the first ``n_units`` are kept: the
+    subsets are nested (the 1k-recording set lies inside the 3k one) and every prefix sees
+    the noise levels in proportion, so a learning curve measures data, not a shift of mix.
+    """
+    train = split == "train"
+    units = manifest.loc[train].groupby("unit_id", sort=True).first()
+    n = int(n_units)
+    if not 1 <= n <= len(units):
+        raise ValueError(f"data.split.train_units = {n_units!r}: must lie in 1..{len(units)} "
+                         "(the training units of this split)")
+    strata = units[stratify].fillna(-1.0) if stratify and stratify in units else pd.Series(0, index=units.index)
+    rng = np.random.default_rng([int(seed), 1])
+    queues = []
+    for _, ids in sorted(strata.groupby(strata).groups.items()):
+        ids = list(ids)
+        rng.shuffle(ids)
+        queues.append(ids)
+    order = [q[i] for i in range(max(map(len, queues))) for q in queues if i < len(q)]
+    keep = set(order[:n])
+    out = split.copy()
+    out[train & ~manifest.unit_id.isin(keep)] = UNUSED
     return out
 
 

@@ -1,0 +1,10 @@
+# @package _global_
+# The full-size units design (`python -m gearml.generate experiment=fleet`): gradient
+# boosting on the scalar features plus the baseline-relative statistics, scored on 120
+# held-out gearboxes. Learning curves: `data.split.train_units=N` (N of the 560 training
+# units; benchmarks/learning_curve.py runs the sizes and logs the curve to MLflow).
+defaults:
+  - override /data: fleet
+features:
+  tsa_angle: speed
+  baseline: true
