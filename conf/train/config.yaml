@@ -6,6 +6,7 @@ defaults:
   - model: hgb
   - trainer: default
   - logger: mlflow           # conf/shared/logger
+  - executor: none           # feature extraction: none = local, trainer.n_jobs | local | dask (as generate)
   - _self_
   - optional experiment: null
 

@@ -220,3 +220,23 @@ def test_baseline_features_need_a_units_design(ci_dataset):
     from gearml.datasets.feature_cache import baseline_table
     with pytest.raises(ValueError, match="manifest has no column 'unit_id'.*design=units"):
         baseline_table(ci_dataset, None, n_jobs=1, progress=False)
+
+
+@pytest.mark.slow   # a Dask LocalCluster starts in a few seconds
+def test_dask_local_cluster_gives_the_same_features(ci_units_root, tmp_path):
+    """Feature extraction for training on the executor generate uses: a Dask LocalCluster
+    gives the scalar and baseline-relative tables of the local worker processes exactly."""
+    import shutil
+    from gearml.datasets.executors import ExecutorConfig
+    from gearml.datasets.feature_cache import baseline_table, feature_table
+    from gearml.datasets.store import open_dataset
+    tables = {}
+    for kind, ex in (("local", ExecutorConfig(kind="local", n_jobs=2)),
+                     ("dask", ExecutorConfig(kind="dask", n_workers=2))):
+        copy = tmp_path / kind
+        shutil.copytree(ci_units_root / "datasets" / "ci_units", copy, ignore=shutil.ignore_patterns("features"))
+        ds = open_dataset(copy)
+        tables[kind] = (feature_table(ds, {"tsa_angle": "speed"}, progress=False, executor=ex),
+                        baseline_table(ds, {"tsa_angle": "speed"}, progress=False, executor=ex))
+    for a, b in zip(tables["local"], tables["dask"]):
+        pd.testing.assert_frame_equal(a, b)

@@ -26,6 +26,7 @@ import numpy as np
 
 from gearml.common.checks import fail
 from gearml.common.config import from_dict, to_dict
+from gearml.datasets.executors import ExecutorConfig
 from gearml.physics.deviations import ISO1328_CLASSES, draw_pair_deviations, iso1328_tolerances
 from gearml.physics.dynamics import dynamic_preset, DYNAMIC_PRESETS, METHODS
 from gearml.physics.faults import (active_flank_x_range_m, BrokenTooth, growing_pitted_tooth, Pit, PittedTooth,
@@ -514,20 +515,6 @@ class ErrorsConfig:
         """The inclusive ``(low, high)`` class ranges of the pinion and the wheel."""
         return (_grade_range("errors.pinion_grade", self.pinion_grade),
                 _grade_range("errors.wheel_grade", self.wheel_grade))
-
-
-@dataclass(frozen=True)
-class ExecutorConfig:
-    """The ``executor`` group (``conf/generate/executor/*.yaml``): where the shards are simulated."""
-
-    kind: str = "local"          # local: worker processes here | dask: a Dask cluster
-    n_jobs: int | None = -1      # local: worker processes (-1 or None: one per core)
-    address: str | None = None   # dask: tcp://host:8786 of a running scheduler; None: a LocalCluster
-    n_workers: int = 2           # dask LocalCluster: single-threaded worker processes
-
-    def __post_init__(self) -> None:
-        if self.kind not in ("local", "dask"):
-            _fail("executor.kind", self.kind, "must be local or dask")
 
 
 @dataclass(frozen=True)

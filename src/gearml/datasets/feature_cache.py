@@ -12,8 +12,10 @@
 
 Both are keyed by the dataset's content hash and a hash of the feature config and kept
 under ``<dataset>/features/<key>/``; a second call with the same inputs reads the cache.
-They stream shard by shard (memory bounded by one shard), run shards in parallel
-worker processes, show a progress bar, and write atomically.
+They stream shard by shard (memory bounded by one shard), run shards in parallel on the
+executor ``generate`` uses (local worker processes, or a Dask cluster: ``executor=`` as
+:class:`~gearml.datasets.executors.ExecutorConfig`; default local with ``n_jobs``), show a
+progress bar, and write atomically.
 
 The feature config (the ``features`` group, :class:`gearml.features.config.FeatureConfig`)
 may be given as that object, as its mapping (a model card's ``features``, partial mappings
@@ -24,7 +26,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +33,7 @@ import pandas as pd
 
 from gearml.common.atomic import atomic_save_npy, atomic_write_json, atomic_write_parquet
 from gearml.common.config import to_dict
+from gearml.datasets.executors import ExecutorConfig, run_tasks
 from gearml.datasets.store import Dataset
 from gearml.features.baseline import BASELINE_KEYS, baseline_statistics, tsa_baseline
 from gearml.features.config import FeatureConfig
@@ -263,34 +265,22 @@ def _unit_baseline_rows(root: str, rows: list[dict], feats: FeatureConfig, teeth
     return out
 
 
-def _map_shards(fn, jobs, n_jobs: int, desc: str, progress: bool):
+def _map_shards(fn, jobs, executor: ExecutorConfig, desc: str, progress: bool):
+    """``fn(*job)`` for every job on ``executor`` (:func:`gearml.datasets.executors.run_tasks`),
+    in job order, with a progress bar."""
     from tqdm.auto import tqdm
-    results = [None] * len(jobs)
     with tqdm(total=len(jobs), desc=desc, unit="shard", disable=not progress) as bar:
-        if n_jobs == 1 or len(jobs) == 1:
-            for i, args in enumerate(jobs):
-                results[i] = fn(*args)
-                bar.update()
-        else:
-            import multiprocessing as mp
-            from concurrent.futures import ProcessPoolExecutor
-            ctx = mp.get_context("forkserver")
-            with ProcessPoolExecutor(max_workers=n_jobs, mp_context=ctx) as pool:
-                futs = {pool.submit(fn, *args): i for i, args in enumerate(jobs)}
-                from concurrent.futures import as_completed
-                for fut in as_completed(futs):
-                    results[futs[fut]] = fut.result()
-                    bar.update()
-    return results
+        return run_tasks(fn, jobs, executor, lambda i, _: bar.update())
+
+
+def _executor(n_jobs, executor: ExecutorConfig | None) -> ExecutorConfig:
+    """The executor of a feature call: ``executor`` if given, else local with ``n_jobs``."""
+    return ExecutorConfig(kind="local", n_jobs=n_jobs) if executor is None else executor
 
 
 def _jobs(dataset: Dataset):
     for shard, rows in dataset.manifest.groupby("shard", sort=True):
         yield shard, rows.sort_values("shard_row").to_dict("records")
-
-
-def _n_jobs(n_jobs):
-    return (os.cpu_count() or 1) if (n_jobs is None or n_jobs <= 0) else int(n_jobs)
 
 
 def _keyed(feats: FeatureConfig, kind: str) -> tuple[str, ...]:
@@ -313,7 +303,7 @@ def _cache_key(dataset: Dataset, feats: FeatureConfig, settings: dict, kind: str
 
 
 def feature_table(dataset: Dataset, cfg: FeatureConfig | dict | None = None, n_jobs: int | None = -1,
-                  progress: bool = True) -> pd.DataFrame:
+                  progress: bool = True, executor: ExecutorConfig | None = None) -> pd.DataFrame:
     """Scalar features per window (cached under ``<dataset>/features/``; ``cfg``: the
     features config, a :class:`FeatureConfig` or its mapping, None for the defaults)."""
     feats, settings = _resolve(cfg)
@@ -322,7 +312,7 @@ def feature_table(dataset: Dataset, cfg: FeatureConfig | dict | None = None, n_j
         return pd.read_parquet(path)
     teeth, channels, fs = _teeth(dataset), list(dataset.channels), dataset.fs_hz
     jobs = [(str(dataset.root), shard, rows, feats, teeth, channels, fs) for shard, rows in _jobs(dataset)]
-    parts = _map_shards(_scalar_shard, jobs, _n_jobs(n_jobs), "scalar features", progress)
+    parts = _map_shards(_scalar_shard, jobs, _executor(n_jobs, executor), "scalar features", progress)
     table = pd.DataFrame([r for part in parts for r in part])
     atomic_write_parquet(path, table)
     atomic_write_json(path.with_name("feature_config.json"), {"kind": "scalar", "config": settings})
@@ -330,7 +320,7 @@ def feature_table(dataset: Dataset, cfg: FeatureConfig | dict | None = None, n_j
 
 
 def baseline_table(dataset: Dataset, cfg: FeatureConfig | dict | None = None, n_jobs: int | None = -1,
-                   progress: bool = True) -> pd.DataFrame:
+                   progress: bool = True, executor: ExecutorConfig | None = None) -> pd.DataFrame:
     """Baseline-relative statistics per recording of a units design (cached; ``cfg`` as in
     :func:`feature_table`, its ``tsa_angle`` is used): columns ``recording_id``,
     ``n_baseline`` (baseline recordings compared with) and :data:`BASELINE_COLUMNS`.
@@ -353,7 +343,7 @@ def baseline_table(dataset: Dataset, cfg: FeatureConfig | dict | None = None, n_
     cols = ["recording_id", "shard", "shard_row", "baseline", *OPERATING_POINT]
     jobs = [(str(dataset.root), g[cols].to_dict("records"), feats, teeth, channels, fs)
             for _, g in man.groupby("unit_id", sort=True)]
-    parts = _map_shards(_unit_baseline_rows, jobs, _n_jobs(n_jobs), "baseline-relative features", progress)
+    parts = _map_shards(_unit_baseline_rows, jobs, _executor(n_jobs, executor), "baseline-relative features", progress)
     table = pd.DataFrame([r for part in parts for r in part])
     atomic_write_parquet(path, table)
     atomic_write_json(path.with_name("feature_config.json"), {"kind": "baseline", "config": settings})
@@ -361,7 +351,7 @@ def baseline_table(dataset: Dataset, cfg: FeatureConfig | dict | None = None, n_
 
 
 def image_cache(dataset: Dataset, cfg: FeatureConfig | dict | None = None, n_jobs: int | None = -1,
-                progress: bool = True) -> tuple[np.ndarray, pd.DataFrame]:
+                progress: bool = True, executor: ExecutorConfig | None = None) -> tuple[np.ndarray, pd.DataFrame]:
     """Spectrogram images (memory-mapped float32) and their index table, cached (``cfg``
     as in :func:`feature_table`)."""
     feats, settings = _resolve(cfg)
@@ -372,7 +362,7 @@ def image_cache(dataset: Dataset, cfg: FeatureConfig | dict | None = None, n_job
     channels, fs = list(dataset.channels), dataset.fs_hz
     jobs = [(str(dataset.root), shard, rows, feats, channels, fs, _teeth(dataset))
             for shard, rows in _jobs(dataset)]
-    parts = _map_shards(_image_shard, jobs, _n_jobs(n_jobs), "CNN images", progress)
+    parts = _map_shards(_image_shard, jobs, _executor(n_jobs, executor), "CNN images", progress)
     images = np.concatenate([p[0] for p in parts])
     index = pd.DataFrame([r for p in parts for r in p[1]])
     atomic_save_npy(img_path, images)

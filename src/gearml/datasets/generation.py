@@ -21,8 +21,9 @@ import numpy as np
 import pandas as pd
 
 from gearml.common.atomic import atomic_save_npy, atomic_write_json, atomic_write_parquet
+from gearml.datasets.executors import ExecutorConfig, run_tasks
 from gearml.datasets.store import CHANNELS, content_hash, shard_name
-from gearml.datasets.design import (ConfigError, DynamicsConfig, ExecutorConfig, GenerateConfig,
+from gearml.datasets.design import (ConfigError, DynamicsConfig, GenerateConfig,
                                     as_dynamics_config, build_design, spec_input,
                                     spec_pair_and_dynamics)
 from gearml import __version__
@@ -88,48 +89,6 @@ def _worker_init() -> None:
     numba.set_num_threads(1)
 
 
-def _run_local(tasks, n_jobs: int, progress) -> None:
-    if n_jobs == 1:
-        for specs, dyn, path in tasks:
-            simulate_shard(specs, dyn, path)
-            progress(len(specs))
-        return
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    # forkserver: workers fork from a clean server that has imported the simulator but
-    # started no numba/OpenMP threads (forking a threaded parent can deadlock), so
-    # they skip the seconds of imports that "spawn" would repeat per worker.
-    ctx = mp.get_context("forkserver")
-    ctx.set_forkserver_preload(["gearml.signals.simulate", "gearml.datasets.design"])
-    with ProcessPoolExecutor(max_workers=n_jobs, mp_context=ctx, initializer=_worker_init) as pool:
-        futures = {pool.submit(simulate_shard, specs, dyn, path): len(specs) for specs, dyn, path in tasks}
-        for fut in as_completed(futures):
-            fut.result()
-            progress(futures[fut])
-
-
-def _run_dask(tasks, address: str | None, n_workers: int, progress) -> None:
-    from dask.distributed import Client, LocalCluster, as_completed
-    cluster = None
-    if address:
-        client = Client(address)
-    else:
-        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None)
-        client = Client(cluster)
-    try:
-        futures = [client.submit(simulate_shard, specs, dyn, path, pure=False, key=f"shard-{Path(path).stem}")
-                   for specs, dyn, path in tasks]
-        sizes = {f.key: len(t[0]) for f, t in zip(futures, tasks)}
-        for fut in as_completed(futures):
-            fut.result()
-            progress(sizes[fut.key])
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-
-
 # --- bookkeeping -----------------------------------------------------------------------
 
 def _config_hash(raw: dict, errors_enabled: bool) -> str:
@@ -173,18 +132,9 @@ def _manifest(specs: list[dict], shard_size: int) -> pd.DataFrame:
     return df
 
 
-def _resolve_n_jobs(n: int) -> int:
-    cores = os.cpu_count() or 1
-    if n is None or n <= 0:
-        return cores
-    return n
-
-
 def _run(todo, ex: ExecutorConfig, progress) -> None:
-    if ex.kind == "local":
-        _run_local(todo, _resolve_n_jobs(ex.n_jobs), progress)
-    else:
-        _run_dask(todo, ex.address, int(ex.n_workers), progress)
+    run_tasks(simulate_shard, todo, ex, lambda i, _: progress(len(todo[i][0])),
+              preload=["gearml.signals.simulate", "gearml.datasets.design"], initializer=_worker_init)
 
 
 def generate(cfg: dict, show_progress: bool = True) -> dict:

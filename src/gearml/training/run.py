@@ -29,6 +29,7 @@ import pandas as pd
 
 from gearml.common.config import from_dict
 from gearml.datasets.config import DataConfig
+from gearml.datasets.executors import ExecutorConfig
 from gearml.datasets.store import open_dataset
 from gearml.datasets.splits import check_no_leak
 from gearml.datasets.feature_cache import baseline_table, feature_table, image_cache
@@ -77,6 +78,8 @@ class TrainConfig:
     data: DataConfig = field(default_factory=DataConfig)
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
     logger: LoggerConfig = field(default_factory=LoggerConfig)
+    # where features are computed: the executor generate uses (None: local, trainer.n_jobs)
+    executor: ExecutorConfig | None = None
     seed: int = 0                # seeds the model family
     data_root: str = "data"      # where the default MLflow store and its artifacts go
 
@@ -189,7 +192,7 @@ def train(raw: dict) -> dict:
     grades = sorted(int(g) for g in manifest.grade.unique() if g >= 0)
     grade_names = [manifest.loc[manifest.grade == g, "grade_name"].iloc[0] for g in grades]
     feats = FeatureConfig.from_dict(cfg.features)
-    table = _model_table(ds, feats, trainer)
+    table = _model_table(ds, feats, trainer, cfg.executor)
     if family.input_kind == "images" and feats.baseline:
         raise TrainConfigError("features.baseline = true: baseline-relative inputs are scalar "
                                f"features, for the boosting family (model.family = {family.name!r})")
@@ -220,7 +223,8 @@ def train(raw: dict) -> dict:
         mlflow.set_tag("baseline.threshold_feature", thr_feature)
 
         if family.input_kind == "images":
-            images, rows = image_cache(ds, cfg.features, n_jobs=trainer.n_jobs, progress=trainer.progress)
+            images, rows = image_cache(ds, cfg.features, n_jobs=trainer.n_jobs, progress=trainer.progress,
+                                         executor=cfg.executor)
             keep = ~rows.recording_id.isin(_baseline_ids(ds)).to_numpy()
             if not keep.all():
                 images, rows = _Rows(images, np.flatnonzero(keep)), rows[keep].reset_index(drop=True)
@@ -284,17 +288,18 @@ def _baseline_ids(ds) -> set[str]:
     return set(man.recording_id[man.baseline.astype(bool)]) if "baseline" in man else set()
 
 
-def _model_table(ds, feats: FeatureConfig, trainer: TrainerConfig) -> pd.DataFrame:
+def _model_table(ds, feats: FeatureConfig, trainer: TrainerConfig, executor=None) -> pd.DataFrame:
     """The scalar feature table the models see: one row per window, a units design's
     baseline recordings left out (they are each unit's reference, never scored), and with
     ``features.baseline`` the recording's baseline-relative statistics as more columns."""
-    table = feature_table(ds, feats, n_jobs=trainer.n_jobs, progress=trainer.progress)
+    table = feature_table(ds, feats, n_jobs=trainer.n_jobs, progress=trainer.progress, executor=executor)
     base_ids = _baseline_ids(ds)
     if base_ids:
         table = table[~table.recording_id.isin(base_ids)].reset_index(drop=True)
     if feats.baseline:
         try:
-            rel = baseline_table(ds, feats, n_jobs=trainer.n_jobs, progress=trainer.progress)
+            rel = baseline_table(ds, feats, n_jobs=trainer.n_jobs, progress=trainer.progress,
+                                 executor=executor)
         except ValueError as exc:
             raise TrainConfigError(f"features.baseline = true: {exc}") from None
         table = table.merge(rel.drop(columns=["n_baseline"]), on="recording_id", how="left")
