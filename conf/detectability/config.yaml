@@ -9,6 +9,8 @@ max_recordings: null   # a seeded random subset (null: all of them)
 seed: 0
 progress: true
 output: null           # optional .parquet/.csv with the per-recording deflections
+run_to_run: true       # units designs: also the bound with the run-to-run nuisance (TSA oracle)
+tsa_angle: speed       # its TSA angle reference, as the features' tsa_angle
 data_root: data
 
 hydra:

@@ -202,6 +202,28 @@ def test_units_dataset_prints_the_baseline_and_grading_bounds(ci_units_root, cap
     table = run(cfg)
     out = capsys.readouterr().out
     assert "baseline_auroc_bound" in table and "Grading bound" in out and "0->3" in out
+    assert "run-to-run nuisance" in out and "run_to_run_auroc_bound" in out
     row = table[(table.grade_name == "all") & (table.snr_db == "all")].iloc[0]
     # B = 2 baseline recordings: d_rel ~ d / sqrt(1.5), so the baseline bound is the lower
     assert row.baseline_auroc_bound <= row.auroc_bound
+
+
+def test_run_to_run_oracle_recovers_the_signature_and_separates_severe_pits(ci_units_root):
+    """The run-to-run bound's statistic is the projection of the recording's TSA difference
+    from its unit's baseline mean on the pit's own TSA signature: for a severe pit that is
+    the signature's norm (within noise and nuisance), for a healthy recording of the unit
+    well below it; every severe/healthy pair is told apart."""
+    from gearml.datasets.store import open_dataset
+    from gearml.validation.detectability import run_to_run_pairs, run_to_run_table
+    ds = open_dataset(ci_units_root / "datasets" / "ci_units")
+    pairs = run_to_run_pairs(ds, ds.manifest, ds.card["config"]["dynamics"], "speed")
+    man = ds.manifest
+    n_units = man.unit_id.nunique()
+    assert len(pairs) == n_units            # one severe and one healthy monitored state each
+    assert set(pairs.grade_name) == {"severe"} and set(pairs.unit_id) == set(man.unit_id)
+    norm = pairs.signature_norm
+    np.testing.assert_allclose(pairs.t_faulty / norm, 1.0, atol=0.15)
+    assert (np.abs(pairs.t_healthy) < 0.5 * norm).all() and (pairs.t_faulty > pairs.t_healthy).all()
+    table = run_to_run_table(pairs)
+    assert table[(table.snr_db == "all") & (table.grade_name == "all")].run_to_run_auroc_bound.iloc[0] == 1.0
+

@@ -52,9 +52,12 @@ from gearml.datasets.config import DataConfig
 from gearml.datasets.feature_cache import OPERATING_POINT
 from gearml.datasets.design import spec_faults, spec_input, spec_pair_and_dynamics, spec_sensor
 from gearml.datasets.store import open_dataset
+from gearml.features.baseline import tsa_spectrum
+from gearml.features.tsa import reference_marks, time_synchronous_average
 from gearml.signals.simulate import simulate_batch
 
-__all__ = ["baseline_relative_deflection", "grading_bound_table", "grading_deflections", "DetectabilityConfig", "DetectabilityConfigError", "bound", "known_signal_auroc", "known_signal_balanced_accuracy", "known_signal_detection_probability",
+__all__ = ["baseline_relative_deflection", "grading_bound_table", "grading_deflections",
+           "run_to_run_pairs", "run_to_run_table", "DetectabilityConfig", "DetectabilityConfigError", "bound", "known_signal_auroc", "known_signal_balanced_accuracy", "known_signal_detection_probability",
            "pooled_balanced_accuracy_bound", "deflections", "bound_table"]
 
 
@@ -224,6 +227,93 @@ def grading_bound_table(per_pair: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
+def _pinion_orders(acc, tach, rpm, fs_hz: float, tsa_angle: str) -> np.ndarray:
+    """The pinion TSA of one recording as the baseline-relative features take it
+    (:func:`gearml.features.tsa.reference_marks`, :func:`time_synchronous_average`), as its
+    order spectrum (:func:`gearml.features.baseline.tsa_spectrum`: recordings of one point
+    may differ by a sample per revolution, their orders line up)."""
+    marks, ppr = reference_marks(fs_hz, tach_v=tach, rpm=rpm, tsa_angle=tsa_angle, n=acc.size)
+    return tsa_spectrum(time_synchronous_average(np.asarray(acc, float), fs_hz, rev_times_s=marks,
+                                                 pulses_per_rev=ppr))
+
+
+def run_to_run_pairs(dataset, monitored: pd.DataFrame, dynamics: dict, tsa_angle: str = "speed",
+                     batch_size: int = 16, progress: bool = False) -> pd.DataFrame:
+    """The baseline-relative bound with the run-to-run nuisance in it: a clairvoyant matched
+    filter on the recordings themselves, in the TSA domain of the baseline-relative features.
+
+    The deflection bounds above compare a recording with its noiseless twin, which shares
+    its speed wobble, start angle and impacts: they see only the additive noise. A monitor
+    compares the recording with *other* recordings of its unit. Here, for every pitted
+    recording ``x`` of a unit (``monitored``: manifest rows of one split, baselines
+    included) and operating point, with the unit's baseline mean TSA ``b`` there: the fault
+    signature in the TSA domain ``s = TSA(f) - TSA(h)`` (``x``'s noiseless recording and its
+    healthy twin, averaged on ``x``'s own speed channel) is known exactly (the oracle), and
+    the statistic ``T(y) = Re <s, TSA(y) - b> / ||s||`` over the orders 1 .. K-1 of the TSA
+    spectra (the optimal test were the TSA difference white) is taken for ``x`` and for every
+    healthy monitored recording ``y`` of the same
+    unit and point. One row per ``(x, y)`` pair: ``t_faulty``, ``t_healthy`` and ``x``'s
+    labels; :func:`run_to_run_table` turns them into AUROCs (a unit-specific threshold).
+    What this still leaves out (so it stays an upper bound on these data): the detector
+    must learn ``s``; what it puts in: the additive noise, the baseline's own noise, and
+    whatever varies between runs of a unit (wobble, start angle through the TSA, impacts).
+    """
+    fs, ch = dataset.fs_hz, list(dataset.channels)
+    man = monitored.copy()
+    man["_i"] = np.arange(len(man))
+    index = {rid: i for i, rid in enumerate(dataset.manifest.recording_id)}
+    tsa: dict[str, np.ndarray] = {}
+
+    def channels(rid):
+        sig = dataset.signals(index[rid])
+        return (np.asarray(sig[ch.index(c)], float) for c in ("acceleration_m_s2", "tach_v", "speed_rpm"))
+
+    for rid in man.recording_id:
+        acc, tach, rpm = channels(rid)
+        tsa[rid] = _pinion_orders(acc, tach, rpm, fs, tsa_angle)
+    faulty = man[(man.fault_type != "healthy") & ~man.baseline.astype(bool)]
+    specs = [spec_from_manifest_row(r) for r in faulty.to_dict("records")]
+    rows = []
+    twins = _noiseless_twins([(s, ()) for s in specs], dynamics, batch_size, progress, "noiseless twins (TSA)")
+    for s, f, h in twins:
+        _, tach, rpm = channels(s["recording_id"])
+        sig = _pinion_orders(f, tach, rpm, fs, tsa_angle) - _pinion_orders(h, tach, rpm, fs, tsa_angle)
+        same = man[(man.unit_id == s["unit_id"])
+                   & np.logical_and.reduce([man[k] == s[k] for k in OPERATING_POINT])]
+        base_ids = list(same.recording_id[same.baseline.astype(bool)])
+        healthy = same[(same.fault_type == "healthy") & ~same.baseline.astype(bool)].recording_id
+        if not base_ids or not len(healthy):
+            continue
+        k = min(sig.size, *(tsa[r].size for r in [*base_ids, *healthy, s["recording_id"]]))
+        sig = sig[1:k]                      # orders 1 .. k-1 (the mean is no signature)
+        norm = float(np.linalg.norm(sig))
+        if norm == 0:
+            continue
+        b = np.mean([tsa[r][1:k] for r in base_ids], axis=0)
+        t = lambda rid: float(np.real(np.vdot(sig, tsa[rid][1:k] - b)) / norm)
+        tx = t(s["recording_id"])
+        for y in healthy:
+            rows.append({"recording_id": s["recording_id"], "healthy_id": y, "unit_id": s["unit_id"],
+                         "grade": s["grade"], "grade_name": s["grade_name"], "snr_db": s.get("snr_db"),
+                         "pitted_area_fraction": s["pitted_area_fraction"],
+                         "signature_norm": norm, "t_faulty": tx, "t_healthy": t(y)})
+    return pd.DataFrame(rows)
+
+
+def run_to_run_table(pairs: pd.DataFrame) -> pd.DataFrame:
+    """Per SNR x grade (and pooled, ``"all"``): the oracle's AUROC ``P(T(x) > T(y))`` over the
+    ``(x, y)`` pairs of :func:`run_to_run_pairs` (ties count one half) and their number."""
+    out = []
+    pairs = pairs.assign(snr_db=pairs.snr_db.fillna(np.inf)).sort_values(["grade", "snr_db"])
+    groups = [(snr, g) for snr, g in pairs.groupby("snr_db")] + [("all", pairs)]
+    for snr, g in groups:
+        for name, gg in [*g.groupby("grade_name", sort=False), ("all", g)]:
+            win = (gg.t_faulty > gg.t_healthy).mean() + 0.5 * (gg.t_faulty == gg.t_healthy).mean()
+            out.append({"snr_db": snr, "grade_name": name, "n_pairs": len(gg),
+                        "run_to_run_auroc_bound": float(win)})
+    return pd.DataFrame(out)
+
+
 def _isnan(v) -> bool:
     return isinstance(v, float) and math.isnan(v)
 
@@ -280,6 +370,10 @@ class DetectabilityConfig:
     seed: int = 0                        # seed of that subset
     progress: bool = True                # progress bar over the simulation batches
     output: str | None = None            # .parquet/.csv for the per-recording deflections
+    # units designs: also the bound with the run-to-run nuisance (run_to_run_pairs), TSA on
+    # the features' angle reference
+    run_to_run: bool = True
+    tsa_angle: Literal["speed", "tach"] = "speed"
     data_root: str = "data"              # where datasets live (interpolated into data.dataset)
 
     @classmethod
@@ -308,6 +402,7 @@ def bound(cfg: DetectabilityConfig, cwd: Path = Path(".")) -> pd.DataFrame:
     if cfg.split != "all":
         man["split"] = cfg.data.split.assign(man).to_numpy()
         man = man[man.split == cfg.split]
+    in_split = man                       # a units design's baselines included
     monitored = man[~man.baseline.astype(bool)] if "baseline" in man else man
     man = man[man.fault_type != "healthy"]
     if cfg.max_recordings:
@@ -326,6 +421,13 @@ def bound(cfg: DetectabilityConfig, cwd: Path = Path(".")) -> pd.DataFrame:
         print(f"\nGrading bound, neighbouring states of a unit ({len(pairs)} pairs; accuracy of the "
               "known-signal test between the two states' noiseless recordings):")
         print(grading_bound_table(pairs).to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+        if cfg.run_to_run:
+            r2r = run_to_run_pairs(ds, in_split, ds.card["config"]["dynamics"], cfg.tsa_angle,
+                                   progress=cfg.progress)
+            print("\nBaseline-relative bound with the run-to-run nuisance (a matched filter that "
+                  "knows each pit's TSA signature, on the recordings themselves against their "
+                  f"unit's baseline mean; {len(r2r)} pitted/healthy pairs of a unit and point):")
+            print(run_to_run_table(r2r).to_string(index=False, float_format=lambda v: f"{v:.3f}"))
     if cfg.output:
         out = Path(cfg.output)
         out = out if out.is_absolute() else cwd / out
