@@ -1,5 +1,6 @@
 """gearml.plots.canvas: the pyplot-free Agg figure and its PNG of figsize x dpi pixels."""
 
+import numpy as np
 import pytest
 from matplotlib import image as mpimg
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -34,3 +35,18 @@ def test_png_path_needs_the_png_suffix(tmp_path):
     with pytest.raises(ValueError, match="must end in .png"):
         save_png(new_figure((1, 1), 10), tmp_path / "x.pdf")
     assert not (tmp_path / "x.pdf").exists()
+
+
+def test_db_colour_limits_fit_the_levels():
+    from gearml.plots.canvas import db_colour_limits
+    levels = np.r_[np.linspace(-20.0, 0.0, 981), np.full(19, -200.0)]    # a few very low cells
+    lo, hi = db_colour_limits(levels, dynamic_range_db=60.0)
+    assert hi == 0.0 and lo == pytest.approx(np.percentile(levels, 2.0))  # the floor, not -60
+    assert levels.min() <= lo < hi <= levels.max() and lo > -21.0
+    # never deeper than dynamic_range_db; NaN and -inf cells ignored
+    assert db_colour_limits(np.r_[np.linspace(-100, 0, 100), np.nan, -np.inf], dynamic_range_db=30) == (-30.0, 0.0)
+    assert db_colour_limits(np.full(5, 3.0)) == (2.0, 3.0)               # a constant map: 1 dB
+    with pytest.raises(ValueError, match="levels_db"):
+        db_colour_limits([np.nan])
+    with pytest.raises(ValueError, match="dynamic_range_db"):
+        db_colour_limits([1.0, 2.0], dynamic_range_db=0)

@@ -1,8 +1,10 @@
-"""The canvas every figure module draws on: a pyplot-free Agg figure and its PNG file.
+"""The canvas every figure module draws on: a pyplot-free Agg figure and its PNG file, and
+the colour scale of a dB map.
 
 Figures are :class:`matplotlib.figure.Figure` objects with a ``FigureCanvasAgg`` attached
 (no display, no global backend switch, nothing left open) and are written as PNGs of
-exactly ``figsize · dpi`` pixels.
+exactly ``figsize · dpi`` pixels. :func:`db_colour_limits` fits a colour scale to the
+levels drawn, :func:`colour_bar` labels it.
 """
 
 from __future__ import annotations
@@ -13,12 +15,14 @@ from pathlib import Path
 
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from gearml.common.checks import error, fail, positive_finite, require
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["new_figure", "png_path", "save_png"]
+__all__ = ["colour_bar", "db_colour_limits", "new_figure", "png_path", "save_png"]
 
 
 def new_figure(figsize, dpi) -> Figure:
@@ -57,3 +61,33 @@ def save_png(fig: Figure, path) -> Path:
     p.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(p, format="png", dpi=fig.dpi)
     return p
+
+
+def db_colour_limits(levels_db, *, dynamic_range_db: float = 60.0,
+                     floor_percentile: float = 2.0) -> tuple[float, float]:
+    """``(vmin, vmax)`` of a colour scale fitted to the levels drawn (dB, any shape).
+
+    ``vmax`` is the largest finite level (nothing saturates at the top); ``vmin`` the
+    ``floor_percentile`` percentile of the finite levels (the noise floor then takes the
+    darkest colours instead of the middle of the scale), but no more than
+    ``dynamic_range_db`` below ``vmax``. Both lie within the levels' range; a constant map
+    gets a 1 dB scale below its level. ValueError when no level is finite.
+    """
+    dr = positive_finite("", "dynamic_range_db", dynamic_range_db, "must be a positive number of dB")
+    pct = float(floor_percentile)
+    require(0.0 <= pct < 100.0, "", "floor_percentile", floor_percentile, "must lie in [0, 100)")
+    v = np.asarray(levels_db, dtype=float).ravel()
+    v = v[np.isfinite(v)]
+    require(v.size > 0, "", "levels_db", "no finite level", "must hold a finite level")
+    top = float(v.max())
+    low = max(float(np.percentile(v, pct)), top - dr)
+    return (low, top) if low < top else (top - 1.0, top)
+
+
+def colour_bar(fig: Figure, mappable, ax, label: str, *, fontsize="x-small"):
+    """A colour bar beside ``ax`` for ``mappable`` (an image or mesh), labelled ``label``
+    (say the quantity, its unit and, for dB, the reference)."""
+    cb = fig.colorbar(mappable, ax=ax, pad=0.02)
+    cb.set_label(label, fontsize=fontsize)
+    cb.ax.tick_params(labelsize=fontsize)
+    return cb
