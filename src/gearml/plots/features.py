@@ -1,7 +1,9 @@
 """Figures of the features: spectrograms, RPM-frequency waterfalls and maps, order maps, TSA.
 
 In the style of the seed paper's Figs. 11 and 20 (STFT spectrogram panels, healthy vs pitted
-at 100/300/500 rpm) and Figs. 12 and 19 (3-D waterfall / RPM-frequency maps). Every function
+at 100/300/500 rpm) and Figs. 12 and 19 (3-D waterfall / RPM-frequency maps). Levels in dB are
+dB re 1 signal unit (``unit``, default m/s²); each colour scale runs from a low percentile of
+the levels it shows to their maximum (:func:`gearml.plots.canvas.db_colour_limits`). Every function
 writes a PNG to ``path`` and returns it as a :class:`pathlib.Path`. Figures are drawn on
 matplotlib's Agg canvas directly (:class:`matplotlib.figure.Figure` + ``FigureCanvasAgg``),
 never through ``pyplot``: no display, no global backend switch, nothing left open. The PNG is
@@ -10,6 +12,7 @@ exactly ``figsize · dpi`` pixels (no tight bounding box).
 Recordings are given as a list of ``(label, signal, fs_hz, rpm)`` tuples: ``signal`` 1-D (e.g.
 ``SensorModel.apply`` output, m/s²), ``rpm`` the pinion speed, a scalar or one value per
 sample. A label starting with "healthy" (any case) is drawn in blue where colours are used.
+A panel's title is its label, with the speed added unless the label already gives it.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from gearml.features.spectral import (
 )
 from gearml.common.checks import positive_finite
 from gearml.features.tsa import gear_condition_metrics, tsa_signals
-from gearml.plots.canvas import new_figure, png_path, save_png
+from gearml.plots.canvas import colour_bar, db_colour_limits, new_figure, png_path, save_png
 
 __all__ = [
     "plot_order_map",
@@ -89,6 +92,33 @@ def _speed_text(r: np.ndarray) -> str:
     return f"{lo:.0f} rpm" if hi - lo <= 1e-6 * hi + 0.5 else f"{lo:.0f}-{hi:.0f} rpm"
 
 
+def _panel_title(label: str, r: np.ndarray) -> str:
+    speed = _speed_text(r)
+    return label if speed in label else f"{label} ({speed})"
+
+
+def _scale_groups(shared_scale, n: int) -> list:
+    """One key per panel; panels with equal keys share a colour scale."""
+    if shared_scale is True:
+        return [0] * n
+    if shared_scale is False:
+        return list(range(n))
+    if isinstance(shared_scale, (str, bytes)) or not isinstance(shared_scale, Sequence) \
+            or len(shared_scale) != n:
+        raise ValueError(f"shared_scale must be True, False or one group key per recording ({n}), "
+                         f"got {shared_scale!r}")
+    return list(shared_scale)
+
+
+def _group_limits(levels: list[np.ndarray], shared_scale, dynamic_range_db: float) -> list[tuple[float, float]]:
+    """The colour limits of each panel: fitted to the levels of all panels in its group."""
+    keys = _scale_groups(shared_scale, len(levels))
+    lims = {k: db_colour_limits(np.concatenate([lv.ravel() for lv, kk in zip(levels, keys) if kk == k]),
+                                dynamic_range_db=dynamic_range_db)
+            for k in dict.fromkeys(keys)}
+    return [lims[k] for k in keys]
+
+
 def _constant(r: np.ndarray) -> bool:
     return float(np.ptp(r)) <= 1e-6 * float(r.max())
 
@@ -120,23 +150,26 @@ def plot_spectrograms(
     hop: int | None = None,
     nfft: int | None = None,
     dynamic_range_db: float = 60.0,
-    shared_scale: bool = True,
+    shared_scale=True,
+    unit: str = "m/s²",
     ncols: int = 2,
     panel_size_in: tuple[float, float] = (5.0, 3.2),
     dpi: int = 100,
-    title: str | None = "STFT spectrograms (Kaiser 256, β = 5)",
+    title: str | None = "STFT spectrograms",
 ) -> Path:
-    """Time-frequency panels, one per recording: STFT magnitude in dB re 1 unit.
+    """Time-frequency panels, one per recording: STFT magnitude in dB re 1 ``unit``.
 
     Panels fill ``ncols`` columns in the order given (e.g. healthy 100 rpm, pitted 100, 300,
-    500 rpm as in the paper's Fig. 11). The colour range is ``dynamic_range_db`` below the
-    largest value -- of all panels with ``shared_scale`` (so levels compare across panels),
-    else of each panel. The PNG is ``ncols·panel_w`` × ``rows·panel_h`` (+0.4 in for a title)
+    500 rpm as in the paper's Fig. 11). Colour scales (:func:`~gearml.plots.canvas.db_colour_limits`,
+    at most ``dynamic_range_db`` deep) are fitted to the levels of all panels with
+    ``shared_scale=True`` (levels then compare across panels), of each panel with False, or,
+    given one key per recording, of the panels sharing a key (e.g. the recordings on one
+    scale, their differences on another). The window and its frequency resolution are added
+    to ``title``. The PNG is ``ncols·panel_w`` × ``rows·panel_h`` (+0.4 in for a title)
     inches at ``dpi``.
     """
     p = png_path(path)
     recs = _check_recordings(recordings, int(window_len))
-    dr = positive_finite("", "dynamic_range_db", dynamic_range_db, "must be a positive number of dB")
     specs = []
     for label, x, fs, r in recs:
         f, t, S = spectrogram(x, fs, window_len=window_len, beta=beta, hop=hop, nfft=nfft,
@@ -148,19 +181,19 @@ def plot_spectrograms(
             keep = f <= fm
             f, S = f[keep], S[keep]
         specs.append((label, f, t, S, r))
-    top_all = max(float(S.max()) for *_, S, _ in specs)
+    limits = _group_limits([S for *_, S, _ in specs], shared_scale, dynamic_range_db)
+    if title:
+        fs0 = recs[0][2]
+        title = f"{title}: Kaiser window {int(window_len)} samples ({1e3 * int(window_len) / fs0:.3g} ms), β = {beta:g}"
     fig, axes = _panel_figure(len(specs), ncols, panel_size_in, dpi, title)
-    for ax, (label, f, t, S, r) in zip(axes, specs):
-        top = top_all if shared_scale else float(S.max())
-        mesh = ax.pcolormesh(t, f, S, shading="nearest", cmap="viridis", vmin=top - dr, vmax=top,
+    for ax, (label, f, t, S, r), (lo, hi) in zip(axes, specs, limits):
+        mesh = ax.pcolormesh(t, f, S, shading="nearest", cmap="viridis", vmin=lo, vmax=hi,
                              rasterized=True)
-        ax.set_title(f"{label} ({_speed_text(r)})", fontsize="small")
+        ax.set_title(_panel_title(label, r), fontsize="small")
         ax.set_xlabel("Time (s)", fontsize="small")
         ax.set_ylabel("Frequency (Hz)", fontsize="small")
         ax.tick_params(labelsize="x-small")
-        cb = fig.colorbar(mesh, ax=ax, pad=0.02)
-        cb.set_label("dB", fontsize="x-small")
-        cb.ax.tick_params(labelsize="x-small")
+        colour_bar(fig, mesh, ax, f"Magnitude (dB re 1 {unit})")
     fig.tight_layout()
     return save_png(fig, p)
 
@@ -178,6 +211,7 @@ def plot_rpm_frequency_waterfall(
     window_len: int = DEFAULT_WINDOW_LEN,
     beta: float = DEFAULT_KAISER_BETA,
     hop: int | None = None,
+    unit: str = "m/s²",
     ncols: int = 2,
     panel_size_in: tuple[float, float] = (5.5, 4.5),
     dpi: int = 100,
@@ -190,7 +224,8 @@ def plot_rpm_frequency_waterfall(
     Each panel shows ``n_slices`` frames of :func:`gearml.features.spectral.rpm_frequency_map`
     (evenly chosen from the frames ordered by rpm), x = frequency (Hz), y = rpm at the frame
     centre -- or time (s) when the speed is constant, as in the paper's constant-speed runs --
-    z = amplitude (``amplitude`` "rms" or "peak", signal units), lines coloured along the y axis.
+    z = amplitude (``amplitude`` "rms" or "peak", in ``unit``), lines coloured along the y
+    axis. :func:`plot_rpm_frequency_map` shows the same map in 2-D, easier to read.
     """
     p = png_path(path)
     recs = _check_recordings(recordings, int(window_len))
@@ -213,13 +248,13 @@ def plot_rpm_frequency_waterfall(
         for j, c in enumerate(cols):
             ax.plot(m.freqs_hz, np.full_like(m.freqs_hz, ycol[c]), m.map[:, c], lw=0.6,
                     color=cmap(j / max(1, cols.size - 1)))
-        ax.set_xlabel("Frequency (Hz)", fontsize="x-small")
-        ax.set_ylabel("Time (s)" if const else "Speed (rpm)", fontsize="x-small")
-        ax.set_zlabel(f"Amplitude ({amplitude})", fontsize="x-small")
-        ax.tick_params(labelsize="xx-small")
+        ax.set_xlabel("Frequency (Hz)", fontsize="small")
+        ax.set_ylabel("Time (s)" if const else "Speed (rpm)", fontsize="small")
+        ax.set_zlabel(f"Amplitude ({unit}, {amplitude})", fontsize="small")
+        ax.tick_params(labelsize="x-small")
         ax.view_init(elev=float(elev_deg), azim=float(azim_deg))
-        ax.set_title(f"{label} ({_speed_text(r)})", fontsize="small")
-    fig.subplots_adjust(left=0.02, right=0.97, bottom=0.04, top=0.9 if title else 0.96, wspace=0.1, hspace=0.2)
+        ax.set_title(_panel_title(label, r), fontsize="small")
+    fig.subplots_adjust(left=0.02, right=0.95, bottom=0.04, top=0.9 if title else 0.96, wspace=0.1, hspace=0.2)
     return save_png(fig, p)
 
 
@@ -233,38 +268,44 @@ def plot_rpm_frequency_map(
     beta: float = DEFAULT_KAISER_BETA,
     hop: int | None = None,
     dynamic_range_db: float = 60.0,
+    shared_scale=True,
+    unit: str = "m/s²",
     ncols: int = 2,
     panel_size_in: tuple[float, float] = (5.0, 3.2),
     dpi: int = 100,
     title: str | None = "RPM-frequency map",
 ) -> Path:
-    """2-D RPM-frequency map per recording: rms amplitude in dB re 1 unit, rpm on the y axis.
+    """2-D RPM-frequency map per recording (the seed's Fig. 19): rms amplitude in dB re 1
+    ``unit`` against frequency (x) and speed (y), one row per STFT frame.
 
     For a constant-speed recording the y axis is time instead (all frames share one rpm).
     ``rpm_bins`` (int or edges) averages frames into rpm bins, see
-    :func:`gearml.features.spectral.rpm_frequency_map`.
+    :func:`gearml.features.spectral.rpm_frequency_map`. Colour scales and ``shared_scale``
+    as in :func:`plot_spectrograms`; the window and its resolution are added to ``title``.
     """
     p = png_path(path)
     recs = _check_recordings(recordings, int(window_len))
-    dr = positive_finite("", "dynamic_range_db", dynamic_range_db, "must be a positive number of dB")
-    fig, axes = _panel_figure(len(recs), ncols, panel_size_in, dpi, title)
-    for ax, (label, x, fs, r) in zip(axes, recs):
+    panels = []
+    for label, x, fs, r in recs:
         const = _constant(r)
         m = rpm_frequency_map(x, fs, r, window_len=window_len, beta=beta, hop=hop,
                               rpm_bins=None if const else rpm_bins, f_max_hz=f_max_hz)
         y = m.time_s if const else m.rpm
         keep = np.isfinite(y)
-        A = 20 * np.log10(np.maximum(m.map[:, keep], 1e-12))
-        top = float(np.nanmax(A))
-        mesh = ax.pcolormesh(m.freqs_hz, y[keep], A.T, shading="nearest", cmap="viridis",
-                             vmin=top - dr, vmax=top, rasterized=True)
+        panels.append((label, r, const, m, y[keep], 20 * np.log10(np.maximum(m.map[:, keep], 1e-12))))
+    limits = _group_limits([A for *_, A in panels], shared_scale, dynamic_range_db)
+    if title:
+        title = (f"{title}: Kaiser window {int(window_len)} samples, β = {beta:g}, "
+                 f"resolution {panels[0][3].resolution_hz:.3g} Hz")
+    fig, axes = _panel_figure(len(recs), ncols, panel_size_in, dpi, title)
+    for ax, (label, r, const, m, y, A), (lo, hi) in zip(axes, panels, limits):
+        mesh = ax.pcolormesh(m.freqs_hz, y, A.T, shading="nearest", cmap="viridis",
+                             vmin=lo, vmax=hi, rasterized=True)
         ax.set_xlabel("Frequency (Hz)", fontsize="small")
         ax.set_ylabel("Time (s)" if const else "Speed (rpm)", fontsize="small")
-        ax.set_title(f"{label} ({_speed_text(r)})", fontsize="small")
+        ax.set_title(_panel_title(label, r), fontsize="small")
         ax.tick_params(labelsize="x-small")
-        cb = fig.colorbar(mesh, ax=ax, pad=0.02)
-        cb.set_label("dB (rms)", fontsize="x-small")
-        cb.ax.tick_params(labelsize="x-small")
+        colour_bar(fig, mesh, ax, f"RMS amplitude (dB re 1 {unit})")
     fig.tight_layout()
     return save_png(fig, p)
 
@@ -278,43 +319,76 @@ def plot_order_map(
     rpm,
     path,
     *,
+    reference=None,
+    label: str = "recording",
+    reference_label: str = "reference",
     max_order: float | None = None,
     order_resolution: float | None = None,
     samples_per_rev: int | None = None,
     dynamic_range_db: float = 60.0,
     mark_orders=None,
+    mesh_order: float | None = None,
+    unit: str = "m/s²",
     figsize: tuple[float, float] = (8.0, 5.0),
     dpi: int = 100,
     title: str | None = "RPM-order map",
 ) -> Path:
-    """Order map (rms amplitude, dB re 1 unit) of one recording, order on x, rpm (or time) on y.
+    """Order map (rms amplitude, dB re 1 ``unit``) of one recording, order on x, rpm at the
+    frame centres (or time, at constant speed) on y.
 
-    See :func:`gearml.features.spectral.rpm_order_map`. ``mark_orders`` (e.g. the mesh order
-    and its harmonics) are drawn as dashed vertical lines.
+    See :func:`gearml.features.spectral.rpm_order_map`: a component at a fixed order (a mesh
+    harmonic) is a vertical line, one at a fixed frequency (a resonance) moves to lower
+    orders as the speed rises. ``reference`` (the same run without the fault, same length
+    and noise) adds a second panel, ``x − reference``: what the fault adds, on its own colour
+    scale. ``mark_orders`` are drawn as dashed vertical lines labelled with their order;
+    ``mesh_order`` (the teeth Z on the shaft) adds a top axis in mesh harmonics (order / Z).
+    Colour scales as in :func:`plot_spectrograms`. The title gives the speeds of the frame
+    centres, which lie inside the recording's speed range by half a window.
     """
     p = png_path(path)
-    label, xx, fs, r = _check_recordings([("x", x, fs_hz, rpm)], 8)[0]
-    dr = positive_finite("", "dynamic_range_db", dynamic_range_db, "must be a positive number of dB")
-    m = rpm_order_map(xx, fs, r, order_resolution=order_resolution, samples_per_rev=samples_per_rev,
-                      max_order=max_order)
-    const = _constant(r)
-    y = m.time_s if const else m.rpm
-    order = np.argsort(y, kind="stable")
-    A = 20 * np.log10(np.maximum(m.map[:, order], 1e-12))
-    top = float(A.max())
+    _, xx, fs, r = _check_recordings([("x", x, fs_hz, rpm)], 8)[0]
+    signals = [(label, xx)]
+    if reference is not None:
+        if np.shape(reference) != xx.shape:
+            raise ValueError(f"reference must have the shape of x {xx.shape}, got {np.shape(reference)}")
+        ref = _check_recordings([("reference", reference, fs_hz, rpm)], 8)[0][1]
+        signals.append((f"{label} − {reference_label}", xx - ref))
+    if mesh_order is not None:
+        mesh_order = positive_finite("", "mesh_order", mesh_order)
+    panels = []
+    for name, sig in signals:
+        m = rpm_order_map(sig, fs, r, order_resolution=order_resolution, samples_per_rev=samples_per_rev,
+                          max_order=max_order)
+        y = m.time_s if _constant(r) else m.rpm
+        order = np.argsort(y, kind="stable")
+        A = 20 * np.log10(np.maximum(m.map[:, order], 1e-12))
+        panels.append((name, m, y[order], A, db_colour_limits(A, dynamic_range_db=dynamic_range_db)))
     fig = new_figure(figsize, dpi)
-    ax = fig.add_subplot(1, 1, 1)
-    mesh = ax.pcolormesh(m.orders, y[order], A.T, shading="nearest", cmap="viridis",
-                         vmin=top - dr, vmax=top, rasterized=True)
-    if mark_orders is not None:
-        for o in np.atleast_1d(np.asarray(mark_orders, dtype=float)):
-            ax.axvline(o, color="w", lw=0.7, ls="--", alpha=0.8)
-    ax.set_xlabel("Order (× shaft speed)")
-    ax.set_ylabel("Time (s)" if const else "Speed (rpm)")
+    axes = fig.subplots(1, len(panels), squeeze=False)[0]
+    for ax, (name, m, y, A, (lo, hi)) in zip(axes, panels):
+        mesh = ax.pcolormesh(m.orders, y, A.T, shading="nearest", cmap="viridis",
+                             vmin=lo, vmax=hi, rasterized=True)
+        if mark_orders is not None:
+            for o in np.atleast_1d(np.asarray(mark_orders, dtype=float)):
+                ax.axvline(o, color="w", lw=0.7, ls="--", alpha=0.8)
+                ax.annotate(f"{o:g}", xy=(o, 0.0), xycoords=("data", "axes fraction"), xytext=(2, 3),
+                            textcoords="offset points", color="w", fontsize="x-small")
+        if mesh_order is not None:
+            top = ax.secondary_xaxis("top", functions=(lambda o: o / mesh_order, lambda h: h * mesh_order))
+            top.set_xlabel(f"Mesh harmonic (order / {mesh_order:g})", fontsize="small")
+            top.tick_params(labelsize="x-small")
+        ax.set_xlim(float(m.orders[0]), float(m.orders[-1]))
+        ax.set_xlabel("Order (× shaft speed)", fontsize="small")
+        ax.set_ylabel("Time (s)" if _constant(r) else "Speed at the frame centre (rpm)", fontsize="small")
+        ax.set_title(name, fontsize="small")
+        ax.tick_params(labelsize="x-small")
+        colour_bar(fig, mesh, ax, f"RMS amplitude (dB re 1 {unit})")
     if title:
-        ax.set_title(f"{title} ({_speed_text(r)}, resolution {m.resolution_orders:.2g} orders)", fontsize="small")
-    cb = fig.colorbar(mesh, ax=ax, pad=0.02)
-    cb.set_label("dB (rms)")
+        m, y = panels[0][1], panels[0][2]
+        frames = (f"frames at {y.min():.2f}-{y.max():.2f} s" if _constant(r)
+                  else f"frames centred at {y.min():.0f}-{y.max():.0f} rpm")
+        fig.suptitle(f"{title} of a {_speed_text(r)} run: {frames}, "
+                     f"resolution {m.resolution_orders:.2g} orders", fontsize="medium")
     fig.tight_layout()
     return save_png(fig, p)
 
@@ -336,8 +410,9 @@ def plot_tsa(
     title: str | None = "Time-synchronous average",
 ) -> Path:
     """Three rows against shaft angle: the TSA with its regular signal overlaid, the residual,
-    and the difference signal (see :func:`gearml.features.tsa.tsa_signals`); dotted lines mark
-    tooth-mesh periods (``teeth``), a box gives FM0, FM4, NA4 and ER.
+    and the difference signal (see :func:`gearml.features.tsa.tsa_signals`), each row titled
+    with what it is; dotted lines mark tooth-mesh periods (``teeth``); the top title gives
+    FM0, FM4, NA4 and ER with their definitions.
     """
     p = png_path(path)
     if angle_unit not in ("deg", "rad"):
@@ -345,29 +420,40 @@ def plot_tsa(
     y = np.asarray(tsa, dtype=float)
     sig = tsa_signals(y, teeth, n_shaft_harmonics=n_shaft_harmonics, n_sidebands=n_sidebands)
     mets = gear_condition_metrics(y, teeth, n_shaft_harmonics=n_shaft_harmonics, n_sidebands=n_sidebands)
-    n = y.size
+    n, z = y.size, int(teeth)
     full = 360.0 if angle_unit == "deg" else 2 * math.pi
     a = np.arange(n) * full / n
+    shaft = f"shaft orders 1-{int(n_shaft_harmonics)}" if n_shaft_harmonics else "no shaft orders"
+    sidebands = f"±1-{int(n_sidebands)}" if n_sidebands > 1 else "±1"
     fig = new_figure(figsize, dpi)
     axes = fig.subplots(3, 1, sharex=True)
     axes[0].plot(a, y - y.mean(), color="tab:blue", lw=0.8, label="TSA (mean removed)")
-    axes[0].plot(a, sig.regular, color="tab:orange", lw=0.8, alpha=0.9, label="regular")
-    axes[0].legend(loc="upper right", fontsize="x-small")
+    axes[0].plot(a, sig.regular, color="tab:orange", lw=0.6, alpha=0.8,
+                 label=f"regular signal: {shaft} + mesh orders k·{z}")
+    axes[0].legend(loc="upper right", fontsize="x-small", framealpha=0.9)
     axes[1].plot(a, sig.residual, color="tab:green", lw=0.8)
     axes[2].plot(a, sig.difference, color="tab:red", lw=0.8)
-    for ax, name in zip(axes, ("TSA", "Residual", "Difference")):
+    rows = (("Acceleration", "TSA: the recording averaged over whole revolutions (noise and other "
+                             "shafts average out)"),
+            ("Residual", "Residual = TSA − regular signal: what is left, a local tooth fault and noise"),
+            ("Difference", f"Difference = residual − first-order sidebands k·{z} {sidebands} of the mesh orders"))
+    for ax, (name, what) in zip(axes, rows):
         ax.set_ylabel(f"{name} ({unit})", fontsize="small")
+        ax.set_title(what, fontsize="small", loc="left")
         ax.grid(True, lw=0.3, alpha=0.5)
         ax.tick_params(labelsize="x-small")
-        if int(teeth) <= 200:
-            for k in range(int(teeth) + 1):
-                ax.axvline(k * full / int(teeth), color="0.75", lw=0.4, ls=":", zorder=0)
+        if z <= 200:
+            for k in range(z + 1):
+                ax.axvline(k * full / z, color="0.75", lw=0.4, ls=":", zorder=0)
     axes[-1].set_xlim(0, full)
-    axes[-1].set_xlabel("Shaft angle (deg)" if angle_unit == "deg" else "Shaft angle (rad)")
-    txt = (f"FM0 = {mets['fm0']:.3g}   FM4 = {mets['fm4']:.3g}   NA4 = {mets['na4']:.3g}   "
-           f"ER = {mets['energy_ratio']:.3g}")
-    axes[0].set_title(txt, fontsize="small")
+    axes[-1].set_xlabel(f"Shaft angle ({angle_unit}; dotted: one tooth-mesh period, 1/{z} rev)")
+    txt = (f"FM0 = {mets['fm0']:.3g} (TSA peak-to-peak / mesh-harmonic sum)   "
+           f"FM4 = {mets['fm4']:.3g} (kurtosis of the difference, 3 if Gaussian)\n"
+           f"NA4 = {mets['na4']:.3g} (kurtosis of the residual)   "
+           f"ER = {mets['energy_ratio']:.3g} (RMS difference / RMS regular)")
     if title:
-        fig.suptitle(title)
+        fig.suptitle(f"{title}\n{txt}", fontsize="medium")
+    else:
+        fig.suptitle(txt, fontsize="small")
     fig.tight_layout()
     return save_png(fig, p)
