@@ -121,3 +121,36 @@ def test_plot_time_and_spectrum_bad_inputs(tmp_path, mutate, match):
     r, f = mutate(recs, fm)
     with pytest.raises(ValueError, match=match):
         plot_time_and_spectrum(r, tmp_path / "bad.png", f)
+
+
+def test_time_and_spectrum_shows_revolutions_the_difference_and_labels_the_strong_harmonics(tmp_path, monkeypatch):
+    import gearml.plots.physics as mod
+    made, real = [], mod.new_figure
+    monkeypatch.setattr(mod, "new_figure", lambda *a, **kw: made.append(real(*a, **kw)) or made[-1])
+    recs, fm = _recordings(dur=1.5)
+    plot_time_and_spectrum(recs, tmp_path / "g.png", fm, n_harmonics=2, n_revolutions=2,
+                           log_amplitude=True, max_frequency_hz=1000.0)
+    axes = np.array(made[0].axes).reshape(3, 3)                 # rows 100, 300, 500 rpm
+    for (ax_t, ax_d, ax_f), rpm in zip(axes, (100.0, 300.0, 500.0)):
+        t_end = 2 * 60.0 / rpm                                  # two pinion revolutions
+        assert ax_t.lines[0].get_xdata()[-1] == pytest.approx(t_end, abs=2e-4)
+        rec = {r["condition"]: r["signal"] for r in recs if r["speed_rpm"] == rpm}
+        n = ax_d.lines[0].get_xdata().size
+        np.testing.assert_allclose(ax_d.lines[0].get_ydata(), (rec["pitted"] - rec["healthy"])[:n])
+        assert ax_d.get_ylabel() == "Difference (m/s²)" and "pitted − healthy, RMS" in ax_d.get_title()
+        assert ax_f.get_ylabel() == "Amplitude (dB re 1 m/s²)" and ax_f.get_xlabel() == "Frequency (Hz)"
+        # the signal's lines are f_m and 2 f_m, nothing else is labelled (noise); 2 f_m only
+        # where it lies 12 % of the band (120 Hz) from f_m, so that the labels cannot overlap
+        labels = sorted(t.get_text() for t in ax_f.texts)
+        assert labels == (["$2f_m$", "$f_m$"] if rpm == 500.0 else ["$f_m$"])
+        ticks = ax_f.collections[0].get_segments()              # a tick at every harmonic in view
+        np.testing.assert_allclose([seg[0][0] for seg in ticks], fm[f"{rpm:g} rpm"] * np.arange(1, len(ticks) + 1))
+        assert len(ticks) == int(1000.0 // fm[f"{rpm:g} rpm"])
+        lo, hi = ax_f.get_ylim()                                # fitted to the healthy spectrum
+        healthy = ax_f.lines[1].get_ydata()
+        assert healthy.min() < lo + 10 < np.median(healthy) and hi == pytest.approx(healthy.max() + 10)
+    with pytest.raises(ValueError, match="n_revolutions"):
+        plot_time_and_spectrum(recs, tmp_path / "bad.png", fm, n_revolutions=2, time_span_s=0.1)
+    # without a healthy recording in any row there is no difference column
+    plot_time_and_spectrum([r for r in recs if r["condition"] == "pitted"], tmp_path / "p.png", fm)
+    assert len(made[-1].axes) == 3 * 2

@@ -166,6 +166,39 @@ def _validate_recordings(recordings) -> list[dict]:
     return out
 
 
+def _shown_samples(rec: dict, time_span_s, n_revolutions) -> int:
+    """How many samples of ``rec`` the time panels show (all, a span, or whole revolutions)."""
+    sig, fs = rec["signal"], rec["fs_hz"]
+    span = time_span_s if n_revolutions is None else float(n_revolutions) * 60.0 / abs(rec["speed_rpm"])
+    return sig.size if span is None else max(2, min(sig.size, int(round(float(span) * fs))))
+
+
+def _strongest_harmonics(f, a, fm: float, f_hi: float, n: int) -> list[int]:
+    """The ``n`` mesh harmonics k (k·fm <= f_hi) with the largest amplitude within ±2 bins,
+    each at least 12 % of the band from those already chosen, so that their labels never
+    overlap, and 10 dB above the band's median amplitude (a harmonic in the noise is not
+    worth a label)."""
+    ks = np.arange(1, int(f_hi // fm) + 1)
+    if n <= 0 or ks.size == 0:
+        return []
+    idx = np.searchsorted(f, ks * fm)
+    level = np.array([a[max(i - 2, 0):i + 3].max() if i < a.size else -np.inf for i in idx])
+    floor = 10 ** (10 / 20) * float(np.median(a))
+    chosen: list[int] = []
+    for j in np.argsort(level)[::-1]:
+        if level[j] < floor:
+            break
+        if all(abs(ks[j] - k) * fm >= 0.12 * f_hi for k in chosen):
+            chosen.append(int(ks[j]))
+        if len(chosen) == n:
+            break
+    return sorted(chosen)
+
+
+def _to_db(a: np.ndarray) -> np.ndarray:
+    return 20.0 * np.log10(np.maximum(a, 1e-12))
+
+
 def plot_time_and_spectrum(
     recordings: Sequence[Mapping],
     path,
@@ -173,6 +206,8 @@ def plot_time_and_spectrum(
     n_harmonics: int = 4,
     *,
     time_span_s: float | None = None,
+    n_revolutions: float | None = None,
+    reference_condition: str | None = "healthy",
     max_frequency_hz: float | None = None,
     log_amplitude: bool = False,
     title: str | None = None,
@@ -180,12 +215,12 @@ def plot_time_and_spectrum(
     width_in: float = 11.0,
     dpi: int = 100,
 ) -> Path:
-    """Grid: one row per label (speed), columns = time signal | amplitude spectrum.
+    """Grid: one row per label (speed), columns = time signal | difference | amplitude spectrum.
 
     Input structure -- ``recordings`` is a list of dicts, one per recorded channel::
 
         {"label": "300 rpm",       # row key; rows are sorted by speed_rpm, then first appearance
-         "speed_rpm": 300.0,       # pinion speed, for the row title
+         "speed_rpm": 300.0,       # pinion speed, for the row title and n_revolutions
          "fs_hz": 10_000.0,        # sample rate of `signal`
          "signal": np.ndarray,     # 1-D, e.g. SensorModel.apply output (m/s²)
          "condition": "healthy",   # overlay key within a row: "healthy" → blue, on top;
@@ -194,12 +229,20 @@ def plot_time_and_spectrum(
         }
 
     Recordings sharing a ``label`` are overlaid in that row (each (label, condition) pair at most
-    once). ``mesh_frequency_hz_by_label[label]`` gives f_m = Z1·n1/60 for each row; dashed lines
-    mark k·f_m for k = 1..n_harmonics on the spectrum.
+    once). Where a row holds the ``reference_condition`` and others, the middle column shows
+    each other condition minus the reference, sample by sample over the time span shown (same
+    sample rate; the shorter length): simulated with the same seed, the sensor noise cancels
+    and what is left is what the fault adds, which the overlay hides under the reference.
+    The column is left out when no row has such a pair (or ``reference_condition`` is None).
 
-    time_span_s : show only the first ``time_span_s`` of each signal (None → all of it).
-    max_frequency_hz : spectrum x-limit (None → min(Nyquist, (n_harmonics + 1)·f_m)).
-    log_amplitude : log-scale spectrum amplitude.
+    time_span_s / n_revolutions : show only the first ``time_span_s`` seconds, or the first
+        ``n_revolutions`` pinion revolutions (60 / speed_rpm s each), of each signal (at most
+        one of them; None → all of it).
+    Spectrum: the amplitude spectrum of each whole signal and of the difference (black), in
+    dB re 1 unit with ``log_amplitude`` (else linear), up to ``max_frequency_hz`` (None →
+    Nyquist). ``mesh_frequency_hz_by_label[label]`` gives f_m = Z1·n1/60 for each row: every
+    mesh harmonic k·f_m in view is ticked at the top edge, and the ``n_harmonics`` strongest
+    (in the reference's spectrum) are marked with a dashed line and labelled k·f_m.
     The PNG is ``width_in·dpi`` × ``n_rows·row_height_in·dpi`` pixels.
     """
     recs = _validate_recordings(recordings)
@@ -209,6 +252,11 @@ def plot_time_and_spectrum(
         raise ValueError("mesh_frequency_hz_by_label must be a mapping {label: f_m in Hz}")
     if time_span_s is not None and not (float(time_span_s) > 0):
         raise ValueError(f"time_span_s must be positive, got {time_span_s!r}")
+    if n_revolutions is not None:
+        require(time_span_s is None, "", "n_revolutions", n_revolutions, "cannot be given with time_span_s")
+        positive_finite("", "n_revolutions", n_revolutions)
+        require(all(r["speed_rpm"] > 0 for r in recs), "", "n_revolutions", n_revolutions,
+                "needs every speed_rpm positive")
     if max_frequency_hz is not None and not (float(max_frequency_hz) > 0):
         raise ValueError(f"max_frequency_hz must be positive, got {max_frequency_hz!r}")
 
@@ -225,49 +273,100 @@ def plot_time_and_spectrum(
         if not (fm > 0 and math.isfinite(fm)):
             raise ValueError(f"mesh_frequency_hz_by_label[{lab!r}] must be positive, got {fm!r}")
         fm_by_row[lab] = fm
+    # per row: the reference recording and the ones compared with it
+    refs = {}
+    for lab in order:
+        ref = [r for r in rows[lab] if r["condition"] == reference_condition]
+        others = [r for r in rows[lab] if r["condition"] != reference_condition]
+        if ref and others:
+            bad = [r["condition"] for r in others if r["fs_hz"] != ref[0]["fs_hz"]]
+            if bad:
+                raise ValueError(f"row {lab!r}: {bad} have another fs_hz than {reference_condition!r}")
+            refs[lab] = (ref[0], others)
+    n_cols = 3 if refs else 2
 
     n_rows = len(order)
     fig = new_figure((width_in, row_height_in * n_rows), dpi)
-    axes = fig.subplots(n_rows, 2, squeeze=False)
+    axes = fig.subplots(n_rows, n_cols, squeeze=False,
+                        gridspec_kw=dict(width_ratios=(1.0, 1.0, 1.2) if n_cols == 3 else (1.0, 1.2)))
     for i, lab in enumerate(order):
-        ax_t, ax_f = axes[i]
+        ax_t, ax_f = axes[i][0], axes[i][-1]
         fm = fm_by_row[lab]
-        nyq = min(r["fs_hz"] for r in rows[lab]) / 2.0
-        f_hi = float(max_frequency_hz) if max_frequency_hz is not None else min(nyq, (n_harmonics + 1) * fm)
-        for r in rows[lab]:
-            sig, fs = r["signal"], r["fs_hz"]
-            n_show = sig.size if time_span_s is None else max(2, min(sig.size, int(round(time_span_s * fs))))
-            t = r["t0_s"] + np.arange(n_show) / fs
-            style = styles[r["condition"]]
-            ax_t.plot(t, sig[:n_show], label=r["condition"], **style)
-            f, a = amplitude_spectrum(sig, fs)
-            keep = f <= f_hi
-            ax_f.plot(f[keep], a[keep], label=r["condition"], **style)
-        label_all = fm / f_hi > 0.05  # room for a text label at every harmonic line
-        for h in range(1, int(n_harmonics) + 1):
-            if h * fm <= f_hi:
-                ax_f.axvline(h * fm, color="0.35", lw=0.7, ls="--", zorder=0)
-            if h * fm <= f_hi and (label_all or h == 1):
-                ax_f.annotate("$f_m$" if h == 1 else f"${h}f_m$", xy=(h * fm, 1.0),
-                              xycoords=("data", "axes fraction"), xytext=(2, -10),
-                              textcoords="offset points", fontsize="x-small", color="0.3")
-        ax_f.set_xlim(0.0, f_hi)
-        if log_amplitude:
-            ax_f.set_yscale("log")
         unit = rows[lab][0]["unit"]
         speed = rows[lab][0]["speed_rpm"]
         row = lab if f"{speed:g}" in lab else f"{lab} ({speed:g} rpm)"
-        ax_t.set_title(f"{row}: time signal", fontsize="small")
-        ax_f.set_title(f"{row}: amplitude spectrum, $f_m$ = {fm:.1f} Hz", fontsize="small")
+        nyq = min(r["fs_hz"] for r in rows[lab]) / 2.0
+        f_hi = min(nyq, float(max_frequency_hz)) if max_frequency_hz is not None else nyq
+        # the reference last, so that it is drawn on top where the traces coincide
+        drawn = sorted(rows[lab], key=lambda r: r["condition"] == reference_condition)
+        spectra = {}
+        for r in drawn:
+            sig, fs = r["signal"], r["fs_hz"]
+            n_show = _shown_samples(r, time_span_s, n_revolutions)
+            t = r["t0_s"] + np.arange(n_show) / fs
+            style = styles[r["condition"]]
+            # thin: a trace of hundreds of resonance cycles per mesh period is otherwise a block
+            ax_t.plot(t, sig[:n_show], label=r["condition"], **{**style, "lw": 0.4})
+            f, a = amplitude_spectrum(sig, fs)
+            keep = f <= f_hi
+            spectra[r["condition"]] = (f[keep], a[keep])
+            ax_f.plot(f[keep], _to_db(a[keep]) if log_amplitude else a[keep], label=r["condition"], **style)
+        shown = _shown_samples(rows[lab][0], time_span_s, n_revolutions)
+        span = (f"first {float(n_revolutions):g} pinion revolutions ({shown / rows[lab][0]['fs_hz']:.2f} s)"
+                if n_revolutions is not None else f"{shown / rows[lab][0]['fs_hz']:.2f} s")
+        ax_t.set_title(f"{row}: acceleration, {span}", fontsize="small")
         ax_t.set_ylabel(f"Acceleration ({unit})", fontsize="small")
-        ax_f.set_ylabel(f"Amplitude ({unit})", fontsize="small")
-        for ax in (ax_t, ax_f):
+        ax_t.legend(loc="upper right", fontsize="x-small")
+        if n_cols == 3:
+            ax_d = axes[i][1]
+            if lab in refs:
+                ref, others = refs[lab]
+                rms_ref = float(np.sqrt(np.mean(ref["signal"] ** 2)))
+                notes = []
+                for r in others:
+                    n = min(r["signal"].size, ref["signal"].size)
+                    d = r["signal"][:n] - ref["signal"][:n]
+                    n_show = min(n, _shown_samples(r, time_span_s, n_revolutions))
+                    name = f"{r['condition']} − {reference_condition}"
+                    ax_d.plot(r["t0_s"] + np.arange(n_show) / r["fs_hz"], d[:n_show],
+                              color=styles[r["condition"]]["color"], lw=0.8, label=name)
+                    f, a = amplitude_spectrum(d, r["fs_hz"])
+                    keep = f <= f_hi
+                    ax_f.plot(f[keep], _to_db(a[keep]) if log_amplitude else a[keep], color="k", lw=0.4,
+                              alpha=0.6, zorder=4, label=name)
+                    rms = float(np.sqrt(np.mean(d ** 2)))
+                    notes.append(f"{name}, RMS {rms:.3g} {unit} ({100 * rms / rms_ref:.2g} % of "
+                                 f"{reference_condition})")
+                ax_d.set_title(f"{row}: " + "; ".join(notes), fontsize="small")
+                ax_d.set_ylabel(f"Difference ({unit})", fontsize="small")
+                ax_d.axhline(0.0, color="0.4", lw=0.5, zorder=0)
+                ax_d.legend(loc="upper right", fontsize="x-small")
+            else:
+                ax_d.set_axis_off()
+        # mesh harmonics: a tick for each in view, a dashed line and a label for the strongest
+        f0, a0 = spectra.get(reference_condition, next(iter(spectra.values())))
+        ks = np.arange(1, int(f_hi // fm) + 1)
+        ax_f.vlines(ks * fm, 0.96, 1.0, transform=ax_f.get_xaxis_transform(), color="0.2", lw=0.6)
+        for k in _strongest_harmonics(f0, a0, fm, f_hi, int(n_harmonics)):
+            ax_f.axvline(k * fm, color="0.35", lw=0.7, ls="--", zorder=0)
+            ax_f.annotate("$f_m$" if k == 1 else f"${k}f_m$", xy=(k * fm, 0.96),
+                          xycoords=("data", "axes fraction"), xytext=(2, -9), textcoords="offset points",
+                          fontsize="x-small", color="0.15",
+                          bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none", alpha=0.7))
+        ax_f.set_xlim(0.0, f_hi)
+        if log_amplitude:
+            lv = _to_db(a0)
+            ax_f.set_ylim(float(np.percentile(lv, 1.0)) - 10.0, float(lv.max()) + 10.0)
+        ax_f.set_title(f"{row}: spectrum, $f_m$ = {fm:.1f} Hz (ticks: its harmonics)", fontsize="small")
+        ax_f.set_ylabel(f"Amplitude (dB re 1 {unit})" if log_amplitude else f"Amplitude ({unit})",
+                        fontsize="small")
+        ax_f.legend(loc="lower left", fontsize="x-small", ncol=3, framealpha=0.85)
+        for ax in axes[i]:
             ax.grid(True, lw=0.3, alpha=0.5)
             ax.tick_params(labelsize="x-small")
-        ax_t.legend(loc="upper right", fontsize="x-small")
-        if i == n_rows - 1:
-            ax_t.set_xlabel("Time (s)", fontsize="small")
-            ax_f.set_xlabel("Frequency (Hz)", fontsize="small")
+        for ax in axes[i][:-1]:
+            ax.set_xlabel("Time (s)", fontsize="small")
+        ax_f.set_xlabel("Frequency (Hz)", fontsize="small")
     if title:
         fig.suptitle(title)
     fig.tight_layout()
