@@ -6,12 +6,14 @@ pair at 100/300/500 rpm and write plots and a summary table (``python -m gearml.
 Writes, under ``--out``:
 
 * ``tvms.png``: mesh stiffness over one pinion revolution, healthy vs pitted (seed Fig. 4);
-* ``time_and_spectrum.png``: acceleration and its spectrum at 100/300/500 rpm, healthy vs
-  pitted, mesh harmonics marked (seed Figs. 6-9);
-* ``spectrograms.png``: Kaiser(256, beta 5) STFT, healthy vs pitted at 100/300/500 rpm
-  (seed Figs. 11 and 20);
-* ``rpm_waterfall.png``: RPM-frequency waterfall of a 100 -> 500 rpm run-up, healthy vs
-  pitted (seed Figs. 12 and 19); ``order_map.png``: its RPM-order map;
+* ``time_and_spectrum.png``: acceleration over two pinion revolutions, pitted minus
+  healthy, and the spectrum (dB re 1 m/s², mesh harmonics ticked, the strongest labelled)
+  at 100/300/500 rpm (seed Figs. 6-9);
+* ``spectrograms.png``: Kaiser(256, beta 5) STFT, healthy, pitted and pitted minus healthy
+  at 100/300/500 rpm (seed Figs. 11 and 20);
+* ``rpm_waterfall.png``: RPM-frequency map (2-D, dB re 1 m/s²) of a 100 -> 500 rpm run-up,
+  healthy, pitted and pitted minus healthy (seed Figs. 12 and 19); ``order_map.png``: the
+  pitted run-up's RPM-order map and that of pitted minus healthy, mesh harmonics on top;
 * ``tsa.png``: time-synchronous average of the pitted pinion at 300 rpm, with its
   regular/residual/difference signals;
 * ``transmission_error.png``: dynamic transmission error at 300 rpm over one pinion
@@ -40,8 +42,7 @@ from gearml.features.tsa import time_synchronous_average
 from gearml.features.spectral import amplitude_spectrum
 from gearml.plots.physics import (plot_time_and_spectrum, plot_transmission_error, plot_tvms,
                                   transmission_error_data)
-from gearml.plots.features import (plot_order_map, plot_rpm_frequency_waterfall, plot_spectrograms,
-                             plot_tsa)
+from gearml.plots.features import plot_order_map, plot_rpm_frequency_map, plot_spectrograms, plot_tsa
 from gearml.signals.sensor import SensorModel
 from gearml.signals.simulate import SimulationInput, simulate_batch
 
@@ -103,19 +104,27 @@ def run(out_dir: Path, duration_s: float, snr_db: float | None, severity: float,
                       "signal": x, "condition": condition})
     plot_time_and_spectrum(panel, out_dir / "time_and_spectrum.png",
                            {f"{s:.0f} rpm": pair.mesh_frequency_hz(s) for s in SPEEDS_RPM},
-                           time_span_s=min(duration_s, 60.0 / SPEEDS_RPM[0]),
-                           max_frequency_hz=5000.0, log_amplitude=True)
-    plot_spectrograms([(f"{c} {sp:.0f} rpm", rec.signals["acceleration_m_s2"], rec.fs_hz, sp)
-                       for (sp, c), rec in zip(labels, recs)], out_dir / "spectrograms.png")
+                           n_revolutions=2, max_frequency_hz=5000.0, log_amplitude=True, width_in=15.0)
+    acc = {key: rec.signals["acceleration_m_s2"] for key, rec in zip(labels, recs)}
+    plot_spectrograms([(f"{c} {sp:.0f} rpm", x, recs[0].fs_hz, sp) for sp in SPEEDS_RPM
+                       for c, x in (("healthy", acc[sp, "healthy"]), ("pitted", acc[sp, "pitted"]),
+                                    ("pitted − healthy", acc[sp, "pitted"] - acc[sp, "healthy"]))],
+                      out_dir / "spectrograms.png", ncols=3, shared_scale=[0, 0, 1] * len(SPEEDS_RPM),
+                      panel_size_in=(4.4, 3.0))
     ramp = SpeedProfile.ramp(100.0, 500.0, duration_s=4.0)
     runs = simulate_batch([SimulationInput(pair=pair, speed=ramp, torque_nm=torque_nm, faults=f,
                                            sensor=sensor, seed=seed, stiffness=k)
                            for f, k in (((), healthy_k), ((tooth,), pitted_k))], 4.0)
-    plot_rpm_frequency_waterfall([(name, r.signals["acceleration_m_s2"], r.fs_hz, r.signals["speed_rpm"])
-                                  for name, r in zip(("healthy run-up", "pitted run-up"), runs)],
-                                 out_dir / "rpm_waterfall.png")
-    plot_order_map(runs[1].signals["acceleration_m_s2"], runs[1].fs_hz, runs[1].signals["speed_rpm"],
-                   out_dir / "order_map.png", max_order=120, mark_orders=[19, 38, 57])
+    (xh, xp), rpm = (r.signals["acceleration_m_s2"] for r in runs), runs[1].signals["speed_rpm"]
+    # the same noise seed: pitted minus healthy is what the pit adds (own colour scale)
+    plot_rpm_frequency_map([("healthy run-up", xh, runs[0].fs_hz, rpm), ("pitted run-up", xp, runs[1].fs_hz, rpm),
+                            ("pitted − healthy", xp - xh, runs[1].fs_hz, rpm)],
+                           out_dir / "rpm_waterfall.png", ncols=3, shared_scale=[0, 0, 1],
+                           panel_size_in=(4.6, 4.0))
+    # up to the resonance near 3.5 kHz, where the mesh harmonics stand out of the noise
+    plot_order_map(xp, runs[1].fs_hz, rpm, out_dir / "order_map.png", reference=xh,
+                   label="pitted run-up", reference_label="healthy", max_order=1200,
+                   order_resolution=0.5, mesh_order=pair.pinion.teeth, figsize=(13.0, 5.0))
     pitted_300 = recs[labels.index((300.0, "pitted"))]
     tsa = time_synchronous_average(pitted_300.signals["acceleration_m_s2"], pitted_300.fs_hz,
                                    tach_v=pitted_300.signals["tach_v"])
