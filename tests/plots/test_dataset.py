@@ -20,3 +20,8 @@ def test_overview_written_with_labelled_axes(ci_root, tmp_path, monkeypatch):
     labels = {(a.get_xlabel(), a.get_ylabel()) for a in made[0].axes}
     assert ("", "recordings") in labels and ("speed (rpm)", "torque (N m)") in labels
     assert ("frequency (Hz)", "amplitude (m/s²)") in labels
+    # the coverage maps: one colour scale for every class and one colour bar naming it
+    cover = [a for a in made[0].axes if a.get_title().startswith("coverage")]
+    assert len(cover) == 2 and len({a.images[0].get_clim() for a in cover}) == 1
+    bars = [a for a in made[0].axes if a.get_ylabel() == "recordings per speed and torque"]
+    assert len(bars) == 1 and cover[-1].images[0].colorbar.ax is bars[0]

@@ -26,7 +26,7 @@ def _conditions():
 
 def test_confusion_figure(tmp_path):
     fig = ml.confusion_figure(np.array([[3, 1], [0, 4]]), ["healthy", "faulty"], "detection")
-    assert isinstance(fig, Figure) and _labels(fig) == [("predicted", "true")]
+    assert isinstance(fig, Figure) and _labels(fig) == [("predicted", "true"), ("", "count")]
     ax = fig.axes[0]
     assert [t.get_text() for t in ax.get_xticklabels()] == ["healthy", "faulty"]
     assert sorted(t.get_text() for t in ax.texts) == ["0", "1", "3", "4"]     # every count shown
@@ -50,11 +50,21 @@ def test_condition_heatmap_figure(tmp_path):
     _written(fig, tmp_path, "conditions")
 
 
-@pytest.mark.xfail(strict=True, reason="gearml.plots.ml draws its accuracy / AUROC heat maps without a "
-                   "colour bar (the values are printed in the cells); src change needed (#13 report)")
+def _colour_bar_label(fig, ax):
+    """The label of the colour bar of the image on ``ax`` (None without one)."""
+    cb = ax.images[0].colorbar
+    return None if cb is None else cb.ax.get_ylabel()
+
+
 def test_heat_maps_where_colour_carries_a_value_have_a_colour_bar():
     fig = ml.condition_heatmap_figure(_conditions(), "accuracy")
-    assert len(fig.axes) == 2
+    assert len(fig.axes) == 2 and _colour_bar_label(fig, fig.axes[0]) == "accuracy (fraction correct)"
+    assert fig.axes[0].images[0].get_clim() == (0, 1)          # the whole range: compares between runs
+    fig = ml.confusion_figure(np.array([[3, 1], [0, 4]]), ["healthy", "faulty"], "x", value_label="windows")
+    assert _colour_bar_label(fig, fig.axes[0]) == "windows" and fig.axes[0].images[0].get_clim() == (0, 4)
+    t = pd.DataFrame({"indicator": ["a"], "sim_auroc": [0.7]})
+    fig = ml.indicator_auroc_figure(t)
+    assert _colour_bar_label(fig, fig.axes[0]).startswith("AUROC")
 
 
 def test_learning_curve_figure(tmp_path):
@@ -69,18 +79,41 @@ def test_learning_curve_figure(tmp_path):
 
 
 def test_importance_figure_shows_the_top_features_largest_first(tmp_path):
-    fig = ml.importance_figure(["a", "b", "c", "d"], [0.1, 0.4, 0.3, 0.2], "importance", top=3)
+    fig = ml.importance_figure(["a", "b", "c", "d"], [0.1, 0.4, 0.3, 0.2], "importance", top=3,
+                               xlabel="decrease in balanced accuracy")
     ax = fig.axes[0]
     # barh draws bottom-up: the largest is the top row
     assert [t.get_text() for t in ax.get_yticklabels()] == ["d", "c", "b"]
     np.testing.assert_allclose([p.get_width() for p in ax.patches], [0.2, 0.3, 0.4])
+    assert ax.get_xlabel() == "decrease in balanced accuracy" and not ax.texts
     _written(fig, tmp_path, "importance")
 
 
-def test_examples_figure_titles_true_and_predicted(tmp_path):
+def test_importance_figure_leaves_out_zero_features_and_says_so(tmp_path):
+    fig = ml.importance_figure(["a", "b", "c", "d", "e"], [0.0, 0.2, 0.0, -0.05, 0.0], "imp")
+    ax = fig.axes[0]
+    assert [t.get_text() for t in ax.get_yticklabels()] == ["d", "b"]   # a negative one is kept
+    assert [t.get_text() for t in ax.texts] == ["3 of 5 features at zero importance, not shown"]
+    fig = ml.importance_figure(["a", "b"], [0.0, 0.0], "imp")
+    assert not fig.axes[0].patches and fig.axes[0].texts[0].get_text().startswith("2 of 2 features at zero")
+    _written(fig, tmp_path, "all_zero")
+
+
+def test_examples_figure_titles_true_and_predicted_with_axes_and_one_colour_bar(tmp_path):
     rows = pd.DataFrame({"grade_name": ["healthy", "severe"]})
-    fig = ml.examples_figure(np.zeros((2, 1, 8, 8)), rows, ["healthy", "healthy"], "examples")
-    assert [a.get_title() for a in fig.axes] == ["true healthy\npred healthy", "true severe\npred healthy"]
+    images = np.stack([np.full((1, 8, 8), -20.0), np.linspace(-80, 0, 64).reshape(1, 8, 8)])
+    fig = ml.examples_figure(images, rows, ["healthy", "healthy"], "examples",
+                             extent=(0.0, 0.5, 0.0, 5000.0), xlabel="time in the window (s)",
+                             ylabel="frequency (Hz)", value_label="STFT level (dB re 1 m/s²)")
+    panels, bar = fig.axes[:2], fig.axes[2:]
+    assert [a.get_title() for a in panels] == ["true healthy\npredicted healthy", "true severe\npredicted healthy"]
+    assert [a.title.get_color() for a in panels] == ["tab:green", "tab:red"]     # wrong in red
+    assert [a.get_xlabel() for a in panels] == ["time in the window (s)"] * 2
+    assert panels[0].get_ylabel() == "frequency (Hz)"
+    assert panels[0].images[0].get_extent() == [0.0, 0.5, 0.0, 5000.0]
+    # one scale for all panels, fitted to them, and one colour bar naming it
+    assert {a.images[0].get_clim() for a in panels} == {(-80.0, 0.0)}
+    assert len(bar) == 1 and bar[0].get_ylabel() == "STFT level (dB re 1 m/s²)"
     _written(fig, tmp_path, "examples")
 
 
@@ -100,7 +133,7 @@ def test_bad_inputs_raise():
         ml.condition_heatmap_figure(_conditions().drop(columns="accuracy"), "x")
     with pytest.raises(KeyError):
         ml.learning_curve_figure([{"train_loss": 1.0}], 0)
-    with pytest.raises(IndexError):
+    with pytest.raises(ValueError, match="one value per name"):
         ml.importance_figure(["a"], [0.1, 0.2], "x")
 
 

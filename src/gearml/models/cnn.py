@@ -17,9 +17,11 @@ is given, which may be ``numpy.memmap`` (nothing is loaded up front).
 from __future__ import annotations
 
 import copy
+import json
 import logging
 import math
 from dataclasses import dataclass, field, fields
+from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
@@ -341,6 +343,28 @@ class CNNEstimator:
         return out
 
 
+def _image_axes(run) -> dict:
+    """The axes of the CNN images of MLflow ``run`` as :func:`~gearml.plots.ml.examples_figure`
+    keywords, from the ``features.image`` params it logged and its dataset's sample rate
+    (the ``dataset.path`` tag): the family is given the images, not how they were made."""
+    p = run.data.params
+    if p.get("features.image.kind") == "tsa_residual":
+        n = int(p["features.image.n_freq"])
+        return dict(extent=(0.0, 360.0, -0.5, n - 0.5), xlabel="pinion angle (deg)",
+                    ylabel="order band (row; lowest first)",
+                    value_label="whitened TSA residual (dB re its noise level)")
+    try:
+        card = json.loads((Path(run.data.tags["dataset.path"]) / "dataset.json").read_text())
+        fs, duration = float(card["fs_hz"]), float(card["duration_s"])
+        f_lo, f_hi, window = (p.get(f"features.{k}") for k in ("image.f_min_hz", "image.f_max_hz", "window_s"))
+    except (KeyError, OSError, ValueError):
+        return {}   # a run logged without them: the figure keeps its generic image-cell axes
+    span = duration if window in (None, "None") else float(window)
+    top = fs / 2.0 if f_hi in (None, "None") else float(f_hi)
+    return dict(extent=(0.0, span, float(f_lo or 0.0), top), xlabel="time in the window (s)",
+                ylabel="frequency (Hz)", value_label="STFT level (dB re 1 m/s²)")
+
+
 class CNNFamily:
     """``model.family: cnn`` of ``python -m gearml.train``: one :class:`CNNEstimator` for
     the three tasks, logged as two MLflow pytorch models (:class:`TaskHead` ``detect`` and
@@ -377,11 +401,13 @@ class CNNFamily:
         hist = self.estimator_.history_
         mlflow.log_metric("best_epoch", hist.best_epoch)
         mlflow.log_figure(learning_curve_figure(hist.epochs, hist.best_epoch), "plots/learning_curves.png")
-        first = test.rows.reset_index(drop=True).drop_duplicates("grade_name")   # one per grade
+        rows = test.rows.reset_index(drop=True)
+        first = rows.drop_duplicates("grade_name").sort_values("grade")   # one per grade, in order
         ex_imgs = np.stack([test.inputs[i] for i in first.index])
         predicted = [grade_names[int(np.argmax(test_pred.grade_proba[i]))] for i in first.index]
         mlflow.log_figure(examples_figure(ex_imgs, first, predicted,
-                                          "test spectrograms: true vs predicted grade"),
+                                          "test images, the first of each true grade: true vs predicted grade",
+                                          **_image_axes(mlflow.get_run(mlflow.active_run().info.run_id))),
                           "plots/example_spectrograms.png")
 
     def log_models(self, test_inputs, extra_files: dict[str, list[str]]) -> dict:

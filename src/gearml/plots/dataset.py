@@ -1,4 +1,5 @@
-"""Dataset overview figure: class balance, design coverage, one spectrum per grade."""
+"""Dataset overview figure: class balance, design coverage (one colour scale and bar for
+every class), one spectrum per grade."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from gearml.features.spectral import amplitude_spectrum
-from gearml.plots.canvas import new_figure
+from gearml.plots.canvas import colour_bar, new_figure
 
 __all__ = ["plot_dataset_overview"]
 
@@ -34,13 +35,18 @@ def plot_dataset_overview(root, path) -> Path:
 
     speeds = sorted(manifest.speed_rpm.unique())
     torques = sorted(manifest.torque_nm.unique())
+    grids = {name: (manifest[manifest.grade_name == name].groupby(["torque_nm", "speed_rpm"]).size()
+                    .unstack(fill_value=0).reindex(index=torques, columns=speeds, fill_value=0))
+             for name in classes}
+    # one scale for every class, twice the largest count, so that the counts printed in the
+    # cells stay legible on the darkest cell
+    top = 2 * max(1, max(int(g.values.max()) for g in grids.values()))
+    cover = []
     for j, name in enumerate(classes):
         ax = fig.add_subplot(gs[0, j + 1])
-        sub = manifest[manifest.grade_name == name]
-        grid = (sub.groupby(["torque_nm", "speed_rpm"]).size()
-                .unstack(fill_value=0).reindex(index=torques, columns=speeds, fill_value=0))
-        ax.imshow(grid.values, origin="lower", aspect="auto", cmap="Blues",
-                       vmin=0, vmax=2 * max(1, int(grid.values.max())))
+        grid = grids[name]
+        im = ax.imshow(grid.values, origin="lower", aspect="auto", cmap="Blues", vmin=0, vmax=top)
+        cover.append(ax)
         for (r, c), v in np.ndenumerate(grid.values):
             ax.text(c, r, str(v), ha="center", va="center", fontsize=7)
         ax.set_xticks(range(len(speeds)), [f"{s:g}" for s in speeds], fontsize=7)
@@ -60,11 +66,14 @@ def plot_dataset_overview(root, path) -> Path:
         f, a = amplitude_spectrum(np.asarray(arr[0], dtype=float), float(row["fs_hz"]))
         ax.semilogy(f, a + 1e-12, lw=0.6, label=f"{name} ({row['speed_rpm']:g} rpm, "
                                                  f"{row['pitted_area_fraction']:.0%} pitted)")
+    ax.set_xlim(0.0, float(f[-1]))
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel("amplitude (m/s²)")
     ax.set_title("one example spectrum per class", fontsize=10)
     ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
+    # after the layout: a bar taking space from several grid cells defeats tight_layout
+    colour_bar(fig, im, cover, "recordings per speed and torque", fontsize=7)
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp.png")
     fig.savefig(tmp)

@@ -1,4 +1,8 @@
-"""Figures for model evaluation (Agg canvas, returned as matplotlib Figures for MLflow)."""
+"""Figures for model evaluation (Agg canvas, returned as matplotlib Figures for MLflow).
+
+Where colour carries a value (counts, accuracies, AUROCs, image levels) a colour bar names
+it; the values are printed in the cells as well where there are few.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +10,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from gearml.plots.canvas import new_figure
+from gearml.plots.canvas import colour_bar, new_figure
 
 __all__ = ["confusion_figure", "roc_figure", "reliability_figure", "condition_heatmap_figure", "learning_curve_figure",
            "importance_figure", "examples_figure", "indicator_auroc_figure"]
@@ -16,10 +20,13 @@ def _fig(w=5.0, h=4.0) -> Figure:
     return new_figure((w, h), 100)
 
 
-def confusion_figure(cm: np.ndarray, labels, title: str) -> Figure:
-    fig = _fig(1.2 + 0.7 * len(labels), 1.0 + 0.6 * len(labels))
+def confusion_figure(cm: np.ndarray, labels, title: str, value_label: str = "count") -> Figure:
+    """Confusion matrix ``cm`` (rows true, columns predicted ``labels``), counts in the cells
+    and on the colour bar (``value_label``: what is counted)."""
+    fig = _fig(2.2 + 0.7 * len(labels), 1.2 + 0.6 * len(labels))
     ax = fig.add_subplot()
-    ax.imshow(cm, cmap="Blues")
+    im = ax.imshow(cm, cmap="Blues", vmin=0)
+    colour_bar(fig, im, ax, value_label)
     for (i, j), v in np.ndenumerate(cm):
         ax.text(j, i, str(v), ha="center", va="center",
                 color="white" if v > cm.max() / 2 else "black", fontsize=8)
@@ -68,12 +75,15 @@ def reliability_figure(table: pd.DataFrame, ece: float) -> Figure:
 
 
 def condition_heatmap_figure(table: pd.DataFrame, title: str) -> Figure:
-    """``table``: columns speed_rpm, torque_nm, accuracy, n."""
+    """Accuracy per operating condition: ``table`` has columns speed_rpm, torque_nm, accuracy
+    (fraction correct, 0-1) and n (recordings); the colour scale is the whole 0-1 range, so
+    that colours compare between runs."""
     grid = table.pivot(index="torque_nm", columns="speed_rpm", values="accuracy").sort_index()
     counts = table.pivot(index="torque_nm", columns="speed_rpm", values="n").reindex_like(grid)
-    fig = _fig(1.5 + 1.0 * grid.shape[1], 1.2 + 0.7 * grid.shape[0])
+    fig = _fig(max(4.5, 2.5 + 1.0 * grid.shape[1]), 1.6 + 0.7 * grid.shape[0])
     ax = fig.add_subplot()
-    ax.imshow(grid.values, cmap="RdYlGn", vmin=0, vmax=1, origin="lower", aspect="auto")
+    im = ax.imshow(grid.values, cmap="RdYlGn", vmin=0, vmax=1, origin="lower", aspect="auto")
+    colour_bar(fig, im, ax, "accuracy (fraction correct)")
     for (i, j), v in np.ndenumerate(grid.values):
         if np.isfinite(v):
             ax.text(j, i, f"{v:.2f}\n(n={int(counts.values[i, j])})", ha="center", va="center", fontsize=7)
@@ -100,30 +110,60 @@ def learning_curve_figure(epochs: list[dict], best_epoch: int) -> Figure:
     return fig
 
 
-def importance_figure(names, values, title: str, top: int = 20) -> Figure:
-    order = np.argsort(values)[::-1][:top][::-1]
-    fig = _fig(6, 0.8 + 0.25 * len(order))
+def importance_figure(names, values, title: str, top: int = 20, xlabel: str = "importance") -> Figure:
+    """The ``top`` features by ``values`` (largest at the top), as bars along ``xlabel`` (say
+    which importance and its unit). Features at exactly zero are left out and counted in a
+    note: a bar of zero length says nothing."""
+    v = np.asarray(values, dtype=float)
+    if v.ndim != 1 or len(names) != v.size:
+        raise ValueError(f"names ({len(names)}) and values ({v.shape}) must be one value per name")
+    nonzero = np.flatnonzero(v != 0.0)
+    order = nonzero[np.argsort(v[nonzero], kind="stable")[::-1][:top]][::-1]
+    fig = _fig(6, 1.3 + 0.25 * max(len(order), 2))
     ax = fig.add_subplot()
-    ax.barh(np.arange(len(order)), np.asarray(values)[order])
+    ax.barh(np.arange(len(order)), v[order])
     ax.set_yticks(np.arange(len(order)), [names[i] for i in order], fontsize=7)
+    ax.axvline(0.0, color="0.3", lw=0.6)
+    ax.set_xlabel(xlabel, fontsize=8)
+    n_zero = v.size - nonzero.size
+    if n_zero:
+        ax.annotate(f"{n_zero} of {v.size} features at zero importance, not shown"
+                    + ("" if len(order) else " (the model's score does not change when any is permuted)"),
+                    xy=(0.5, 0.5 if not len(order) else 0.01), xycoords="axes fraction", ha="center",
+                    va="center" if not len(order) else "bottom", fontsize=7, color="0.3")
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
     return fig
 
 
-def examples_figure(images: np.ndarray, rows: pd.DataFrame, pred_labels, title: str) -> Figure:
-    """One example image per true class, titled with true and predicted label."""
+def examples_figure(images: np.ndarray, rows: pd.DataFrame, pred_labels, title: str, *,
+                    extent=None, xlabel: str = "image column", ylabel: str = "image row",
+                    value_label: str = "image value") -> Figure:
+    """One example image per row of ``rows`` (e.g. one per true grade), titled with the true
+    (``grade_name``) and predicted label (green when they agree, red when not). ``extent``
+    ``(x0, x1, y0, y1)`` places the images on their axes (``xlabel``, ``ylabel``, with units);
+    one colour scale, fitted to all panels, on one colour bar (``value_label``)."""
     n = len(rows)
-    fig = _fig(2.2 * n, 2.6)
-    for k in range(n):
-        ax = fig.add_subplot(1, n, k + 1)
-        ax.imshow(np.asarray(images[k][0]), origin="lower", aspect="auto", cmap="magma")
-        r = rows.iloc[k]
-        ax.set_title(f"true {r['grade_name']}\npred {pred_labels[k]}", fontsize=7)
-        ax.set_xticks([])
-        ax.set_yticks([])
+    imgs = [np.asarray(images[k][0], dtype=float) for k in range(n)]
+    lo = min(float(np.min(im)) for im in imgs)
+    hi = max(float(np.max(im)) for im in imgs)
+    fig = _fig(1.2 + 2.3 * n, 3.0)
+    axes = [fig.add_subplot(1, n, k + 1) for k in range(n)]
+    for k, ax in enumerate(axes):
+        im = ax.imshow(imgs[k], origin="lower", aspect="auto", cmap="magma", vmin=lo,
+                       vmax=hi if hi > lo else lo + 1.0, extent=extent)
+        true, pred = str(rows.iloc[k]["grade_name"]), str(pred_labels[k])
+        ax.set_title(f"true {true}\npredicted {pred}", fontsize=7,
+                     color="tab:green" if true == pred else "tab:red")
+        ax.set_xlabel(xlabel, fontsize=7)
+        ax.tick_params(labelsize=6)
+        if k == 0:
+            ax.set_ylabel(ylabel, fontsize=7)
+        else:
+            ax.tick_params(labelleft=False)
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
+    colour_bar(fig, im, axes, value_label)
     return fig
 
 
@@ -131,9 +171,10 @@ def indicator_auroc_figure(table: pd.DataFrame) -> Figure:
     """``table``: one row per ``indicator``, AUROC columns ending in ``_auroc`` (gearml.validation.indicators)."""
     show = [c for c in table.columns if c.endswith("_auroc")]
     v = table[show].to_numpy(float)
-    fig = _fig(1.6 + 0.8 * len(show), 1.0 + 0.22 * len(table))
+    fig = _fig(2.6 + 0.8 * len(show), 1.0 + 0.22 * len(table))
     ax = fig.add_subplot()
-    ax.imshow(v, cmap="RdYlGn", vmin=0, vmax=1, aspect="auto")
+    im = ax.imshow(v, cmap="RdYlGn", vmin=0, vmax=1, aspect="auto")
+    colour_bar(fig, im, ax, "AUROC (0.5: chance)")
     for (i, j), x in np.ndenumerate(v):
         ax.text(j, i, f"{x:.2f}", ha="center", va="center", fontsize=6)
     ax.set_xticks(range(len(show)), [c.removesuffix("_auroc") for c in show], rotation=35,
