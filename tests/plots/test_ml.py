@@ -85,7 +85,7 @@ def test_importance_figure_shows_the_top_features_largest_first(tmp_path):
     # barh draws bottom-up: the largest is the top row
     assert [t.get_text() for t in ax.get_yticklabels()] == ["d", "c", "b"]
     np.testing.assert_allclose([p.get_width() for p in ax.patches], [0.2, 0.3, 0.4])
-    assert ax.get_xlabel() == "decrease in balanced accuracy" and not ax.texts
+    assert ax.get_xlabel() == "decrease in balanced accuracy" and not ax.texts and ax.get_title() == "importance"
     _written(fig, tmp_path, "importance")
 
 
@@ -93,9 +93,12 @@ def test_importance_figure_leaves_out_zero_features_and_says_so(tmp_path):
     fig = ml.importance_figure(["a", "b", "c", "d", "e"], [0.0, 0.2, 0.0, -0.05, 0.0], "imp")
     ax = fig.axes[0]
     assert [t.get_text() for t in ax.get_yticklabels()] == ["d", "b"]   # a negative one is kept
-    assert [t.get_text() for t in ax.texts] == ["3 of 5 features at zero importance, not shown"]
+    assert ax.get_title() == "imp\nall 2 non-zero; 3 of 5 at zero, not drawn"
+    fig = ml.importance_figure(list("abcde"), [0.0, 0.2, 0.1, -0.05, 0.0], "imp", top=2)
+    assert fig.axes[0].get_title() == "imp\ntop 2 of 3 non-zero; 2 of 5 at zero, not drawn"
     fig = ml.importance_figure(["a", "b"], [0.0, 0.0], "imp")
-    assert not fig.axes[0].patches and fig.axes[0].texts[0].get_text().startswith("2 of 2 features at zero")
+    assert not fig.axes[0].patches and fig.axes[0].get_title() == "imp\nall 2 features at zero"
+    assert [t.get_text() for t in fig.axes[0].texts] == ["no feature changes the score when permuted"]
     _written(fig, tmp_path, "all_zero")
 
 

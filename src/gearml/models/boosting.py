@@ -173,8 +173,8 @@ class BoostingFamily:
             return
         mlflow.log_figure(importance_figure(imp.feature.tolist(), imp.importance.to_numpy(),
                                             "detector permutation importance (validation)",
-                                            xlabel="decrease in balanced accuracy when the feature is "
-                                                   "permuted (mean of 3 repeats)"),
+                                            xlabel="decrease in balanced accuracy when permuted "
+                                                   "(mean of 3 repeats)"),
                           "plots/feature_importance.png")
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "feature_importance.csv"

@@ -119,19 +119,23 @@ def importance_figure(names, values, title: str, top: int = 20, xlabel: str = "i
         raise ValueError(f"names ({len(names)}) and values ({v.shape}) must be one value per name")
     nonzero = np.flatnonzero(v != 0.0)
     order = nonzero[np.argsort(v[nonzero], kind="stable")[::-1][:top]][::-1]
-    fig = _fig(6, 1.3 + 0.25 * max(len(order), 2))
+    fig = _fig(7, 1.3 + 0.25 * max(len(order), 2))
     ax = fig.add_subplot()
     ax.barh(np.arange(len(order)), v[order])
     ax.set_yticks(np.arange(len(order)), [names[i] for i in order], fontsize=7)
-    ax.axvline(0.0, color="0.3", lw=0.6)
     ax.set_xlabel(xlabel, fontsize=8)
     n_zero = v.size - nonzero.size
-    if n_zero:
-        ax.annotate(f"{n_zero} of {v.size} features at zero importance, not shown"
-                    + ("" if len(order) else " (the model's score does not change when any is permuted)"),
-                    xy=(0.5, 0.5 if not len(order) else 0.01), xycoords="axes fraction", ha="center",
-                    va="center" if not len(order) else "bottom", fontsize=7, color="0.3")
-    ax.set_title(title, fontsize=9)
+    shown = (f"top {len(order)} of {nonzero.size} non-zero" if len(order) < nonzero.size
+             else f"all {nonzero.size} non-zero")
+    if not len(order):
+        ax.set_title(f"{title}\nall {v.size} features at zero", fontsize=9)
+        ax.annotate("no feature changes the score when permuted", xy=(0.5, 0.5), xycoords="axes fraction",
+                    ha="center", va="center", fontsize=8, color="0.3")
+        ax.set_xticks([])
+    else:
+        ax.axvline(0.0, color="0.3", lw=0.6)
+        ax.set_title(f"{title}\n{shown}; {n_zero} of {v.size} at zero, not drawn" if n_zero else title,
+                     fontsize=9)
     fig.tight_layout()
     return fig
 
