@@ -39,7 +39,8 @@ from gearml.models.evaluation import (baseline_metrics, choose_threshold, evalua
 from gearml.models.families import FAMILIES
 from gearml.models.family import ModelFamily, Split
 from gearml.tracking.artifacts import log_evaluation_artifacts
-from gearml.tracking.conventions import LoggerConfig, flatten, git_commit, register_model, setup_mlflow, ui_command
+from gearml.tracking.conventions import (LoggerConfig, describe_run, flatten, git_commit, headline_metrics,
+                                        log_dataset_input, register_model, setup_mlflow, ui_command)
 
 log = logging.getLogger("gearml.training.run")
 
@@ -208,6 +209,8 @@ def train(raw: dict) -> dict:
             "monitoring": "baseline" if feats.baseline else "cold", "split.by": cfg.data.split.by}
     results: dict = {}
     with mlflow.start_run(run_name=run_name, tags=tags) as run:
+        log_dataset_input(manifest, name=str(ds.card.get("name")), content_hash=ds.card["content_hash"],
+                          path=ds_path)
         # params and config/resolved_config.yaml: the config as Hydra resolved it
         mlflow.log_params(flatten(public))
         mlflow.log_params({"n_train_recordings": int((split == "train").sum()),
@@ -258,6 +261,8 @@ def train(raw: dict) -> dict:
         mlflow.log_dict(public, "config/resolved_config.yaml")
         if ctx.hydra_dir and Path(ctx.hydra_dir).is_dir():
             mlflow.log_artifacts(ctx.hydra_dir, ".hydra")
+        describe_run(tags["task"], f"{family.name} ({cfg.model_name})",
+                     f"{ds.card.get('name')} ({ds.card['content_hash'][:16]})", metrics)
         registered, aliases = {}, {}
         if cfg.logger.register:
             for task in TASKS:
@@ -265,7 +270,8 @@ def train(raw: dict) -> dict:
                 mv, moved = register_model(
                     infos[task].model_uri, REGISTERED_NAMES[task], cfg.logger.alias,
                     score=val_metrics.get(key), score_name=key, dataset_hash=ds.card["content_hash"],
-                    tags={"family": family.name, "model": cfg.model_name, "task": task})
+                    tags={"family": family.name, "model": cfg.model_name, "task": task},
+                    metrics=headline_metrics(metrics, task))
                 registered[REGISTERED_NAMES[task]] = int(mv.version)
                 aliases[REGISTERED_NAMES[task]] = moved
             mlflow.set_tag("registered", json.dumps(registered))
@@ -342,8 +348,8 @@ def _print_summary(res: dict, run_name: str) -> None:
                            f" (@{res['alias']} stays on a version with a better validation score)")
             for k, v in res["registered"].items()))
     print(f"  MLflow run {res['run_id']} in experiment {res['experiment']!r}; review with:\n"
-          f"    {_ui(res['tracking_uri'])}")
+          f"    {_ui(res['tracking_uri'], res['experiment'])}")
 
 
-def _ui(uri: str) -> str:
-    return ui_command(uri)
+def _ui(uri: str, experiment: str | None = None) -> str:
+    return ui_command(uri, experiment)
