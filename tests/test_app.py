@@ -6,11 +6,12 @@ exit 2)."""
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
-from gearml._app import (CONF_DIR, EXIT_CONFIG_ERROR, OtherAppConfigError, apps, check_overrides, compose_config,
-                         config_groups, run_hydra_app)
+from gearml._app import (CONF_DIR, EXIT_CONFIG_ERROR, OtherAppConfigError, UnknownKeyError, apps, check_keys,
+                         check_overrides, compose_config, config_groups, run_hydra_app)
 
 # conf/<app>/: its config groups (data, logger and hydra are linked from conf/shared)
 GROUPS = {
@@ -97,6 +98,65 @@ def test_cli_refuses_another_apps_experiment_with_exit_code_2(tmp_path):
     assert not (tmp_path / "outputs").exists()
 
 
+# a mistyped key of each app and the key it names (Hydra alone: "To append to your config use
+# +channel.acceleration=...", exit 1)
+TYPOS = {
+    "detectability": ("max_recording=3", "max_recordings"),
+    "evaluate": ("trainer.njobs=1", "trainer.n_jobs"),
+    "generate": ("sensor.snr=3", "sensor.snr_db"),
+    "predict": ("channel.acceleration=a1", "channels.acceleration"),
+    "rig": ("data.chanel=a2", "data.channel"),
+    "train": ("model.learning_rat=0.1", "model.learning_rate"),
+}
+
+
+def test_every_app_has_a_typo_case():
+    assert set(TYPOS) == set(GROUPS)
+
+
+@pytest.mark.parametrize("app", sorted(TYPOS))
+def test_a_mistyped_key_is_refused_naming_the_closest_key(app):
+    typo, meant = TYPOS[app]
+    compose_config(app, [f"{meant}={typo.split('=')[1]}"])          # the key meant is real
+    with pytest.raises(UnknownKeyError, match=rf"^{typo.replace('.', '[.]')}: gearml\.{app} has no key "
+                                              rf"'{typo.split('=')[0]}'.*; did you mean {meant}\?$"):
+        compose_config(app, [typo])
+
+
+def test_key_checks_follow_the_group_choices_and_leave_hydra_its_own():
+    with pytest.raises(UnknownKeyError, match=r"model.epoch=3: gearml.train has no key 'model.epoch' "
+                                              r"\(with model=cnn\); did you mean model.epochs\?"):
+        check_keys("train", ["model=cnn", "model.epoch=3"])
+    # a sweep: the key must exist for every job (hgb has no epochs)
+    with pytest.raises(UnknownKeyError, match=r"\(with model=hgb\)"):
+        check_keys("train", ["model=hgb,cnn", "model.epochs=3"])
+    check_keys("train", ["model=cnn", "model.epochs=3", "data_root=/x", "~logger", "+model.extra=1",
+                         "hydra.run.dir=x", "experiment=train_ci"])
+    check_keys("generate", ["operating.speeds_rpm.0=1", "sensor.snr_db=3", "seed=1,2"])
+    with pytest.raises(UnknownKeyError, match="its top-level keys: "):
+        check_keys("predict", ["zzzzzz=1"])
+
+
+_TYPO = """
+import sys
+from gearml._app import run_hydra_app
+app, sys.argv = sys.argv[1], [sys.argv[1], *sys.argv[2:]]
+run_hydra_app(app, lambda cfg: print("ran"), ())
+"""
+
+
+@pytest.mark.slow   # six command starts (about 3 s each on 2 cores); check_keys is tested in process
+@pytest.mark.parametrize("app", sorted(TYPOS))
+def test_cli_mistyped_key_exits_2_naming_the_key(app, tmp_path):
+    typo, meant = TYPOS[app]
+    r = subprocess.run([sys.executable, "-c", _TYPO, app, typo], capture_output=True, text=True, cwd=tmp_path,
+                       timeout=120)
+    assert r.returncode == 2, (r.returncode, r.stderr)
+    assert r.stderr.startswith(f"error: {typo}: gearml.{app} has no key") and f"did you mean {meant}?" in r.stderr
+    assert "ran" not in r.stdout and "To append to your config" not in r.stderr
+    assert not any(tmp_path.iterdir())                       # refused before any run folder
+
+
 _HELP = """
 import sys
 from gearml._app import run_hydra_app
@@ -141,6 +201,15 @@ def test_the_job_gets_the_plain_resolved_config_and_its_context(monkeypatch, tmp
     assert seen["_cwd"] == str(tmp_path)
     assert seen["_overrides"] == ["experiment=ci", "seed=7", f"data_root={tmp_path}"]
     assert seen["_hydra_dir"] and (tmp_path / seen["_hydra_dir"] / "overrides.yaml").is_file()
+    # run folders live under data_root/hydra/<app>/, never in an outputs/ of the working directory
+    assert Path(seen["_hydra_dir"]).is_relative_to(tmp_path / "hydra" / "generate")
+    assert not (tmp_path / "outputs").exists()
+
+
+def test_run_folders_default_to_data_hydra(monkeypatch, tmp_path):
+    seen = {}
+    _run(monkeypatch, tmp_path, "predict", seen.update, (ValueError,), "input=x")
+    assert Path(seen["_hydra_dir"]).resolve().is_relative_to(tmp_path / "data" / "hydra" / "predict")
 
 
 def test_a_config_error_exits_2_with_its_message(monkeypatch, tmp_path, capsys):

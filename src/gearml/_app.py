@@ -5,11 +5,14 @@ Each app has its own config tree ``conf/<app>/``: ``config.yaml`` and one folder
 group, one YAML per option. Groups that several apps use live once in ``conf/shared/`` and are
 linked into each app that uses them (``conf/train/data -> ../shared/data``; every app links
 ``hydra``, the Hydra settings they share). A group option that only another app's tree has
-(``python -m gearml.train experiment=ci``) is refused before Hydra composes, naming its app.
+(``python -m gearml.train experiment=ci``) is refused before Hydra composes, naming its app;
+a ``KEY=VALUE`` whose key the composed config lacks (``channel.acceleration=a1``) is refused
+naming the closest key there is (Hydra itself would exit 1 suggesting ``+channel...``).
 """
 
 from __future__ import annotations
 
+import difflib
 import sys
 from pathlib import Path
 
@@ -19,6 +22,10 @@ EXIT_CONFIG_ERROR = 2
 
 class OtherAppConfigError(ValueError):
     """A ``GROUP=OPTION`` override that this app's config tree lacks (e.g. another app's)."""
+
+
+class UnknownKeyError(ValueError):
+    """A ``KEY=VALUE`` (or ``~KEY``) override naming a key the app's composed config lacks."""
 
 
 def apps() -> list[str]:
@@ -65,14 +72,76 @@ def _not_here(app: str, key: str, option: str, groups: dict) -> str:
     return f"{key}={option} {said}; {mine}"
 
 
+def check_keys(app: str, overrides) -> None:
+    """Raise :class:`UnknownKeyError` for a ``KEY=VALUE`` / ``~KEY`` whose key is not in the
+    config ``conf/<app>`` composes with the overrides' group choices, naming the closest key.
+
+    ``+KEY=VALUE`` (adding a key) is left to the typed configs, which name the closest field;
+    ``hydra.*`` and group choices are Hydra's. A sweep's group choice (``model=hgb,cnn``) is
+    checked against every option: the key must exist for each job of the sweep. Composes only
+    when there is a key to check (about 0.2 s).
+    """
+    import itertools
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from omegaconf import OmegaConf
+    parsed = OverridesParser.create().parse_overrides(list(overrides))
+    groups = set(config_groups(app)) | {"hydra"}
+    # the keys to look up: not group choices (``model=cnn``, ``~logger``), not Hydra's own
+    keys = [o for o in parsed if not o.is_add() and not o.is_force_add() and "/" not in o.key_or_group
+            and o.key_or_group not in groups and o.key_or_group.split(".")[0] != "hydra"]
+    if not keys:
+        return
+    choices = [[f"{o.key_or_group}={v}" for v in (o.sweep_string_iterator() if o.is_sweep_override()
+                                                 else [o.get_value_element_as_str()])]
+               for o in parsed if o.key_or_group in groups - {"hydra"} and not o.is_delete()]
+    for combo in itertools.product(*choices):
+        cfg = _compose(app, combo)
+        known = set(_dotted(OmegaConf.to_container(cfg, resolve=False)))
+        for o in keys:
+            key = o.key_or_group
+            if key not in known and not _under_leaf(key, known):
+                close = difflib.get_close_matches(key, sorted(known), n=1, cutoff=0.6)
+                hint = (f"did you mean {close[0]}?" if close else
+                        f"its top-level keys: {', '.join(sorted(k for k in known if '.' not in k))}")
+                raise UnknownKeyError(f"{o.input_line}: gearml.{app} has no key {key!r}"
+                                      + (f" (with {' '.join(combo)})" if combo else "") + f"; {hint}")
+
+
+def _dotted(node, prefix: str = ""):
+    """Every dotted key of a plain config (dict and list nodes included: ``channels``,
+    ``channels.acceleration``, ``operating.speeds_rpm``)."""
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield f"{prefix}{k}"
+            yield from _dotted(v, f"{prefix}{k}.")
+
+
+def _under_leaf(key: str, known: set) -> bool:
+    """``operating.speeds_rpm.0`` or ``data.grade_map.3``: a key inside a list or a free-form
+    dict value -- a leaf of the composed config that Hydra itself resolves."""
+    parts = key.split(".")
+    return any(".".join(parts[:i]) in known and not any(k.startswith(".".join(parts[:i]) + ".") for k in known)
+               for i in range(1, len(parts)))
+
+
+def _compose(app: str, overrides):
+    from hydra import compose, initialize_config_dir
+    with initialize_config_dir(version_base="1.3", config_dir=str(CONF_DIR / app)):
+        return compose("config", list(overrides))
+
+
 def compose_config(app: str, overrides=()) -> dict:
     """The resolved config of ``conf/<app>/config.yaml`` with ``overrides``, as a plain dict
     (what the app's job receives, less ``_cwd``/``_overrides``/``_hydra_dir``)."""
-    from hydra import compose, initialize_config_dir
+    from hydra.errors import ConfigCompositionException
     from omegaconf import OmegaConf
     check_overrides(app, overrides)
-    with initialize_config_dir(version_base="1.3", config_dir=str(CONF_DIR / app)):
-        return OmegaConf.to_container(compose("config", list(overrides)), resolve=True)
+    try:
+        cfg = _compose(app, overrides)
+    except ConfigCompositionException:
+        check_keys(app, overrides)       # a missing key: say which one is meant
+        raise
+    return OmegaConf.to_container(cfg, resolve=True)
 
 
 def run_hydra_app(app: str, job, errors: tuple[type[BaseException], ...]) -> None:
@@ -80,15 +149,21 @@ def run_hydra_app(app: str, job, errors: tuple[type[BaseException], ...]) -> Non
 
     The resolved config is passed as a plain dict with ``_cwd`` (the directory the command
     was started in), ``_overrides`` (the command-line overrides) and ``_hydra_dir`` (this
-    run's ``.hydra`` folder). Another app's group option, or any of ``errors``, is printed as
-    ``error: ...`` with exit code 2 (usage / config error).
+    run's ``.hydra`` folder). Another app's group option, a key the config lacks, or any of
+    ``errors``, is printed as ``error: ...`` with exit code 2 (usage / config error).
     """
     import hydra
+    from hydra.errors import HydraException
     from omegaconf import OmegaConf
 
+    overrides = [a for a in sys.argv[1:] if not a.startswith("-")]
     try:
-        check_overrides(app, [a for a in sys.argv[1:] if not a.startswith("-")])
-    except OtherAppConfigError as exc:
+        check_overrides(app, overrides)
+        check_keys(app, overrides)
+    except (OtherAppConfigError, UnknownKeyError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(EXIT_CONFIG_ERROR)
+    except HydraException as exc:     # an override Hydra cannot parse or compose: its message
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(EXIT_CONFIG_ERROR)
 
