@@ -3,10 +3,13 @@
 # folders and log file) and hydra.help (its --help text).
 job:
   chdir: false         # relative paths are taken from the directory the command was started in
+# Each run's folder (.hydra/: its config, overrides, log) goes under the app's data_root, beside
+# what the run writes (datasets, mlflow.db), not into an outputs/ folder wherever the command
+# was started; training logs the folder's .hydra/ with its MLflow run.
 run:
-  dir: outputs/${hydra:job.name}/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  dir: ${data_root}/hydra/${hydra:job.name}/${now:%Y-%m-%d}/${now:%H-%M-%S}
 sweep:
-  dir: multirun/${hydra:job.name}/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  dir: ${data_root}/hydra/multirun/${hydra:job.name}/${now:%Y-%m-%d}/${now:%H-%M-%S}
   subdir: ${hydra:job.num}
 help:
   footer: ""
