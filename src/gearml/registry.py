@@ -24,7 +24,7 @@ def main(argv=None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
     ap.add_argument("--data-root", default="data", help="where mlflow.db lives (default data)")
     sub = ap.add_subparsers(dest="cmd", required=True)
-    sub.add_parser("list", help="registered models, versions, aliases and test metrics")
+    sub.add_parser("list", help="registered models, versions, family, aliases and test metrics")
     pr = sub.add_parser("promote", help="point an alias (default champion) at a version")
     pr.add_argument("name")
     pr.add_argument("version", help="a version number, or @ALIAS for the version an alias points at")
@@ -37,7 +37,8 @@ def main(argv=None) -> int:
             if row["name"] != name:
                 name = row["name"]
                 print(name)
-            print(f"  v{row['version']:<4} {row['run_name']:<40} {row['metric']}={row['value']:.3f} "
+            print(f"  v{row['version']:<4} {row['family'] + ' (' + row['model'] + ')':<20} {row['run_name']:<40} "
+                  f"{row['metric']}={row['value']:.3f} "
                   f"{','.join(row['aliases'])}")
         return 0
     try:

@@ -16,10 +16,12 @@ def test_list_models_one_row_per_version_with_its_headline_metric(store_copy, tr
     hgb = trained_models["hgb"]
     rows = sorted(list_models(MlflowClient(store_copy)), key=lambda r: r["name"])
     assert rows == [
-        {"name": "gearml-detector", "version": 1, "run_name": "hgb|ci|condition-split",
+        {"name": "gearml-detector", "version": 1, "family": "boosting", "model": "hgb",
+         "run_name": "hgb|ci|condition-split",
          "metric": "test_detect_balanced_accuracy", "value": hgb["metrics"]["test_detect_balanced_accuracy"],
          "aliases": ["candidate"]},
-        {"name": "gearml-grader", "version": 1, "run_name": "hgb|ci|condition-split",
+        {"name": "gearml-grader", "version": 1, "family": "boosting", "model": "hgb",
+         "run_name": "hgb|ci|condition-split",
          "metric": "test_grade_macro_f1", "value": hgb["metrics"]["test_grade_macro_f1"],
          "aliases": ["candidate"]}]
 
@@ -48,6 +50,7 @@ def test_command_lists_and_promotes_with_exit_codes(store_copy, tmp_path, monkey
     assert command.main([*root, "list"]) == 0
     out = capsys.readouterr().out.splitlines()
     assert out[0] == "gearml-detector" and out[1].lstrip().startswith("v1") and out[1].endswith(" candidate")
+    assert out[1].split()[1:3] == ["boosting", "(hgb)"]
     assert "test_detect_balanced_accuracy=" in out[1] and "gearml-grader" in out
     assert command.main([*root, "promote", "gearml-detector", "1"]) == 0
     assert capsys.readouterr().out.strip() == "gearml-detector@champion -> version 1"

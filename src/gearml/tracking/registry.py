@@ -13,14 +13,16 @@ class RegistryError(ValueError):
 
 
 def list_models(client: MlflowClient) -> list[dict]:
-    """One row per registered version: model name, version, run name, the version's
+    """One row per registered version: model name, version, its family and model (version
+    tags; ``?`` for versions registered before they were written), run name, the version's
     headline test metric (detectors: balanced accuracy, graders: macro-F1) and aliases."""
     rows = []
     for rm in client.search_registered_models():
         for mv in sorted(client.search_model_versions(f"name='{rm.name}'"), key=lambda m: int(m.version)):
             run = client.get_run(mv.run_id)
             key = "test_detect_balanced_accuracy" if "detector" in rm.name else "test_grade_macro_f1"
-            rows.append({"name": rm.name, "version": int(mv.version), "run_name": run.info.run_name,
+            rows.append({"name": rm.name, "version": int(mv.version), "family": mv.tags.get("family", "?"),
+                         "model": mv.tags.get("model", "?"), "run_name": run.info.run_name,
                          "metric": key, "value": run.data.metrics.get(key, float("nan")),
                          "aliases": sorted(a for a, v in (rm.aliases or {}).items() if v == mv.version)})
     return rows
