@@ -20,7 +20,7 @@ GROUPS = {
     "generate": {"dynamics", "errors", "executor", "experiment", "faults", "gear", "operating", "sensor"},
     "predict": set(),
     "rig": {"logger"},
-    "train": {"data", "experiment", "features", "logger", "model", "trainer"},
+    "train": {"data", "executor", "experiment", "features", "logger", "model", "trainer"},
 }
 OPTIONS = [(app, f"{g}={o}") for app in GROUPS for g, opts in config_groups(app).items() for o in opts]
 
@@ -73,10 +73,10 @@ def test_the_message_names_the_owner_and_this_apps_options():
         return str(e.value)
     assert message("train", "experiment=ci") == (
         "experiment=ci belongs to gearml.generate (conf/generate/experiment/ci.yaml); "
-        "gearml.train's experiments: demo_units, demo_units_cnn, train_ci, tsa_cnn")
+        "gearml.train's experiments: demo_units, demo_units_cnn, fleet, train_ci, tsa_cnn")
     assert message("train", "data=phm2023") == (
         "data=phm2023 belongs to gearml.evaluate (conf/evaluate/recordings/phm2023.yaml: "
-        "recordings=phm2023); gearml.train's data options: demo, demo_units, paper_full")
+        "recordings=phm2023); gearml.train's data options: demo, demo_units, fleet, paper_full")
     assert message("rig", "+gear=seed_30_90").startswith("gear=seed_30_90 belongs to gearml.generate")
     assert message("rig", "data=demo").endswith("gearml.rig has no data group (its groups: logger)")
     assert message("train", "model=hgb,nope") == (
