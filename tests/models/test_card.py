@@ -90,3 +90,15 @@ def test_a_version_1_card_serves_the_cold_task_and_version_2_says_which():
     assert ModelCard.from_json(rel.to_json()) == rel and rel.to_dict()["schema_version"] == SCHEMA_VERSION == 2
     with pytest.raises(ModelCardError, match=r"field 'monitoring' = 'relative': must be one of \['cold', 'baseline'\]"):
         _card(monitoring="relative")
+
+
+def test_calibration_is_carried_and_a_card_without_it_is_uncalibrated():
+    """``calibration`` names the map inside the logged detector; cards written before it
+    existed (any version) had none."""
+    cal = _card(calibration="sigmoid")
+    assert ModelCard.from_json(cal.to_json()) == cal and cal.for_task("grade").calibration == "sigmoid"
+    older = {k: v for k, v in _card().to_dict().items() if k != "calibration"}
+    assert ModelCard.from_dict(older).calibration == "none"
+    with pytest.raises(ModelCardError, match=r"field 'calibration' = 'platt': must be one of "
+                                             r"\['none', 'sigmoid', 'isotonic'\]"):
+        _card(calibration="platt")

@@ -49,10 +49,10 @@ def test_the_registry_holds_both_families_under_their_config_names():
     assert set(FAMILIES) == {"boosting", "cnn"}
     for name, cls in FAMILIES.items():
         assert cls.name == name and cls.input_kind in INPUT_KINDS
-        for method in ("from_config", "fit", "predict", "log_diagnostics", "log_models"):
+        for method in ("from_config", "fit", "calibrate", "predict", "log_diagnostics", "log_models"):
             assert callable(getattr(cls, method)), (name, method)
         # the same parameters as the interface (a family is called only through it)
-        for method in ("fit", "predict", "log_diagnostics", "log_models"):
+        for method in ("fit", "calibrate", "predict", "log_diagnostics", "log_models"):
             assert list(inspect.signature(getattr(cls, method)).parameters) == \
                 list(inspect.signature(getattr(ModelFamily, method)).parameters), (name, method)
 

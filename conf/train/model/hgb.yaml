@@ -5,3 +5,5 @@ n_estimators: 300
 learning_rate: 0.05
 max_depth: null
 max_leaf_nodes: 31
+# P(faulty) calibrated on the validation split, inside the logged detector: none | sigmoid | isotonic
+calibration: sigmoid

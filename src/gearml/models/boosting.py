@@ -5,7 +5,9 @@
 fixed seed and single-process defaults suited to 2 cores. :class:`BoostingFamily` is the
 ``model.family: boosting`` of ``python -m gearml.train`` (:mod:`gearml.models.family`):
 a detector, a grader and a pitted-area regressor, each logged as an MLflow sklearn model
-whose signature names its feature columns.
+whose signature names its feature columns. A calibrated detector
+(:meth:`BoostingFamily.calibrate`) is logged as scikit-learn's ``CalibratedClassifierCV``
+around it, so the logged model needs nothing beyond scikit-learn to load.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from sklearn.inspection import permutation_importance
 from sklearn.utils.class_weight import compute_sample_weight
 
 from gearml.common.checks import choice
+from gearml.models.calibration import calibrated_classifier, recording_weights
 from gearml.models.evaluation import feature_columns
 from gearml.models.family import Predictions, Split, pip_requirements
 from gearml.plots.ml import importance_figure
@@ -98,11 +101,14 @@ class BoostingConfig:
                     max_depth=self.max_depth, max_leaf_nodes=self.max_leaf_nodes, n_jobs=n_jobs)
 
 
-# skops loads only the types it is told to trust: those of a fitted HistGradientBoosting
+# skops loads only the types it is told to trust: those of a fitted HistGradientBoosting,
+# and of the calibration around a calibrated detector
 _HGB_TRUSTED_TYPES = ["sklearn.ensemble._hist_gradient_boosting.predictor.TreePredictor",
                       "sklearn._loss.link.Interval", "sklearn._loss.link.LogitLink",
                       "sklearn._loss.link.MultinomialLogit", "sklearn._loss.loss.HalfBinomialLoss",
-                      "sklearn._loss.loss.HalfMultinomialLoss"]
+                      "sklearn._loss.loss.HalfMultinomialLoss",
+                      "sklearn.calibration._CalibratedClassifier", "sklearn.calibration._SigmoidCalibration",
+                      "sklearn.frozen._frozen.FrozenEstimator"]
 
 
 class BoostingFamily:
@@ -115,11 +121,18 @@ class BoostingFamily:
     name: ClassVar[str] = "boosting"
     input_kind: ClassVar[str] = "features"
 
+    #: where it trains and predicts: the CPU, whatever ``trainer.device`` (``auto`` gives cpu)
+    device: ClassVar[str] = "cpu"
+
     def __init__(self, config: BoostingConfig, seed: int = 0, n_jobs: int = 2):
         self.config, self.seed, self.n_jobs = config, seed, n_jobs
+        self.calibrated_, self.calibration_ = None, "none"
 
     @classmethod
-    def from_config(cls, model: dict, seed: int, num_threads: int) -> BoostingFamily:
+    def from_config(cls, model: dict, seed: int, num_threads: int, device: str = "cpu") -> BoostingFamily:
+        if device not in ("auto", "cpu"):
+            raise ValueError(f"trainer.device = {device!r}: the boosting family trains on the CPU only "
+                             "(trainer.device=cpu or auto)")
         md, cols = model.get("max_depth"), model.get("columns")
         return cls(BoostingConfig(kind=str(model["kind"]), n_estimators=int(model["n_estimators"]),
                                   learning_rate=float(model["learning_rate"]),
@@ -147,14 +160,31 @@ class BoostingFamily:
             X[gm], y.grade[gm], sample_weight=compute_sample_weight("balanced", y.grade[gm]))
         self.area_ = make_regressor(kind, **kw).fit(X, y.area)
         self.n_grades_ = n_grades
+        self.calibrated_, self.calibration_ = None, "none"
         return self
+
+    def calibrate(self, val: Split, method: str) -> BoostingFamily:
+        """Calibrate the detector's P(faulty) on ``val`` (:mod:`gearml.models.calibration`):
+        ``predict`` and the logged detector then give the calibrated probability. The score
+        calibrated is the detector's ``decision_function`` (log-odds) for hgb, its P(faulty)
+        for lightgbm and xgboost (which have none). ``method`` none: the raw detector."""
+        self.calibrated_ = None if method == "none" else calibrated_classifier(
+            self.detector_, val.inputs[self.columns_], val.labels.detect, method,
+            sample_weight=recording_weights(val.rows.recording_id))
+        self.calibration_ = method
+        return self
+
+    @property
+    def detect_model_(self):
+        """The detector as predicted and logged: the calibrated one once calibrated."""
+        return self.detector_ if self.calibrated_ is None else self.calibrated_
 
     def predict(self, inputs: pd.DataFrame) -> Predictions:
         X = inputs[self.columns_]
         pg = np.zeros((len(inputs), self.n_grades_))
         # the grader knows only the grades it saw in training: place them among all grades
         pg[:, np.asarray(self.grader_.classes_, int)] = self.grader_.predict_proba(X)
-        return Predictions(self.detector_.predict_proba(X)[:, 1], pg, self.area_.predict(X))
+        return Predictions(self.detect_model_.predict_proba(X)[:, 1], pg, self.area_.predict(X))
 
     def importances(self, split: Split) -> pd.DataFrame | None:
         """Permutation importance of the detector on ``split`` (works for every kind)."""
@@ -181,7 +211,7 @@ class BoostingFamily:
 
     def log_models(self, test_inputs: pd.DataFrame, extra_files: dict[str, list[str]]) -> dict:
         example = test_inputs[self.columns_].head(3)
-        return {"detect": self._log(self.detector_, "detector", example, extra_files["detect"]),
+        return {"detect": self._log(self.detect_model_, "detector", example, extra_files["detect"]),
                 "grade": self._log(self.grader_, "grader", example, extra_files["grade"])}
 
     def _log(self, est, name: str, example: pd.DataFrame, extra_files: list[str]):

@@ -6,6 +6,9 @@ reads it back, and ``predict``/``evaluate`` use only the typed :class:`ModelCard
 
 Versions (``schema_version``):
 
+- ``calibration`` (any version): how the detector's P(faulty) was calibrated on the
+  validation split (:mod:`gearml.models.calibration`); a card without it was written before
+  calibration existed and is read as ``none``.
 - **2**: adds ``monitoring``: ``cold`` (a recording of a gearbox never seen) or ``baseline``
   (the model's inputs compare the recording with its own unit's healthy baseline recordings,
   which inference must be given).
@@ -27,7 +30,7 @@ import math
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
-__all__ = ["CARD_FILE", "MONITORING", "SCHEMA_VERSION", "TASKS", "ModelCard", "ModelCardError"]
+__all__ = ["CALIBRATIONS", "CARD_FILE", "MONITORING", "SCHEMA_VERSION", "TASKS", "ModelCard", "ModelCardError"]
 
 #: The card's file name among a logged model's ``extra_files``.
 CARD_FILE = "feature_config.json"
@@ -42,6 +45,8 @@ _LEGACY_DEFAULTS = {"detect_threshold": 0.5, "grade_area_fraction": None, "recor
 _V1_DEFAULTS = {"monitoring": "cold"}
 #: ModelCard.monitoring: what a model needs besides the recording
 MONITORING = ("cold", "baseline")
+#: ModelCard.calibration: the post-hoc map of P(faulty) inside the logged detector
+CALIBRATIONS = ("none", "sigmoid", "isotonic")
 
 
 class ModelCardError(ValueError):
@@ -70,6 +75,9 @@ class ModelCard:
     detect_threshold: float          # P(faulty) threshold chosen on the validation split
     # cold: the recording alone; baseline: the recording and its unit's healthy baseline
     monitoring: str = "cold"
+    # the calibration of P(faulty) fitted on the validation split, inside the logged detector
+    # (the grader's card carries the run's setting too); none: the raw probability
+    calibration: str = "none"
 
     def __post_init__(self):
         _validate(self, "model card")
@@ -106,6 +114,7 @@ class ModelCard:
             d = {**_LEGACY_DEFAULTS, **d}
         if version < 2:
             d = {**_V1_DEFAULTS, **d}
+        d.setdefault("calibration", "none")   # cards before calibration existed: uncalibrated
         names = {f.name for f in fields(cls)} - {"schema_version"}
         unknown = sorted(set(d) - names)
         if unknown:
@@ -190,6 +199,8 @@ def _validate(card: ModelCard, source: str) -> None:
         bad("task", f"must be one of {list(TASKS)}")
     if card.monitoring not in MONITORING:
         bad("monitoring", f"must be one of {list(MONITORING)}")
+    if card.calibration not in CALIBRATIONS:
+        bad("calibration", f"must be one of {list(CALIBRATIONS)}")
     t = card.detect_threshold
     if not _number(t) or math.isnan(t) or not 0.0 <= t <= 1.0:
         bad("detect_threshold", "must be a probability in [0, 1]")

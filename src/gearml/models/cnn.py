@@ -11,7 +11,13 @@ the rig experiments (:mod:`gearml.validation.rig`, detection head only). It trai
 AdamW, class-weighted cross-entropy, early stopping on the validation loss, and is
 deterministic for a given seed (single-threaded data loading,
 ``torch.use_deterministic_algorithms``). Data are read batch by batch from the arrays it
-is given, which may be ``numpy.memmap`` (nothing is loaded up front).
+is given, which may be ``numpy.memmap`` (nothing is loaded up front), and moved to the
+configured device (``CNNConfig.device``: ``cpu``, or ``cuda`` -- see :func:`resolve_device`);
+a logged model is always a CPU copy, so it loads and predicts where there is no GPU.
+
+A calibrated detector (:meth:`CNNFamily.calibrate`) carries its calibration as a torch
+module (:class:`DetectCalibration`) after the detection logit, so the logged ``detect``
+model (exported with ``torch.export``) returns the calibrated P(faulty).
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ from __future__ import annotations
 import copy
 import logging
 import math
+import os
 from dataclasses import dataclass, field, fields
 from typing import ClassVar
 
@@ -29,13 +36,32 @@ from torch import nn
 from tqdm.auto import tqdm
 
 from gearml.common.checks import choice
+from gearml.models.calibration import LogitScore, ScoreMap, calibrated_classifier, recording_weights, score_map
 from gearml.models.family import Predictions, Split, pip_requirements
 from gearml.plots.ml import examples_figure, learning_curve_figure
 
 log = logging.getLogger("gearml.models.cnn")
 
-__all__ = ["CNNConfig", "CNNEstimator", "CNNFamily", "CNNHistory", "GearCNN", "TaskHead",
-           "adapt_batchnorm"]
+__all__ = ["DEVICES", "CNNConfig", "CNNEstimator", "CNNFamily", "CNNHistory", "DetectCalibration", "GearCNN",
+           "TaskHead", "adapt_batchnorm", "resolve_device"]
+
+#: ``trainer.device``: ``auto`` is cuda where torch sees a CUDA device, else cpu
+DEVICES = ("auto", "cpu", "cuda")
+
+
+def resolve_device(setting: str) -> str:
+    """The torch device ``trainer.device = setting`` trains on: ``cpu``, ``cuda``, or for
+    ``auto`` cuda when ``torch.cuda.is_available()`` else cpu. ``cuda`` where torch sees no
+    CUDA device is a ValueError naming the setting (no silent fall-back to the CPU)."""
+    choice("trainer", "device", setting, DEVICES)
+    available = torch.cuda.is_available()
+    if setting == "auto":
+        return "cuda" if available else "cpu"
+    if setting == "cuda" and not available:
+        raise ValueError(f"trainer.device = 'cuda': torch {torch.__version__} sees no CUDA device "
+                         "(torch.cuda.is_available() is False: no GPU, no driver, or a CPU-only torch "
+                         "build); use trainer.device=auto or cpu")
+    return setting
 
 
 @dataclass(frozen=True)
@@ -49,6 +75,8 @@ class CNNConfig:
     or "max" for a fault that lights up a few cells (one tooth) of an otherwise quiet image.
     ``area_weight``: weight of the pitted-area MSE in the loss (0: no area task).
     ``num_threads``: torch threads while training (None: leave torch's setting).
+    ``device``: where the network trains and predicts, ``cpu`` or ``cuda`` (resolved from
+    ``trainer.device`` by :func:`resolve_device`).
     """
 
     channels: tuple[int, ...] = (8, 16, 32, 64)   # per conv block; the last feeds the heads
@@ -66,6 +94,7 @@ class CNNConfig:
     select_on: str = "val_loss"
     area_weight: float = 10.0
     num_threads: int | None = None
+    device: str = "cpu"
 
     def __post_init__(self):
         def bad(name, why):
@@ -81,6 +110,8 @@ class CNNConfig:
                 bad(name, "must be at least 1")
         if not 0.0 <= self.dropout < 1.0:
             bad("dropout", "must be in [0, 1)")
+        if self.device not in ("cpu", "cuda"):
+            bad("device", "must be 'cpu' or 'cuda'")
 
     @classmethod
     def from_dict(cls, d: dict, where: str = "model") -> CNNConfig:
@@ -93,6 +124,7 @@ class CNNConfig:
                              f"known: {sorted(known)}")
         conv = {"channels": lambda v: tuple(int(c) for c in v), "standardize": bool,
                 "global_pool": str, "select_on": str, "num_threads": lambda v: None if v is None else int(v),
+                "device": str,
                 "epochs": int, "batch_size": int, "patience": int,
                 "dropout": float, "lr": float, "weight_decay": float, "area_weight": float}
         kw = {}
@@ -146,19 +178,60 @@ class GearCNN(nn.Module):
         return self.detect(z), self.grade(z), self.area(z).squeeze(-1)
 
 
+class DetectCalibration(nn.Module):
+    """A fitted calibration (:class:`~gearml.models.calibration.ScoreMap`) of the detection
+    logit ``z = det[:, 1] - det[:, 0]`` (the log-odds of the softmax) as a torch module:
+    ``forward(det)`` -> P(faulty). In torch, not numpy, so a :class:`TaskHead` with it
+    still exports (``torch.export``, MLflow's pt2 format) and runs on the input's device.
+
+    sigmoid: ``1 / (1 + exp(a z + b))``; isotonic: ``z`` interpolated linearly in the
+    step function's knots, clipped to the end values outside them (scikit-learn's
+    ``IsotonicRegression(out_of_bounds="clip")``); none: the softmax's P(faulty).
+    """
+
+    def __init__(self, m: ScoreMap):
+        super().__init__()
+        self.method = m.method
+        self.a, self.b = float(m.a), float(m.b)
+        x, y = np.asarray(m.x, np.float64), np.asarray(m.y, np.float64)
+        if self.method == "isotonic" and len(x) == 1:   # a constant map: two equal knots
+            x, y = np.array([x[0] - 1.0, x[0] + 1.0]), np.array([y[0], y[0]])
+        self.register_buffer("knots_x", torch.tensor(x, dtype=torch.float32))
+        self.register_buffer("knots_y", torch.tensor(y, dtype=torch.float32))
+
+    def forward(self, det: torch.Tensor) -> torch.Tensor:
+        z = det[:, 1] - det[:, 0]
+        if self.method == "sigmoid":
+            return torch.sigmoid(-(self.a * z + self.b))
+        if self.method == "isotonic":
+            kx, ky = self.knots_x, self.knots_y
+            i = torch.clamp(torch.searchsorted(kx, z.contiguous()), 1, kx.shape[0] - 1)
+            x0, x1, y0, y1 = kx[i - 1], kx[i], ky[i - 1], ky[i]
+            t = torch.clamp((z - x0) / (x1 - x0), 0.0, 1.0)
+            return y0 + t * (y1 - y0)
+        return torch.softmax(det, dim=-1)[:, 1]
+
+
 class TaskHead(nn.Module):
     """One task of a trained :class:`GearCNN` as a stand-alone model for logging/serving:
-    ``"detect"`` -> P(healthy), P(faulty); ``"grade"`` -> grade probabilities."""
+    ``"detect"`` -> P(healthy), P(faulty), calibrated by ``calibration`` when given;
+    ``"grade"`` -> grade probabilities."""
 
-    def __init__(self, net: GearCNN, task: str):
+    def __init__(self, net: GearCNN, task: str, calibration: DetectCalibration | None = None):
         super().__init__()
         choice("", "task", task, ("detect", "grade"), "must be 'detect' or 'grade'")
         self.net = net
         self.task = task
+        self.calibration = calibration if task == "detect" else None
 
     def forward(self, x):
         det, grade, _ = self.net(x)
-        return torch.softmax(det if self.task == "detect" else grade, dim=-1)
+        if self.task == "grade":
+            return torch.softmax(grade, dim=-1)
+        if self.calibration is None:
+            return torch.softmax(det, dim=-1)
+        p = self.calibration(det)
+        return torch.stack([1.0 - p, p], dim=-1)
 
 
 @dataclass
@@ -203,8 +276,25 @@ def _batches(n: int, batch_size: int, rng: np.random.Generator | None):
         yield np.sort(idx[i:i + batch_size])  # sorted: sequential reads of a memmap
 
 
-def _tensor(images, idx) -> torch.Tensor:
-    return torch.from_numpy(np.ascontiguousarray(images[idx], dtype=np.float32))
+def _tensor(images, idx, device="cpu") -> torch.Tensor:
+    return torch.from_numpy(np.ascontiguousarray(images[idx], dtype=np.float32)).to(device)
+
+
+def _device(net: nn.Module) -> torch.device:
+    """The device a network's weights are on."""
+    return next(net.parameters()).device
+
+
+def _deterministic(device: str) -> None:
+    """Deterministic kernels: required on the CPU; on CUDA the max-pool and adaptive-pool
+    backward passes have no deterministic kernel, so there they only warn (a CUDA run is
+    not bit-reproducible), and cuBLAS needs a fixed workspace (set before CUDA starts)."""
+    if device == "cuda":
+        os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
+        torch.backends.cudnn.benchmark = False
+        torch.use_deterministic_algorithms(True, warn_only=True)
+    else:
+        torch.use_deterministic_algorithms(True)
 
 
 def _loss(out, yd, yg, ya, wd, wg, area_weight):
@@ -237,28 +327,30 @@ class CNNEstimator:
             raise ValueError("val: (images, y_detect, y_grade, y_area) of the early-stopping set")
         c = self.config
         images_val, yv_detect, yv_grade, yv_area = val
-        torch.manual_seed(self.seed)
-        torch.use_deterministic_algorithms(True)
+        dev = c.device
+        _deterministic(dev)
+        torch.manual_seed(self.seed)          # seeds CUDA's generators too
         if c.num_threads:
             torch.set_num_threads(int(c.num_threads))
         rng = np.random.default_rng(self.seed)
         net = GearCNN(self.n_grades, c.channels, c.dropout, standardize=c.standardize,
-                      global_pool=c.global_pool)
+                      global_pool=c.global_pool).to(dev)
         opt = torch.optim.AdamW(net.parameters(), lr=c.lr, weight_decay=c.weight_decay)
         y_detect, y_grade = np.asarray(y_detect, int), np.asarray(y_grade, int)
         y_area = np.asarray(y_area, np.float32)
         yv = (np.asarray(yv_detect, int), np.asarray(yv_grade, int), np.asarray(yv_area, np.float32))
-        wd, wg = _class_weights(y_detect, 2), _class_weights(y_grade, self.n_grades)
+        wd, wg = _class_weights(y_detect, 2).to(dev), _class_weights(y_grade, self.n_grades).to(dev)
+        on = lambda a: torch.from_numpy(a).to(dev)   # noqa: E731  labels of a batch, on the device
         hist = CNNHistory()
         best, best_state, bad = None, None, 0
         for epoch in tqdm(range(c.epochs), desc="cnn epochs", disable=not progress, leave=False):
             net.train()
             total, n_seen = 0.0, 0
             for idx in _batches(len(y_detect), c.batch_size, rng):
-                x = _tensor(images, idx)
+                x = _tensor(images, idx, dev)
                 opt.zero_grad()
-                loss = _loss(net(x), torch.from_numpy(y_detect[idx]), torch.from_numpy(y_grade[idx]),
-                             torch.from_numpy(y_area[idx]), wd, wg, c.area_weight)
+                loss = _loss(net(x), on(y_detect[idx]), on(y_grade[idx]), on(y_area[idx]), wd, wg,
+                             c.area_weight)
                 loss.backward()
                 opt.step()
                 total += float(loss.detach()) * len(idx)
@@ -288,17 +380,34 @@ class CNNEstimator:
         return self
 
     @torch.no_grad()
-    def predict(self, images, batch_size: int = 256) -> Predictions:
-        """P(faulty), grade probabilities and area estimate for every image."""
+    def predict(self, images, batch_size: int = 256,
+                calibration: DetectCalibration | None = None) -> Predictions:
+        """P(faulty) (calibrated by ``calibration`` when given), grade probabilities and area
+        estimate for every image."""
         net = self._fitted()
         net.eval()
+        dev = _device(net)
+        cal = (calibration if calibration is not None else DetectCalibration(ScoreMap("none"))).to(dev)
         p_det, p_grade, area = [], [], []
         for idx in _batches(len(images), batch_size, None):
-            det, grade, a = net(_tensor(images, idx))
-            p_det.append(torch.softmax(det, -1)[:, 1].numpy())
-            p_grade.append(torch.softmax(grade, -1).numpy())
-            area.append(a.numpy())
+            det, grade, a = net(_tensor(images, idx, dev))
+            p_det.append(cal(det).cpu().numpy())
+            p_grade.append(torch.softmax(grade, -1).cpu().numpy())
+            area.append(a.cpu().numpy())
         return Predictions(np.concatenate(p_det), np.concatenate(p_grade), np.concatenate(area))
+
+    @torch.no_grad()
+    def detect_logits(self, images, batch_size: int = 256) -> np.ndarray:
+        """The detection logit ``det[:, 1] - det[:, 0]`` (log-odds of P(faulty)) of every
+        image, in float64: the score a calibration is fitted on (the softmax saturates)."""
+        net = self._fitted()
+        net.eval()
+        dev = _device(net)
+        out = []
+        for idx in _batches(len(images), batch_size, None):
+            det = net(_tensor(images, idx, dev))[0].double()
+            out.append((det[:, 1] - det[:, 0]).cpu().numpy())
+        return np.concatenate(out)
 
     def fine_tuned_detector(self, images, y, *, epochs: int, lr: float, seed: int = 0) -> CNNEstimator:
         """A copy trained further on labelled ``images`` for exactly ``epochs`` epochs
@@ -310,8 +419,9 @@ class CNNEstimator:
         torch.manual_seed(seed)
         rng = np.random.default_rng(seed)
         out = copy.deepcopy(net)
+        dev = _device(out)
         y = np.asarray(y, int)
-        w = _class_weights(y, 2)
+        w = _class_weights(y, 2).to(dev)
         opt = torch.optim.AdamW(out.parameters(), lr=lr, weight_decay=self.config.weight_decay)
         out.train()
         for _ in range(int(epochs)):
@@ -319,8 +429,8 @@ class CNNEstimator:
                 if len(idx) < 2:
                     continue
                 opt.zero_grad()
-                det = out(_tensor(images, idx))[0]
-                nn.functional.cross_entropy(det, torch.from_numpy(y[idx]), weight=w).backward()
+                det = out(_tensor(images, idx, dev))[0]
+                nn.functional.cross_entropy(det, torch.from_numpy(y[idx]).to(dev), weight=w).backward()
                 opt.step()
         out.eval()
         return self._with_net(out)
@@ -351,14 +461,23 @@ class CNNFamily:
 
     def __init__(self, config: CNNConfig, seed: int = 0):
         self.config, self.seed = config, seed
+        self.calibration_ = DetectCalibration(ScoreMap("none"))
+
+    @property
+    def device(self) -> str:
+        """Where the network trains and predicts (``cpu`` or ``cuda``)."""
+        return self.config.device
 
     @classmethod
-    def from_config(cls, model: dict, seed: int, num_threads: int) -> CNNFamily:
+    def from_config(cls, model: dict, seed: int, num_threads: int, device: str = "cpu") -> CNNFamily:
+        """``device``: the ``trainer.device`` setting (auto, cpu, cuda; :func:`resolve_device`)."""
         # only the CNN's own keys: an experiment file shared by every family may set
-        # another family's (experiment=train_ci sets model.n_estimators)
-        known = {f.name for f in fields(CNNConfig)}
+        # another family's (experiment=train_ci sets model.n_estimators); threads and
+        # device are the trainer's
+        known = {f.name for f in fields(CNNConfig)} - {"num_threads", "device"}
         settings = {k: v for k, v in model.items() if k in known}
-        return cls(CNNConfig.from_dict({**settings, "num_threads": num_threads}), seed=int(seed))
+        return cls(CNNConfig.from_dict({**settings, "num_threads": num_threads,
+                                        "device": resolve_device(device)}), seed=int(seed))
 
     def fit(self, train: Split, val: Split, n_grades: int, *, on_epoch=None, progress: bool = False):
         # ungraded windows train the grade head as grade 0 (the area and detection heads
@@ -367,10 +486,26 @@ class CNNFamily:
             train.inputs, train.labels.detect, np.maximum(train.labels.grade, 0), train.labels.area,
             val=(val.inputs, val.labels.detect, np.maximum(val.labels.grade, 0), val.labels.area),
             on_epoch=on_epoch, progress=progress)
+        self.calibration_ = DetectCalibration(ScoreMap("none"))
+        return self
+
+    def calibrate(self, val: Split, method: str) -> CNNFamily:
+        """Calibrate P(faulty) on ``val`` (:mod:`gearml.models.calibration`): the score is
+        the detection logit, fitted by the same scikit-learn code as a boosting detector
+        (:class:`~gearml.models.calibration.LogitScore`), then carried as a
+        :class:`DetectCalibration` by ``predict`` and the logged detector."""
+        if method == "none":
+            self.calibration_ = DetectCalibration(ScoreMap("none"))
+            return self
+        z = self.estimator_.detect_logits(val.inputs)[:, None]
+        y = val.labels.detect
+        cal = calibrated_classifier(LogitScore().fit(z, y), z, y, method,
+                                    sample_weight=recording_weights(val.rows.recording_id))
+        self.calibration_ = DetectCalibration(score_map(cal))
         return self
 
     def predict(self, inputs) -> Predictions:
-        return self.estimator_.predict(inputs)
+        return self.estimator_.predict(inputs, calibration=self.calibration_)
 
     def log_diagnostics(self, val: Split, test: Split, test_pred: Predictions, grade_names) -> None:
         import mlflow   # lazy: about 2 s to import, and only a run logging needs it
@@ -386,8 +521,10 @@ class CNNFamily:
 
     def log_models(self, test_inputs, extra_files: dict[str, list[str]]) -> dict:
         example = np.ascontiguousarray(test_inputs[:2], dtype=np.float32)
-        net = self.estimator_.net_
-        return {task: _log_torch(TaskHead(net, task), name, example, extra_files[task])
+        # a CPU copy, whatever the training device: the logged model loads without a GPU
+        net = copy.deepcopy(self.estimator_.net_).cpu()
+        cal = copy.deepcopy(self.calibration_).cpu()
+        return {task: _log_torch(TaskHead(net, task, cal), name, example, extra_files[task])
                 for task, name in (("detect", "detector"), ("grade", "grader"))}
 
 
@@ -406,14 +543,15 @@ def _log_torch(head: TaskHead, name: str, example: np.ndarray, extra_files: list
 @torch.no_grad()
 def _evaluate(net, images, y, wd, wg, area_weight, batch_size):
     net.eval()
+    dev = _device(net)
     yd, yg, ya = y
+    on = lambda a: torch.from_numpy(a).to(dev)   # noqa: E731
     total, correct, probs = 0.0, 0, []
     for idx in _batches(len(yd), batch_size, None):
-        out = net(_tensor(images, idx))
-        total += float(_loss(out, torch.from_numpy(yd[idx]), torch.from_numpy(yg[idx]),
-                             torch.from_numpy(ya[idx]), wd, wg, area_weight)) * len(idx)
-        correct += int((out[0].argmax(-1).numpy() == yd[idx]).sum())
-        probs.append(torch.softmax(out[0], -1)[:, 1].numpy())
+        out = net(_tensor(images, idx, dev))
+        total += float(_loss(out, on(yd[idx]), on(yg[idx]), on(ya[idx]), wd, wg, area_weight)) * len(idx)
+        correct += int((out[0].argmax(-1).cpu().numpy() == yd[idx]).sum())
+        probs.append(torch.softmax(out[0], -1)[:, 1].cpu().numpy())
     return total / len(yd), correct / len(yd), np.concatenate(probs)
 
 
@@ -430,7 +568,8 @@ def adapt_batchnorm(net: GearCNN, images, batch_size: int = 256) -> GearCNN:
         m.reset_running_stats()
         m.momentum = None
         m.train()
+    dev = _device(out)
     for idx in _batches(len(images), batch_size, None):
-        out(_tensor(images, idx))
+        out(_tensor(images, idx, dev))
     out.eval()
     return out

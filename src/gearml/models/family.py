@@ -67,16 +67,26 @@ class ModelFamily(Protocol):
 
     name: ClassVar[str]          # the model.family value that selects it
     input_kind: ClassVar[str]    # one of INPUT_KINDS
+    device: str                  # the torch device it trains on ("cpu" for a CPU-only family)
 
     @classmethod
-    def from_config(cls, model: dict, seed: int, num_threads: int) -> ModelFamily:
-        """The family configured from the ``model`` config group (validated here, once)."""
+    def from_config(cls, model: dict, seed: int, num_threads: int, device: str = "cpu") -> ModelFamily:
+        """The family configured from the ``model`` config group (validated here, once);
+        ``device`` is the ``trainer.device`` setting (auto, cpu, cuda): a family that cannot
+        honour it raises a ValueError naming it."""
         ...
 
     def fit(self, train: Split, val: Split, n_grades: int, *,
             on_epoch: Callable[[int, dict], None] | None = None, progress: bool = False) -> ModelFamily:
         """Fit on ``train``; ``val`` is for early stopping only (model selection).
         ``on_epoch(epoch, metrics)`` receives per-epoch metrics where a family has epochs."""
+        ...
+
+    def calibrate(self, val: Split, method: str) -> ModelFamily:
+        """Fit the ``method`` calibration of P(faulty) (``model.calibration``, one of
+        :data:`gearml.models.card.CALIBRATIONS`) on ``val`` -- the validation split, never
+        the test one. From then on ``predict`` and the logged detector return the calibrated
+        probability; ``none`` restores the raw one."""
         ...
 
     def predict(self, inputs) -> Predictions:

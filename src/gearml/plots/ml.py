@@ -46,17 +46,23 @@ def roc_figure(curves: dict[str, tuple[np.ndarray, np.ndarray, float]]) -> Figur
     return fig
 
 
-def reliability_figure(table: pd.DataFrame, ece: float) -> Figure:
+def reliability_figure(table: pd.DataFrame, ece: float, raw: tuple[pd.DataFrame, float] | None = None) -> Figure:
     """Reliability diagram of P(faulty) per test recording: observed faulty fraction against
     the mean predicted probability per bin (``gearml.models.metrics.reliability_table``),
-    marker area by the bin's count, the diagonal = perfectly calibrated."""
+    marker area by the bin's count, the diagonal = perfectly calibrated. ``raw``: the
+    table and ECE of the probabilities before calibration, drawn beside them."""
     fig = _fig()
     ax = fig.add_subplot()
-    ax.plot([0, 1], [0, 1], "k:", lw=0.8, label="calibrated")
-    if len(table):
-        ax.plot(table.p_mean, table.faulty_fraction, "-", color="C0", lw=1)
-        ax.scatter(table.p_mean, table.faulty_fraction, s=12 + 60 * table.n / table.n.max(), color="C0",
-                   label=f"model (ECE {ece:.3f}; marker area: recordings per bin)")
+    ax.plot([0, 1], [0, 1], "k:", lw=0.8, label="perfectly calibrated")
+    curves = [(table, ece, "C0", "model")]
+    if raw is not None:
+        curves = [(raw[0], raw[1], "C7", "before calibration"), (table, ece, "C0", "calibrated model")]
+    for t, e, color, name in curves:
+        if not len(t):
+            continue
+        ax.plot(t.p_mean, t.faulty_fraction, "-", color=color, lw=1)
+        ax.scatter(t.p_mean, t.faulty_fraction, s=12 + 60 * t.n / t.n.max(), color=color,
+                   label=f"{name} (ECE {e:.3f}; marker area: recordings per bin)")
     ax.set_xlim(0, 1)
     ax.set_ylim(0, 1)
     ax.set_xlabel("mean predicted P(faulty) in the bin")

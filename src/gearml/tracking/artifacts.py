@@ -25,7 +25,8 @@ def log_evaluation_artifacts(ev: dict, grade_names, baseline_roc=None) -> None:
             curves["RMS/kurtosis threshold"] = baseline_roc
         mlflow.log_figure(roc_figure(curves), "plots/roc_detect.png")
     if "reliability" in ev:
-        mlflow.log_figure(reliability_figure(ev["reliability"], ev["recording"]["detect"]["ece"]),
+        mlflow.log_figure(reliability_figure(ev["reliability"], ev["recording"]["detect"]["ece"],
+                                             raw=ev.get("reliability_raw")),
                           "plots/reliability_detect.png")
     pc = ev["per_condition"].rename(columns={"detect_accuracy": "accuracy"})
     mlflow.log_figure(condition_heatmap_figure(pc, "detection accuracy per condition (test)"),

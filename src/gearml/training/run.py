@@ -9,8 +9,9 @@ spectrogram images. Splits are by recording and operating condition (see
 (window probabilities averaged) and per window, always beside two trivial baselines.
 
 :func:`train` orchestrates: config resolved to typed objects -> dataset -> splits ->
-features -> ``family.fit`` -> detection threshold on the validation split -> test
-metrics beside the baselines -> MLflow (params, metrics, plots, the models with their
+features -> ``family.fit`` -> calibration of P(faulty) on the validation split (``model.calibration``,
+:mod:`gearml.models.calibration`) -> detection threshold on the calibrated validation
+probabilities -> test metrics (calibration error before and after) beside the baselines -> MLflow (params, metrics, plots, the models with their
 :class:`~gearml.models.card.ModelCard`) -> registry.
 """
 
@@ -22,7 +23,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
@@ -33,7 +34,7 @@ from gearml.datasets.store import open_dataset
 from gearml.datasets.splits import check_no_leak
 from gearml.datasets.feature_cache import baseline_table, feature_table, image_cache
 from gearml.features.config import FeatureConfig
-from gearml.models.card import CARD_FILE, TASKS, ModelCard
+from gearml.models.card import CALIBRATIONS, CARD_FILE, TASKS, ModelCard
 from gearml.models.evaluation import (baseline_metrics, choose_threshold, evaluate_predictions, flat_metrics,
                                       task_labels)
 from gearml.models.families import FAMILIES
@@ -59,6 +60,9 @@ class TrainerConfig:
     n_jobs: int | None = -1      # feature extraction processes (-1: all cores)
     num_threads: int = 2         # torch / boosting threads
     progress: bool = True        # progress bars for feature extraction and CNN epochs
+    # where the CNN trains: auto = cuda when torch sees a GPU, else cpu; cuda without one is
+    # a config error; boosting trains on the CPU whatever the setting (cuda: an error)
+    device: Literal["auto", "cpu", "cuda"] = "cpu"
 
     @classmethod
     def from_dict(cls, d: dict) -> TrainerConfig:
@@ -86,6 +90,9 @@ class TrainConfig:
             raise TrainConfigError(f"model.family = {family!r}: must be {' or '.join(sorted(FAMILIES))}")
         if not isinstance(self.model.get("name"), str):
             raise TrainConfigError(f"model.name = {self.model.get('name')!r}: must be a string")
+        if self.model.get("calibration") not in CALIBRATIONS:
+            raise TrainConfigError(f"model.calibration = {self.model.get('calibration')!r}: must be "
+                                   f"{', '.join(CALIBRATIONS[:-1])} or {CALIBRATIONS[-1]}")
 
     @classmethod
     def from_dict(cls, d: dict) -> TrainConfig:
@@ -101,6 +108,12 @@ class TrainConfig:
     def model_name(self) -> str:
         """``model.name``: the configured model, e.g. ``hgb``."""
         return self.model["name"]
+
+    @property
+    def calibration(self) -> str:
+        """``model.calibration``: the post-hoc calibration of P(faulty) fitted on the
+        validation split (:data:`gearml.models.card.CALIBRATIONS`; every family has it)."""
+        return self.model["calibration"]
 
 
 @dataclass(frozen=True)
@@ -122,7 +135,8 @@ class RunContext:
 def _family(cfg: TrainConfig) -> ModelFamily:
     """The configured, unfitted model family of ``cfg.model``."""
     try:
-        return FAMILIES[cfg.model_family].from_config(cfg.model, cfg.seed, cfg.trainer.num_threads)
+        return FAMILIES[cfg.model_family].from_config(cfg.model, cfg.seed, cfg.trainer.num_threads,
+                                                      cfg.trainer.device)
     except ValueError as exc:
         raise TrainConfigError(str(exc)) from None
 
@@ -151,7 +165,7 @@ def _card(cfg: TrainConfig, ds, grades: list[int], grade_names: list[str], thres
         # predict windows longer files by this when features.window_s is null
         recording_duration_s=float(ds.manifest["duration_s"].iloc[0]),
         dataset_hash=ds.card["content_hash"], task="detect", detect_threshold=threshold,
-        monitoring=monitoring)
+        monitoring=monitoring, calibration=cfg.calibration)
 
 
 def _card_files(card: ModelCard, folder: Path) -> dict[str, list[str]]:
@@ -205,7 +219,8 @@ def train(raw: dict) -> dict:
             "dataset.name": str(ds.card.get("name")), "dataset.hash": ds.card["content_hash"],
             "dataset.path": str(ds_path.resolve()), "git.commit": git_commit(),
             "hydra.overrides": " ".join(ctx.overrides), "task": "detect+grade+area",
-            "monitoring": "baseline" if feats.baseline else "cold", "split.by": cfg.data.split.by}
+            "monitoring": "baseline" if feats.baseline else "cold", "split.by": cfg.data.split.by,
+            "device": family.device, "calibration": cfg.calibration}
     results: dict = {}
     with mlflow.start_run(run_name=run_name, tags=tags) as run:
         # params and config/resolved_config.yaml: the config as Hydra resolved it
@@ -232,9 +247,17 @@ def train(raw: dict) -> dict:
         parts = {s: _split(rows, inputs, s, grades) for s in SPLITS}
         family.fit(parts["train"], parts["val"], len(grades),
                    on_epoch=lambda e, r: mlflow.log_metrics(r, step=e), progress=trainer.progress)
+        # the raw test probabilities, for the calibration error before calibration
+        pred_raw = family.predict(parts["test"].inputs) if cfg.calibration != "none" else None
+        try:
+            family.calibrate(parts["val"], cfg.calibration)      # validation rows only
+        except ValueError as exc:
+            raise TrainConfigError(str(exc)) from None
         pred_val = family.predict(parts["val"].inputs)
+        # on the calibrated probabilities: the threshold the card and the logged model share
         threshold = choose_threshold(parts["val"].rows, pred_val.p_faulty)
         pred = family.predict(parts["test"].inputs)
+        pred_raw = pred if pred_raw is None else pred_raw
         val_rows = table[table.split == "val"].reset_index(drop=True)
         if rows is not table:
             # the family's rows (the image index) in their own order: the table's rows
@@ -250,6 +273,10 @@ def train(raw: dict) -> dict:
 
         ev = evaluate_predictions(test_rows, pred, grades, grade_names, threshold)
         metrics = flat_metrics(ev, "test_")
+        raw_metrics, raw_reliability = _raw_calibration(test_rows, pred_raw, grades, grade_names)
+        metrics.update(raw_metrics)
+        if cfg.calibration != "none":    # the reliability diagram shows both
+            ev["reliability_raw"] = raw_reliability
         mlflow.log_param("detect_threshold", round(threshold, 6))
         metrics.update(base)
         mlflow.log_metrics(metrics)
@@ -272,6 +299,7 @@ def train(raw: dict) -> dict:
         results = {"run_id": run.info.run_id, "experiment": cfg.logger.experiment,
                    "metrics": metrics, "val_metrics": val_metrics, "registered": registered,
                    "alias": cfg.logger.alias, "alias_moved": aliases, "tracking_uri": uri,
+                   "calibration": cfg.calibration, "device": family.device,
                    "wall_s": time.perf_counter() - t0}
     _print_summary(results, run_name)
     return results
@@ -299,6 +327,17 @@ def _model_table(ds, feats: FeatureConfig, trainer: TrainerConfig) -> pd.DataFra
             raise TrainConfigError(f"features.baseline = true: {exc}") from None
         table = table.merge(rel.drop(columns=["n_baseline"]), on="recording_id", how="left")
     return table
+
+
+def _raw_calibration(test_rows: pd.DataFrame, pred_raw, grades, grade_names) -> tuple[dict, tuple]:
+    """The test detection before calibration: its metrics ``test_detect_ece_raw``,
+    ``test_window_detect_ece_raw`` and ``test_detect_auroc_raw`` (equal to the calibrated
+    ones with ``model.calibration=none``), and its per-recording reliability table with
+    its ECE (for the reliability diagram)."""
+    raw = evaluate_predictions(test_rows, pred_raw, grades, grade_names)
+    rec, win = raw["recording"]["detect"], raw["window"]["detect"]
+    return ({"test_detect_ece_raw": rec["ece"], "test_window_detect_ece_raw": win["ece"],
+             "test_detect_auroc_raw": rec["auroc"]}, (raw["reliability"], rec["ece"]))
 
 
 #: the validation score each task model's registry alias is chosen by (larger is better)
@@ -332,6 +371,8 @@ def _print_summary(res: dict, run_name: str) -> None:
                       f"{m.get(p + 'grade_grade_mae', float('nan')):.2f}")
     print(f"\n{run_name}  (test split, per recording)")
     print(f"  model                 detection {line('test_')} | area MAE {m['test_area_area_mae']:.3f}")
+    print(f"                        detection ECE {m['test_detect_ece_raw']:.3f} raw -> "
+          f"{m['test_detect_ece']:.3f} calibrated ({res['calibration']})")
     print(f"  majority baseline     detection {line('baseline_majority_')}")
     print(f"  RMS/kurtosis baseline detection balanced acc "
           f"{m['baseline_threshold_detect_balanced_accuracy']:.3f}, AUROC "

@@ -1,0 +1,148 @@
+"""Post-hoc calibration of the detector's P(faulty), fitted on the validation split.
+
+A boosting ensemble or a network trained with class-weighted losses ranks recordings well
+but its P(faulty) is not a frequency: the weights move every probability towards the
+minority class, and a flexible model is over-confident on units it has not seen. A
+monotone map fitted afterwards on held-out rows fixes the probabilities without touching
+the ranking (Niculescu-Mizil & Caruana 2005, "Predicting good probabilities with
+supervised learning", ICML; Guo et al. 2017, "On calibration of modern neural networks").
+
+Methods (``model.calibration``, :data:`CALIBRATIONS`):
+
+- ``sigmoid`` (Platt 2000): P = 1 / (1 + exp(a s + b)) of the detector's score ``s`` (its
+  log-odds where it has a ``decision_function``, else its P(faulty)), two parameters fitted
+  by maximum likelihood with Platt's smoothed targets. Strictly monotone, so the ranking
+  (AUROC) is exactly kept, and two parameters are well determined by the one to three
+  hundred validation recordings a design has. The default: scikit-learn's guide and
+  Niculescu-Mizil & Caruana both find isotonic regression over-fits below about a
+  thousand calibration samples, where the sigmoid does as well or better.
+- ``isotonic``: the non-decreasing step function of the score with the least squared
+  error (pool-adjacent-violators), interpolated linearly between steps. No shape assumed,
+  but it needs more rows; its flat steps can tie recordings the raw score told apart
+  (a small AUROC change).
+- ``none``: the raw P(faulty).
+
+Both are scikit-learn's :class:`~sklearn.calibration.CalibratedClassifierCV` around a
+:class:`~sklearn.frozen.FrozenEstimator` (the fitted detector is never refitted) and fit
+on the validation split only: the training rows' probabilities are over-fitted, and the
+test rows are the unbiased estimate of the calibration the model card promises. Rows are
+weighted by ``1 / windows of their recording`` so each validation recording counts once, as
+it does in the per-recording metrics (:mod:`gearml.models.metrics`). A map fitted on
+windows calibrates window probabilities; a recording's P(faulty) (the mean over its
+windows) is then calibrated exactly when a recording is one window (``features.window_s:
+null``, the default) and approximately otherwise.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from scipy.special import expit
+from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.calibration import CalibratedClassifierCV
+from sklearn.frozen import FrozenEstimator
+
+from gearml.models.card import CALIBRATIONS
+
+__all__ = ["CALIBRATIONS", "LogitScore", "ScoreMap", "calibrated_classifier", "recording_weights", "score_map"]
+
+
+def recording_weights(recording_id) -> np.ndarray:
+    """``1 / n`` for each of the ``n`` windows of a recording: every recording weighs 1."""
+    rid = pd.Series(np.asarray(recording_id))
+    return 1.0 / rid.map(rid.value_counts()).to_numpy(dtype=float)
+
+
+def calibrated_classifier(estimator, X, y, method: str, sample_weight=None) -> CalibratedClassifierCV:
+    """The fitted binary ``estimator`` with a ``method`` calibration of its P(class 1) fitted
+    on ``(X, y)`` (the validation rows): a scikit-learn classifier whose ``predict_proba``
+    is calibrated. ``method``: ``"sigmoid"`` or ``"isotonic"``. A ValueError naming
+    ``model.calibration`` when ``y`` lacks a class."""
+    if method not in CALIBRATIONS or method == "none":
+        raise ValueError(f"model.calibration = {method!r}: a calibration to fit is one of "
+                         f"{[m for m in CALIBRATIONS if m != 'none']}")
+    y = np.asarray(y).astype(int)
+    counts = np.bincount(y, minlength=2)
+    if len(counts) != 2 or counts.min() < 1:
+        raise ValueError(f"model.calibration = {method!r}: the validation split has {counts[0]} "
+                         f"healthy and {counts[-1] if len(counts) > 1 else 0} faulty windows; a "
+                         "calibration needs both (set model.calibration=none or give the split both classes)")
+    # one "fold" holding every row: with a frozen estimator nothing is refitted, the
+    # calibrator is fitted once on the estimator's scores of all the rows (ensemble='auto'
+    # is False for a FrozenEstimator), and a class needs no more than one row (k-fold
+    # splits would need k of each)
+    rows = np.arange(len(y))
+    cal = CalibratedClassifierCV(FrozenEstimator(estimator), method=method, cv=[(rows, rows)])
+    with warnings.catch_warnings():
+        # the weights are meant for the calibrator only: the frozen estimator is not refitted
+        warnings.filterwarnings("ignore", message=".*sample weights will only be used for the calibration")
+        return cal.fit(X, y, sample_weight=sample_weight)
+
+
+class LogitScore(ClassifierMixin, BaseEstimator):
+    """A binary "classifier" whose input already is its score: column 0 of ``X`` is the
+    log-odds of class 1 (e.g. a network's detection logit difference). It lets a score
+    computed elsewhere be calibrated by :func:`calibrated_classifier` exactly as a
+    scikit-learn detector is, with the same fitting code."""
+
+    def fit(self, X, y):
+        self.classes_ = np.unique(np.asarray(y).astype(int))
+        return self
+
+    def decision_function(self, X) -> np.ndarray:
+        return np.asarray(X, dtype=float)[:, 0]
+
+    def predict_proba(self, X) -> np.ndarray:
+        p = expit(self.decision_function(X))
+        return np.column_stack([1.0 - p, p])
+
+    def predict(self, X) -> np.ndarray:
+        return (self.decision_function(X) > 0).astype(int)
+
+
+@dataclass(frozen=True)
+class ScoreMap:
+    """A fitted calibration as numbers, for a model that applies it itself (the CNN's
+    torch module): P(class 1) of a score ``s``.
+
+    ``sigmoid``: ``1 / (1 + exp(a s + b))`` (scikit-learn's sign convention: ``a < 0`` for
+    a score that rises with class 1). ``isotonic``: ``s`` interpolated linearly in the
+    knots ``(x, y)``, clipped to ``y[0]`` / ``y[-1]`` outside them. ``none``: the logistic
+    of ``s`` (the score is a log-odds).
+    """
+
+    method: str
+    a: float = 0.0
+    b: float = 0.0
+    x: tuple[float, ...] = ()
+    y: tuple[float, ...] = ()
+
+    def __post_init__(self):
+        if self.method not in CALIBRATIONS:
+            raise ValueError(f"model.calibration = {self.method!r}: must be one of {list(CALIBRATIONS)}")
+        if self.method == "isotonic" and (len(self.x) != len(self.y) or not self.x):
+            raise ValueError(f"isotonic calibration: {len(self.x)} knots x and {len(self.y)} values y; "
+                             "needs the same non-zero number")
+
+    def __call__(self, s) -> np.ndarray:
+        s = np.asarray(s, dtype=float)
+        if self.method == "sigmoid":
+            return expit(-(self.a * s + self.b))
+        if self.method == "isotonic":
+            return np.interp(s, self.x, self.y)
+        return expit(s)
+
+
+def score_map(cal: CalibratedClassifierCV) -> ScoreMap:
+    """The :class:`ScoreMap` of a binary :func:`calibrated_classifier` (its one fitted
+    calibrator: ``ensemble`` is False for a frozen estimator)."""
+    (fitted,) = cal.calibrated_classifiers_
+    (c,) = fitted.calibrators
+    if cal.method == "sigmoid":
+        return ScoreMap("sigmoid", a=float(c.a_), b=float(c.b_))
+    if cal.method == "isotonic":
+        return ScoreMap("isotonic", x=tuple(map(float, c.X_thresholds_)), y=tuple(map(float, c.y_thresholds_)))
+    raise ValueError(f"model.calibration = {cal.method!r}: not a calibration gearml carries")

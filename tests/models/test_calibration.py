@@ -1,0 +1,209 @@
+"""gearml.models.calibration and the families' calibrate(): a deliberately miscalibrated
+score with a known true probability, the ranking kept, the validation rows only, and the
+logged detector carrying the calibration."""
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+from sklearn.metrics import roc_auc_score
+
+from gearml.models.boosting import BoostingConfig, BoostingFamily
+from gearml.models.calibration import LogitScore, ScoreMap, calibrated_classifier, recording_weights, score_map
+from gearml.models.cnn import CNNConfig, CNNFamily, DetectCalibration
+from gearml.models.evaluation import task_labels
+from gearml.models.family import Split
+from gearml.models.metrics import expected_calibration_error
+
+TEMPERATURE = 3.0   # the score is 3x too confident: true P = sigmoid(z / 3), claimed sigmoid(z)
+
+
+def _overconfident(n, seed):
+    """Scores z ~ N(0, 3^2) whose claimed P(faulty) = sigmoid(z) but whose labels are
+    drawn from the true P = sigmoid(z / TEMPERATURE) (a logistic with the wrong temperature)."""
+    rng = np.random.default_rng(seed)
+    z = rng.normal(0.0, 3.0, n)
+    p_true = 1.0 / (1.0 + np.exp(-z / TEMPERATURE))
+    return z, (rng.random(n) < p_true).astype(int), p_true
+
+
+def _fit(method, n=4000, seed=0):
+    z, y, _ = _overconfident(n, seed)
+    return calibrated_classifier(LogitScore().fit(z[:, None], y), z[:, None], y, method)
+
+
+@pytest.mark.parametrize("method", ["sigmoid", "isotonic"])
+def test_calibration_removes_a_wrong_temperature_and_keeps_the_ranking(method):
+    cal = _fit(method)
+    z, y, p_true = _overconfident(4000, seed=1)          # new rows: a held-out check
+    raw = 1.0 / (1.0 + np.exp(-z))
+    p = cal.predict_proba(z[:, None])[:, 1]
+    ece_raw, ece = expected_calibration_error(y, raw), expected_calibration_error(y, p)
+    # the sampling floor: the true probabilities' own ECE on these 4000 labels (about 0.02)
+    floor = expected_calibration_error(y, p_true)
+    # the claimed probabilities are far off (ECE about 0.16 for this temperature) ...
+    assert ece_raw > floor + 0.1
+    # ... the calibrated ones at the floor
+    assert ece < floor + 0.01
+    # and close to the closed-form true probability everywhere, not only on average
+    assert np.mean(np.abs(p - p_true)) < (0.01 if method == "sigmoid" else 0.03)
+    auc_raw, auc = roc_auc_score(y, raw), roc_auc_score(y, p)
+    if method == "sigmoid":    # strictly monotone: the ranking is the score's, exactly
+        assert auc == auc_raw
+    else:                      # non-decreasing steps: ties can only cost a little
+        assert abs(auc - auc_raw) < 0.005
+
+
+def test_sigmoid_finds_the_inverse_temperature():
+    """Platt's fit of P = 1 / (1 + exp(a z + b)) to labels drawn with sigmoid(z / 3): a = -1/3, b = 0."""
+    m = score_map(_fit("sigmoid", n=20000))
+    assert m.method == "sigmoid"
+    assert m.a == pytest.approx(-1.0 / TEMPERATURE, abs=0.02) and m.b == pytest.approx(0.0, abs=0.05)
+
+
+@pytest.mark.parametrize("method", ["sigmoid", "isotonic"])
+def test_the_score_map_and_its_torch_module_are_the_fitted_calibrator(method):
+    """What the CNN carries (ScoreMap -> DetectCalibration in torch) is scikit-learn's fit."""
+    cal = _fit(method, n=500)
+    s = np.linspace(-15, 15, 301)                       # beyond the knots on both sides
+    ref = cal.predict_proba(s[:, None])[:, 1]
+    m = score_map(cal)
+    np.testing.assert_allclose(m(s), ref, atol=1e-12)
+    det = torch.tensor(np.column_stack([np.full_like(s, 0.7), s + 0.7]), dtype=torch.float32)  # z = s
+    np.testing.assert_allclose(DetectCalibration(m)(det).numpy(), ref, atol=1e-5)
+
+
+def test_no_calibration_is_the_softmax():
+    det = torch.tensor([[0.0, 2.0], [1.0, -1.0], [3.0, 3.0]])
+    torch.testing.assert_close(DetectCalibration(ScoreMap("none"))(det), torch.softmax(det, -1)[:, 1])
+    np.testing.assert_allclose(ScoreMap("none")([0.0, np.log(3.0)]), [0.5, 0.75])
+
+
+def test_recordings_weigh_one_each():
+    np.testing.assert_allclose(recording_weights(["a", "a", "b", "c", "c", "c"]),
+                               [0.5, 0.5, 1.0, 1 / 3, 1 / 3, 1 / 3])
+
+
+def test_a_missing_class_and_unknown_methods_name_the_setting():
+    z = np.array([[0.1], [0.2], [0.3], [0.4]])
+    with pytest.raises(ValueError, match=r"model\.calibration = 'sigmoid': the validation split has 4 "
+                                         r"healthy and 0 faulty"):
+        calibrated_classifier(LogitScore().fit(z, [0, 1]), z, [0, 0, 0, 0], "sigmoid")
+    # one of each is enough to fit (Platt's smoothed targets keep two rows sane)
+    m = score_map(calibrated_classifier(LogitScore().fit(z[:2], [0, 1]), z[:2], [0, 1], "sigmoid"))
+    assert 0.0 < m(0.1) < m(0.2) < 1.0
+    with pytest.raises(ValueError, match=r"model\.calibration = 'beta'"):
+        calibrated_classifier(LogitScore().fit(z, [0, 1]), z, [0, 0, 1, 1], "beta")
+    with pytest.raises(ValueError, match=r"model\.calibration = 'platt'"):
+        ScoreMap("platt")
+
+
+# --- the families -------------------------------------------------------------------
+
+def _rows(n, rng, shift=1.0):
+    """Windows of n/2 recordings (2 each): faulty ones have a larger RMS, overlapping the
+    healthy ones (so the probabilities are not all 0 or 1)."""
+    faulty = np.repeat(np.arange(n // 2) % 2 == 1, 2)
+    return pd.DataFrame({
+        "recording_id": np.repeat([f"r{i}" for i in range(n // 2)], 2), "window": np.tile([0, 1], n // 2),
+        "fault_type": np.where(faulty, "pitting", "healthy"), "grade": np.where(faulty, 3, 0),
+        "grade_name": np.where(faulty, "severe", "healthy"), "pitted_area_fraction": np.where(faulty, 0.2, 0.0),
+        "time_rms": rng.normal(1.0, 0.6, n) + shift * faulty, "time_kurtosis": rng.normal(3.0, 0.1, n)})
+
+
+def _split(rows, images=None):
+    return Split(rows, rows if images is None else images, task_labels(rows, [0, 3]))
+
+
+def _boosting_splits(seed=0):
+    rng = np.random.default_rng(seed)
+    return [_split(_rows(n, rng)) for n in (200, 120, 60)]
+
+
+def test_boosting_calibration_sees_the_validation_rows_only():
+    """The fitted calibration is a function of the validation rows: the test rows, their
+    labels or features, change nothing; other validation rows change it."""
+    train, val, test = _boosting_splits()
+    fam = BoostingFamily(BoostingConfig(n_estimators=20), seed=0, n_jobs=1).fit(train, val, 2)
+    fam.calibrate(val, "sigmoid")
+    probe = _rows(40, np.random.default_rng(7))
+    p = fam.predict(probe).p_faulty
+    # predicting (or scoring) any test set leaves it as it was
+    fam.predict(test.inputs)
+    flipped = test.rows.assign(fault_type=np.where(test.rows.fault_type == "healthy", "pitting", "healthy"))
+    fam.predict(_split(flipped).inputs)
+    np.testing.assert_array_equal(fam.predict(probe).p_faulty, p)
+    # refitted on the same validation rows: the same map (deterministic, no test input)
+    again = BoostingFamily(BoostingConfig(n_estimators=20), seed=0, n_jobs=1).fit(train, val, 2)
+    np.testing.assert_array_equal(again.calibrate(val, "sigmoid").predict(probe).p_faulty, p)
+    # other validation rows: another map
+    other = _split(_rows(120, np.random.default_rng(99)))
+    assert not np.array_equal(again.calibrate(other, "sigmoid").predict(probe).p_faulty, p)
+
+
+def test_boosting_calibrate_none_restores_the_raw_detector():
+    train, val, test = _boosting_splits()
+    fam = BoostingFamily(BoostingConfig(n_estimators=20), seed=0, n_jobs=1).fit(train, val, 2)
+    raw = fam.predict(test.inputs).p_faulty
+    cal = fam.calibrate(val, "isotonic").predict(test.inputs).p_faulty
+    assert not np.allclose(cal, raw)
+    np.testing.assert_array_equal(fam.calibrate(val, "none").predict(test.inputs).p_faulty, raw)
+    np.testing.assert_array_equal(fam.detector_.predict_proba(test.inputs[fam.columns_])[:, 1], raw)
+
+
+def _in_a_run(tmp_path, log):
+    import mlflow
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/mlflow.db")
+    mlflow.set_experiment("calibration-test")
+    with mlflow.start_run():
+        return log()
+
+
+@pytest.mark.parametrize("method", ["sigmoid", "isotonic"])
+def test_a_logged_boosting_detector_returns_the_calibrated_probability(tmp_path, method):
+    import mlflow
+    train, val, test = _boosting_splits()
+    fam = BoostingFamily(BoostingConfig(n_estimators=20), seed=0, n_jobs=1).fit(train, val, 2).calibrate(val, method)
+    card = tmp_path / "feature_config.json"
+    card.write_text("{}")
+    infos = _in_a_run(tmp_path, lambda: fam.log_models(test.inputs, {"detect": [str(card)], "grade": [str(card)]}))
+    loaded = mlflow.pyfunc.load_model(infos["detect"].model_uri)     # skops: the trusted types suffice
+    cols = [c.name for c in loaded.metadata.get_input_schema().inputs]
+    out = np.asarray(loaded.predict(test.inputs[cols]))
+    np.testing.assert_allclose(out[:, 1], fam.predict(test.inputs).p_faulty, rtol=1e-12)
+    assert not np.allclose(out[:, 1], fam.detector_.predict_proba(test.inputs[fam.columns_])[:, 1])
+
+
+def _cnn_splits(seed=0):
+    rng = np.random.default_rng(seed)
+    out = []
+    for n in (64, 48, 24):
+        rows = _rows(n, rng, shift=2.0)
+        scale = rows.time_rms.to_numpy(np.float32).clip(0.1)[:, None, None, None]
+        out.append(_split(rows, scale * rng.standard_normal((n, 1, 8, 8)).astype(np.float32)))
+    return out
+
+
+def test_a_logged_cnn_detector_returns_the_calibrated_probability_on_the_cpu(tmp_path):
+    """The exported (pt2) detector carries the calibration: loaded by MLflow it gives what
+    the family predicts, which is not the raw softmax."""
+    import mlflow
+    train, val, test = _cnn_splits()
+    fam = CNNFamily(CNNConfig(channels=(4, 8), epochs=3, batch_size=16, num_threads=1, standardize=False), seed=0)
+    fam.fit(train, val, 2)
+    raw = fam.predict(test.inputs).p_faulty
+    fam.calibrate(val, "sigmoid")
+    p = fam.predict(test.inputs).p_faulty
+    assert not np.allclose(p, raw, atol=1e-3)
+    assert roc_auc_score(test.labels.detect, p) == pytest.approx(roc_auc_score(test.labels.detect, raw), abs=1e-6)
+    card = tmp_path / "feature_config.json"
+    card.write_text("{}")
+    infos = _in_a_run(tmp_path, lambda: fam.log_models(test.inputs, {"detect": [str(card)], "grade": [str(card)]}))
+    loaded = mlflow.pyfunc.load_model(infos["detect"].model_uri, model_config={"device": "cpu"})
+    out = np.asarray(loaded.predict(np.ascontiguousarray(test.inputs)))
+    np.testing.assert_allclose(out[:, 1], p, atol=1e-5)
+    np.testing.assert_allclose(out.sum(1), 1.0, atol=1e-6)
+    # the grader is untouched by the detector's calibration
+    grader = mlflow.pyfunc.load_model(infos["grade"].model_uri, model_config={"device": "cpu"})
+    np.testing.assert_allclose(np.asarray(grader.predict(np.ascontiguousarray(test.inputs))),
+                               fam.predict(test.inputs).grade_proba, atol=1e-5)
