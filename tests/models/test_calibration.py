@@ -184,7 +184,8 @@ def _cnn_splits(seed=0):
     return out
 
 
-def test_a_logged_cnn_detector_returns_the_calibrated_probability_on_the_cpu(tmp_path):
+@pytest.mark.parametrize("method", ["sigmoid", "isotonic"])
+def test_a_logged_cnn_detector_returns_the_calibrated_probability_on_the_cpu(tmp_path, method):
     """The exported (pt2) detector carries the calibration: loaded by MLflow it gives what
     the family predicts, which is not the raw softmax."""
     import mlflow
@@ -192,10 +193,11 @@ def test_a_logged_cnn_detector_returns_the_calibrated_probability_on_the_cpu(tmp
     fam = CNNFamily(CNNConfig(channels=(4, 8), epochs=3, batch_size=16, num_threads=1, standardize=False), seed=0)
     fam.fit(train, val, 2)
     raw = fam.predict(test.inputs).p_faulty
-    fam.calibrate(val, "sigmoid")
+    fam.calibrate(val, method)
     p = fam.predict(test.inputs).p_faulty
     assert not np.allclose(p, raw, atol=1e-3)
-    assert roc_auc_score(test.labels.detect, p) == pytest.approx(roc_auc_score(test.labels.detect, raw), abs=1e-6)
+    if method == "sigmoid":    # strictly monotone: the same ranking
+        assert roc_auc_score(test.labels.detect, p) == pytest.approx(roc_auc_score(test.labels.detect, raw), abs=1e-6)
     card = tmp_path / "feature_config.json"
     card.write_text("{}")
     infos = _in_a_run(tmp_path, lambda: fam.log_models(test.inputs, {"detect": [str(card)], "grade": [str(card)]}))
