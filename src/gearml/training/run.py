@@ -9,9 +9,10 @@ spectrogram images. Splits are by recording and operating condition (see
 (window probabilities averaged) and per window, always beside two trivial baselines.
 
 :func:`train` orchestrates: config resolved to typed objects -> dataset -> splits ->
-features -> ``family.fit`` -> calibration of P(faulty) on the validation split (``model.calibration``,
-:mod:`gearml.models.calibration`) -> detection threshold on the calibrated validation
-probabilities -> test metrics (calibration error before and after) beside the baselines -> MLflow (params, metrics, plots, the models with their
+features -> ``family.fit`` -> calibration of P(faulty) on the validation split
+(``model.calibration``, :mod:`gearml.models.calibration`) -> detection threshold on the
+calibrated validation probabilities -> test metrics (calibration error before and after)
+beside the baselines -> MLflow (params, metrics, plots, the models with their
 :class:`~gearml.models.card.ModelCard`) -> registry.
 """
 
