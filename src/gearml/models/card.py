@@ -19,6 +19,10 @@ Versions (``schema_version``):
   0.5, ``grade_area_fraction`` and ``recording_duration_s`` absent (``None``: no area
   estimate from the grades, no windowing of longer files by the training length).
 
+``training_ranges`` (the operating range of the training recordings: speed, torque,
+sampling rate, duration; predict warns outside it) is optional in every version: a card
+without it reads as ``None`` (no range check).
+
 A newer version than :data:`SCHEMA_VERSION`, an unknown field, or a missing or invalid
 value is a :class:`ModelCardError` naming the file, the field and the value.
 """
@@ -30,7 +34,8 @@ import math
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
-__all__ = ["CALIBRATIONS", "CARD_FILE", "MONITORING", "SCHEMA_VERSION", "TASKS", "ModelCard", "ModelCardError"]
+__all__ = ["CALIBRATIONS", "CARD_FILE", "MONITORING", "RANGE_KEYS", "SCHEMA_VERSION", "TASKS", "ModelCard",
+           "ModelCardError", "operating_ranges"]
 
 #: The card's file name among a logged model's ``extra_files``.
 CARD_FILE = "feature_config.json"
@@ -47,6 +52,10 @@ _V1_DEFAULTS = {"monitoring": "cold"}
 MONITORING = ("cold", "baseline")
 #: ModelCard.calibration: the post-hoc map of P(faulty) inside the logged detector
 CALIBRATIONS = ("none", "sigmoid", "isotonic")
+#: ModelCard.training_ranges keys: [low, high] of the training recordings' operating points
+RANGE_KEYS = ("speed_rpm", "torque_nm", "fs_hz", "duration_s")
+#: fields a card of any version may lack, and the value it then has
+_OPTIONAL = {"training_ranges": None}
 
 
 class ModelCardError(ValueError):
@@ -78,6 +87,9 @@ class ModelCard:
     # the calibration of P(faulty) fitted on the validation split, inside the logged detector
     # (the grader's card carries the run's setting too); none: the raw probability
     calibration: str = "none"
+    # [low, high] per RANGE_KEYS key over the training split's recordings; None: unknown
+    # (cards written before the field): inference then cannot warn outside the range
+    training_ranges: dict[str, tuple[float, float]] | None = None
 
     def __post_init__(self):
         _validate(self, "model card")
@@ -115,6 +127,7 @@ class ModelCard:
         if version < 2:
             d = {**_V1_DEFAULTS, **d}
         d.setdefault("calibration", "none")   # cards before calibration existed: uncalibrated
+        d = {**_OPTIONAL, **d}
         names = {f.name for f in fields(cls)} - {"schema_version"}
         unknown = sorted(set(d) - names)
         if unknown:
@@ -145,6 +158,24 @@ class ModelCard:
         return replace(self, task=task)
 
 
+#: RANGE_KEYS key -> the dataset manifest columns it spans (a speed profile's ends included)
+_RANGE_COLUMNS = {"speed_rpm": ("speed_rpm", "start_speed_rpm", "end_speed_rpm"),
+                  "torque_nm": ("torque_nm",), "fs_hz": ("fs_hz",), "duration_s": ("duration_s",)}
+
+
+def operating_ranges(manifest) -> dict[str, tuple[float, float]]:
+    """``training_ranges`` of a card: ``[min, max]`` of each :data:`RANGE_KEYS` quantity
+    over the rows of a dataset manifest (a table with ``speed_rpm``, ``start_speed_rpm``,
+    ``end_speed_rpm``, ``torque_nm``, ``fs_hz``, ``duration_s`` columns; those it lacks are
+    left out)."""
+    out = {}
+    for key, cols in _RANGE_COLUMNS.items():
+        vals = [float(v) for c in cols if c in manifest for v in manifest[c] if math.isfinite(float(v))]
+        if vals:
+            out[key] = (min(vals), max(vals))
+    return out
+
+
 def _from_json_types(d: dict) -> dict:
     """JSON lists back to the card's tuples (values are checked by the dataclass)."""
     out = dict(d)
@@ -154,6 +185,9 @@ def _from_json_types(d: dict) -> dict:
     gaf = out["grade_area_fraction"]
     if isinstance(gaf, list):
         out["grade_area_fraction"] = tuple(tuple(r) if isinstance(r, list) else r for r in gaf)
+    tr = out["training_ranges"]
+    if isinstance(tr, dict):
+        out["training_ranges"] = {k: tuple(v) if isinstance(v, list) else v for k, v in tr.items()}
     return out
 
 
@@ -204,3 +238,9 @@ def _validate(card: ModelCard, source: str) -> None:
     t = card.detect_threshold
     if not _number(t) or math.isnan(t) or not 0.0 <= t <= 1.0:
         bad("detect_threshold", "must be a probability in [0, 1]")
+    tr = card.training_ranges
+    if tr is not None and (not isinstance(tr, dict) or not set(tr) <= set(RANGE_KEYS) or not all(
+            isinstance(r, tuple) and len(r) == 2 and all(_number(x) and math.isfinite(x) for x in r)
+            and r[0] <= r[1] for r in tr.values())):
+        bad("training_ranges", f"must be null or a mapping of {list(RANGE_KEYS)} to finite "
+                               "[low, high] pairs, low <= high")

@@ -36,7 +36,7 @@ from gearml.datasets.store import open_dataset
 from gearml.datasets.splits import check_no_leak
 from gearml.datasets.feature_cache import baseline_table, feature_table, image_cache
 from gearml.features.config import FeatureConfig
-from gearml.models.card import CALIBRATIONS, CARD_FILE, TASKS, ModelCard
+from gearml.models.card import CALIBRATIONS, CARD_FILE, TASKS, ModelCard, operating_ranges
 from gearml.models.evaluation import (baseline_metrics, choose_threshold, evaluate_predictions, flat_metrics,
                                       task_labels)
 from gearml.models.families import FAMILIES
@@ -156,7 +156,7 @@ def _split(rows: pd.DataFrame, inputs, name: str, grades) -> Split:
 
 
 def _card(cfg: TrainConfig, ds, grades: list[int], grade_names: list[str], threshold: float,
-          monitoring: str) -> ModelCard:
+          monitoring: str, train_manifest) -> ModelCard:
     """What a user of the logged models needs to rebuild their inputs from recordings."""
     ranges = {int(g["grade"]): [float(v) for v in g["area_fraction"]]
               for g in ds.card["config"]["faults"]["grades"]}
@@ -170,7 +170,9 @@ def _card(cfg: TrainConfig, ds, grades: list[int], grade_names: list[str], thres
         # predict windows longer files by this when features.window_s is null
         recording_duration_s=float(ds.manifest["duration_s"].iloc[0]),
         dataset_hash=ds.card["content_hash"], task="detect", detect_threshold=threshold,
-        monitoring=monitoring, calibration=cfg.calibration)
+        monitoring=monitoring, calibration=cfg.calibration,
+        # the training split's operating range: predict warns on recordings outside it
+        training_ranges=operating_ranges(train_manifest))
 
 
 def _card_files(card: ModelCard, folder: Path) -> dict[str, list[str]]:
@@ -276,7 +278,8 @@ def train(raw: dict) -> dict:
         val_metrics = flat_metrics(evaluate_predictions(val_rows, pred_val, grades, grade_names, threshold), "val_")
         family.log_diagnostics(parts["val"], parts["test"], pred, grade_names)
         with tempfile.TemporaryDirectory() as tmp:
-            card = _card(cfg, ds, grades, grade_names, threshold, "baseline" if feats.baseline else "cold")
+            card = _card(cfg, ds, grades, grade_names, threshold, "baseline" if feats.baseline else "cold",
+                         manifest[split == "train"])
             infos = family.log_models(parts["test"].inputs, _card_files(card, Path(tmp)))
 
         ev = evaluate_predictions(test_rows, pred, grades, grade_names, threshold)
