@@ -26,6 +26,9 @@ spool_dir: null             # streamed text (CSV/TSV/TXT, gzip), compressed NPZ 
                             # deleted after each file; null: the system temp folder
 chunk_files: 8              # files per task
 plots: false                # true: a spectrogram with the verdict per file in <output>_plots/
+threads_per_worker: 1       # torch + OpenMP/BLAS threads per process scoring files: 1 keeps
+                            # workers x threads <= cores (2 torch threads swung 23-105 rec/s on a
+                            # busy machine, 1 held 98-110)
 executor:
   kind: local               # local worker processes, or dask
   n_jobs: -1                # local: -1 = all cores
@@ -50,7 +53,30 @@ hydra:
       Output written atomically and resumed on re-run (overwrite=true starts afresh).
       Files above large_file_bytes (256 MiB) are streamed, any format: memory is bounded
       by a block, not the file (text is spooled to spool_dir; MAT v5 loads one variable).
-      Exit codes: 0 all files processed, 1 some files failed (rows written), 2 usage error.
+      Exit codes: 0 all files processed, 1 some files failed (rows written), 2 usage error
+      (also when the first 3 files all lack the same setting: a rate, a speed, a channel).
+
+      Examples (channels by name or by index among the numeric columns):
+        input=rig/ channels.acceleration=accel channels.tach=tach fs_hz=25600   # CSV with a tach, 25.6 kHz
+        input=rig/ channels.acceleration=0 speed_rpm=300 fs_hz=10000            # no tach: nominal speed
+        input=rig/ channels.acceleration=a1 channels.speed=rpm                  # a speed channel (rpm)
+        input=run.wav resample=true                                             # the WAV header rate, resampled
+        input=rig/ manifest=files.csv        # per file: file, fs_hz, speed_rpm, torque_nm
+        model_uri=models:/gearml-detector@candidate   # before any champion exists; promote with
+                                             # python -m gearml.registry promote gearml-detector @candidate
+
+      Columns: status, error_reason, error; p_faulty, faulty, threshold, grade, p_grade_*;
+      fs_hz (the file's rate), model_fs_hz (the rate the model saw), resampled; speed_rpm,
+      speed_source; mesh_line_db; warnings (;-separated) and warning_details. A warned row is
+      scored, but the model did not see such a file in training:
+        speed_out_of_range     speed outside the training speeds (+-5 %), e.g. 1800 rpm on a
+                               100-500 rpm model (the model card holds the training ranges)
+        torque_out_of_range    the manifest's torque outside the training torques (+-5 %)
+        fs_out_of_range        the file's rate is not the model's (resampled: another sensor chain)
+        shorter_than_training  a whole-recording model given a file shorter than its training ones
+        no_mesh_lines          the mesh harmonics of the model's pinion at the speed used stand
+                               less than 5 dB above the neighbouring spectrum (mesh_line_db):
+                               noise, a dead or wrong channel; no model's verdict holds there
     template: |    # predict has no config groups: no groups section
       ${hydra.help.header}
       == Config (defaults) ==

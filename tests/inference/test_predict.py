@@ -304,3 +304,106 @@ def test_predict_manifest_entries_are_matched_by_path_when_names_repeat(trained)
     assert t.loc[0, "speed_rpm"] == 300.0 and t.loc[3, "speed_rpm"] == 500.0
     assert (t.speed_source == "manifest").all()
 
+
+
+def test_a_missing_champion_says_how_to_promote_and_the_command_works(trained, store_copy, monkeypatch):
+    """@champion is what nothing creates until someone promotes: the error lists the aliases
+    and versions there are and gives the promote command, which then makes it resolve."""
+    import shlex
+    from gearml.inference.predict import PredictConfigError, predict
+    from gearml.registry import main as registry
+    root, res, folder = trained
+    out = root / "champion.parquet"
+    cfg = _cfg(root, res, [str(folder / "rec0.csv")], out, overwrite=True, tracking_uri=store_copy,
+               model_uri="models:/gearml-detector@champion", grader_uri=None)
+    with pytest.raises(PredictConfigError) as e:
+        predict(cfg)
+    msg = str(e.value)
+    assert "@candidate -> v1" in msg and "model_uri=models:/gearml-detector/1" in msg
+    line = next(ln.strip() for ln in msg.splitlines() if "gearml.registry promote" in ln)
+    env, _, _, _, *args = shlex.split(line)      # MLFLOW_TRACKING_URI=... python -m gearml.registry ...
+    assert env == f"MLFLOW_TRACKING_URI={store_copy}" and args[:2] == ["promote", "gearml-detector"]
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", store_copy)
+    assert registry(args) == 0
+    assert predict(cfg) == 0 and pd.read_parquet(out).model_version.iloc[0] == "1"
+    with pytest.raises(PredictConfigError, match=r"no registered model 'gearml-detectr'.*registered: "
+                                                 r"gearml-detector, gearml-grader"):
+        predict({**cfg, "model_uri": "models:/gearml-detectr@champion"})
+
+
+def test_a_setting_every_file_lacks_stops_after_the_first_files(trained, capsys):
+    """Five CSVs without a rate and no fs_hz: one message after three files, the key that
+    fixes it, no output; when the first files are fine the rest are read as usual."""
+    from gearml.inference.predict import PredictConfigError, predict
+    root, res, folder = trained
+    d = root / "no_rate"
+    d.mkdir(exist_ok=True)
+    for i in range(5):
+        shutil.copy(folder / "rec0.csv", d / f"r{i}.csv")
+    out = root / "no_rate.parquet"
+    with pytest.raises(PredictConfigError, match=r"first 3 of 5 files all fail with missing_fs.*"
+                                                 r"the other 2 were not read(.|\n)*fix: .*fs_hz=10000"):
+        predict(_cfg(root, res, d, out, fs_hz=None, overwrite=True))
+    assert not out.exists()
+    no_tach = dict(acceleration=0, tach=None, speed=None)
+    with pytest.raises(PredictConfigError, match=r"missing_speed(.|\n)*channels.tach=1.*speed_rpm=300"):
+        predict(_cfg(root, res, d, out, channels=no_tach, overwrite=True))
+    # mixed: the NPZ carries its rate, so not every file lacks one -- every file gets a row
+    shutil.copy(folder / "rec3.npz", d / "a.npz")
+    capsys.readouterr()
+    assert predict(_cfg(root, res, d, out, fs_hz=None, overwrite=True)) == 1
+    t = pd.read_parquet(out)
+    assert len(t) == 6 and (t.status == "ok").sum() == 1 and set(t.error_reason) == {"", "missing_fs"}
+    said = capsys.readouterr().out
+    assert "5 x missing_fs" in said and "... and 2 more" in said   # 3 messages shown, the rest counted
+
+
+def test_rows_warn_outside_the_training_range_and_without_mesh_lines(trained):
+    """The session's detector was trained on 300 rpm, 8 N m, 10 kHz recordings: white noise,
+    a stated 1800 rpm and an 8 kHz file get their warnings (and are still scored); a
+    training-like recording gets none; fs_hz is the file's rate, model_fs_hz the model's."""
+    from scipy.signal import resample_poly
+    from gearml.inference.predict import predict
+    from gearml.inference.recordings import WARNINGS
+    root, res, folder = trained
+    ds = open_dataset(root / "datasets" / "ci")
+    i300 = int(np.flatnonzero(ds.manifest.speed_rpm.to_numpy() == 300.0)[0])
+    x = np.asarray(ds.signals(i300)[0], float)
+    d = root / "warn"
+    d.mkdir(exist_ok=True)
+    np.save(d / "sim.npy", x)
+    np.save(d / "noise.npy", np.random.default_rng(0).normal(size=4 * x.size))
+    np.savez(d / "slow.npz", accel=resample_poly(np.tile(x, 2), 4, 5), fs_hz=8_000.0)
+    no_tach = dict(acceleration=0, tach=None, speed=None)
+    out = root / "warn.parquet"
+    man = root / "warn_manifest.csv"
+    pd.DataFrame({"file": ["sim.npy", "noise.npy", "slow.npz"], "torque_nm": [8.0, 8.0, 20.0],
+                  "speed_rpm": [300.0, 300.0, 300.0]}).to_csv(man, index=False)
+    # the NPZ's own 8 kHz wins over fs_hz (fs_policy=file) and is resampled to the model's rate
+    assert predict(_cfg(root, res, d, out, channels=no_tach, fs_hz=10_000.0, fs_policy="file",
+                        resample=True, overwrite=True, grader_uri=None, manifest=str(man))) == 0
+    t = pd.read_parquet(out).set_index(pd.read_parquet(out).file.map(lambda p: Path(p).name))
+    assert t.loc["sim.npy", "warnings"] == "" and t.loc["sim.npy", "mesh_line_db"] > 15
+    assert t.loc["noise.npy", "warnings"] == "no_mesh_lines" and t.loc["noise.npy", "mesh_line_db"] < 5
+    assert set(t.loc["slow.npz", "warnings"].split(";")) == {"fs_out_of_range", "torque_out_of_range"}
+    assert t.loc["slow.npz", "fs_hz"] == 8_000.0 and t.loc["slow.npz", "model_fs_hz"] == 10_000.0
+    assert "20 N m" in t.loc["slow.npz", "warning_details"] and "8-8 N m" in t.loc["slow.npz", "warning_details"]
+    assert t.p_faulty.notna().all()                        # warned rows are still scored
+    # a stated speed far from the training one (and from the truth)
+    assert predict(_cfg(root, res, [str(d / "sim.npy")], out, channels=no_tach, speed_rpm=1800.0,
+                        overwrite=True, grader_uri=None)) == 0
+    row = pd.read_parquet(out).iloc[0]
+    assert row.warnings == "speed_out_of_range" and "1800 rpm" in row.warning_details
+    assert "300-300 rpm" in row.warning_details
+    assert set(WARNINGS) >= {"speed_out_of_range", "no_mesh_lines", "fs_out_of_range"}
+
+
+def test_threads_are_set_per_scoring_process_and_restored():
+    import torch
+    from threadpoolctl import threadpool_info
+    from gearml.inference.predict import _threads
+    before = torch.get_num_threads()
+    with _threads(1):
+        assert torch.get_num_threads() == 1
+        assert all(p["num_threads"] == 1 for p in threadpool_info())
+    assert torch.get_num_threads() == before

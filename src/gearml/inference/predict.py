@@ -11,13 +11,24 @@ versions. The output (Parquet or CSV, by extension) is rewritten atomically afte
 ``checkpoint_every`` files, so a killed run loses nothing it had finished; a re-run skips
 files already in the output (same path and content hash) unless ``overwrite=true``.
 
+A row is scored and still *warned* when the file is outside what the model was trained
+on (``warnings``: :data:`~gearml.inference.recordings.WARNINGS`); ``fs_hz`` is the file's
+rate, ``model_fs_hz`` the rate the model saw (they differ when ``resample=true`` resampled).
+
+A setting every file needs (a sampling rate, a speed, a channel) is found missing on the
+first :data:`PROBE_FILES` files, read before the rest: when they all fail alike for such a
+reason (:data:`CONFIG_REASONS`), the run stops with one message saying which key to set
+instead of reading every file to report the same thing.
+
 Exit codes: 0 every file processed; 1 some files failed (their rows are written);
-2 usage error (no input, unknown model, bad config).
+2 usage error (no input, unknown model, bad config, a setting all files lack).
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,17 +38,32 @@ import pandas as pd
 
 from gearml.common.atomic import atomic_write_parquet
 from gearml.common.config import from_dict
-from gearml.inference.recordings import (FileError, RecordingSettings, channel_specs, predict_file,
-                                         read_table, split_runtime)
+from gearml.inference.recordings import (WARNINGS, FileError, RecordingSettings, channel_specs,
+                                         predict_file, read_table, split_runtime)
 from gearml.io.readers import RecordingReadError, collect_paths, detect_format, iter_recordings
 from gearml.io.streaming import open_recording
 from gearml.tracking.conventions import default_tracking_uri
 from gearml.tracking.loading import load_model
 
-__all__ = ["EXIT_SOME_FAILED", "ExecutorConfig", "PredictConfig", "PredictConfigError", "PredictRun",
-           "predict", "predict_chunk"]
+__all__ = ["CONFIG_REASONS", "EXIT_SOME_FAILED", "PROBE_FILES", "ExecutorConfig", "PredictConfig",
+           "PredictConfigError", "PredictRun", "predict", "predict_chunk"]
 
 EXIT_SOME_FAILED = 1
+#: Files read first, before the rest, to catch a setting that every file lacks.
+PROBE_FILES = 3
+#: Reasons that, shared by every probed file, are the configuration's, not the files':
+#: reason -> which keys fix it (with an example).
+CONFIG_REASONS: dict[str, str] = {
+    "missing_fs": "give the rate: fs_hz=10000 (or manifest=FILE with an fs_hz column per file)",
+    "fs_mismatch": "resample=true to resample to the model's rate, or fs_policy=file / fs_policy=config "
+                   "when the file's rate and fs_hz disagree",
+    "missing_speed": "give a speed: channels.tach=1 (a once-per-revolution pulse channel), "
+                     "channels.speed=rpm (a speed channel), or speed_rpm=300 (nominal)",
+    "unknown_channel": "name a channel the files have: channels.acceleration=accel (or an index, 0)",
+    "channel_count": "the files have fewer channels: channels.acceleration=0, channels.tach=null",
+}
+#: Error messages shown per reason in the summary (the rest are in the output file).
+_SHOWN_PER_REASON = 3
 
 
 class PredictConfigError(ValueError):
@@ -79,6 +105,11 @@ class PredictConfig(RecordingSettings):
     spool_dir: str | None = None                  # where streamed text is spooled; null: the temp folder
     chunk_files: int = 8                          # files per task
     plots: bool = False                           # a spectrogram with the verdict per file in <output>_plots/
+    # torch intra-op and OpenMP/BLAS threads in each process that scores files (the parent
+    # when serial, each worker otherwise): 1, so workers x threads never exceeds the cores
+    # asked for -- a CNN on 2 torch threads swung 23-105 recordings/s on a busy machine
+    # where 1 thread held 98-110 (issue #16)
+    threads_per_worker: int = 1
     executor: ExecutorConfig = field(default_factory=ExecutorConfig)
     progress: bool = True
     data_root: str = "data"                       # where the default MLflow store lives
@@ -87,7 +118,10 @@ class PredictConfig(RecordingSettings):
     @classmethod
     def from_dict(cls, d: dict) -> PredictConfig:
         """The typed config of a resolved ``predict`` config (less the runtime keys)."""
-        return from_dict(cls, d, error_cls=PredictConfigError)
+        cfg = from_dict(cls, d, error_cls=PredictConfigError)
+        if cfg.threads_per_worker < 1:
+            raise PredictConfigError(f"threads_per_worker = {cfg.threads_per_worker!r}: must be >= 1")
+        return cfg
 
 
 @dataclass(frozen=True)
@@ -143,6 +177,56 @@ def _models(run: PredictRun):
     return _MODELS[key]
 
 
+def _registry_hint(uri: str, key: str, tracking_uri: str) -> str:
+    """What to do about a ``models:/NAME@ALIAS`` or ``models:/NAME/VERSION`` that does not
+    resolve: the aliases and versions the store has, and the command that makes an alias."""
+    if not uri.startswith("models:/"):
+        return ""
+    spec = uri[len("models:/"):]
+    name, sep, _ = spec.partition("@") if "@" in spec else spec.rpartition("/")
+    name = name or spec
+    try:
+        from mlflow import MlflowClient
+        client = MlflowClient(tracking_uri)
+        names = sorted(m.name for m in client.search_registered_models())
+        if name not in names:
+            return (f"\n  no registered model {name!r} in {tracking_uri} (registered: "
+                    f"{', '.join(names) or 'none'}); python -m gearml.train registers gearml-detector "
+                    "and gearml-grader versions")
+        aliases = client.get_registered_model(name).aliases or {}
+        versions = sorted(int(v.version) for v in client.search_model_versions(f"name='{name}'"))
+    except Exception as exc:   # the store itself is unreadable: say so, not a hint
+        return f"\n  (the registry at {tracking_uri} could not be listed: {type(exc).__name__}: {exc})"
+    shown = ", ".join(f"@{a} -> v{v}" for a, v in sorted(aliases.items())) or "none"
+    alias = spec.partition("@")[2] or "champion"
+    src = next(iter(sorted(aliases)), None)
+    cmd = f"MLFLOW_TRACKING_URI={tracking_uri} python -m gearml.registry"
+    how = (f"{cmd} promote {name} @{src} --alias {alias}" if src else
+           f"{cmd} promote {name} {versions[-1]} --alias {alias}" if versions else
+           "python -m gearml.train")
+    return (f"\n  {name} has aliases {shown} and versions {versions or 'none'}; point @{alias} at "
+            f"one with\n    {how}\n  or pass {key}=models:/{name}@{src or 'ALIAS'}"
+            + (f" or {key}=models:/{name}/{versions[-1]}" if versions else "")
+            + f" (`{cmd} list` lists them)")
+
+
+@contextlib.contextmanager
+def _threads(n: int):
+    """At most ``n`` torch intra-op and OpenMP/BLAS threads inside the block, restored after
+    (a serial run scores files in the caller's process)."""
+    from threadpoolctl import threadpool_limits
+    torch = sys.modules.get("torch")   # only a CNN's pyfunc imports torch; none to set otherwise
+    before = torch.get_num_threads() if torch is not None else None
+    if torch is not None:
+        torch.set_num_threads(n)
+    try:
+        with threadpool_limits(limits=n):
+            yield
+    finally:
+        if torch is not None:
+            torch.set_num_threads(before)
+
+
 def _file_row(path: str, rec, model, grader, run: PredictRun) -> dict:
     row = {"file": path, "model_uri": run.cfg.model_uri, "model_version": model.version,
            "grader_uri": run.cfg.grader_uri, "grader_version": grader.version if grader else None}
@@ -190,12 +274,13 @@ def predict_chunk(paths: list[str], run: PredictRun) -> list[dict]:
     model, grader = _models(run)
     limit = cfg.large_file_bytes or 0
     big = [p for p in paths if limit and detect_format(Path(p)) and _stat(p)[0] > limit]
-    rows = [_streamed_row(p, model, grader, run) for p in big]
-    rest = [p for p in paths if p not in big]
-    if rest:
-        items = iter_recordings(rest, channels=channel_specs(cfg.channels), fs_hz=cfg.fs_hz,
-                                fs_policy=cfg.fs_policy, min_samples=cfg.min_samples)
-        rows += [_file_row(str(p), rec, model, grader, run) for p, rec in items]
+    with _threads(cfg.threads_per_worker):
+        rows = [_streamed_row(p, model, grader, run) for p in big]
+        rest = [p for p in paths if p not in big]
+        if rest:
+            items = iter_recordings(rest, channels=channel_specs(cfg.channels), fs_hz=cfg.fs_hz,
+                                    fs_policy=cfg.fs_policy, min_samples=cfg.min_samples)
+            rows += [_file_row(str(p), rec, model, grader, run) for p, rec in items]
     return rows
 
 
@@ -252,7 +337,9 @@ def predict(raw: dict) -> int:
     try:
         model, grader = _models(PredictRun(cfg, tracking_uri))    # fail fast here, before any file is read
     except ValueError as exc:
-        raise PredictConfigError(str(exc)) from None
+        bad = ("grader_uri", cfg.grader_uri) if cfg.grader_uri and cfg.grader_uri in str(exc) \
+            else ("model_uri", cfg.model_uri)
+        raise PredictConfigError(str(exc) + _registry_hint(bad[1], bad[0], tracking_uri)) from None
     if model.task != "detect":
         raise PredictConfigError(f"model_uri = {cfg.model_uri!r}: is a {model.task} model, not a detector")
     if grader is not None and grader.task != "grade":
@@ -286,10 +373,17 @@ def predict(raw: dict) -> int:
         names[Path(f).name.casefold()] = names.get(Path(f).name.casefold(), 0) + 1
     for err in walk_errors:
         rows.append(_file_row(str(err.path), err, model, grader, run))
+    t0 = time.perf_counter()
+    probe: list[dict] = []
+    if len(todo) > PROBE_FILES:
+        # the first files alone, before any worker starts: a setting they all lack is the
+        # configuration's, and every other file would fail the same way
+        probe = predict_chunk(todo[:PROBE_FILES], run)
+        _stop_on_shared_config_error(probe, len(todo))
+        todo = todo[PROBE_FILES:]
     size = max(1, cfg.chunk_files)
     chunks = [todo[i:i + size] for i in range(0, len(todo), size)]
-    t0 = time.perf_counter()
-    bar = tqdm(total=len(todo), desc="predicting", unit="file", disable=not cfg.progress)
+    bar = tqdm(total=len(todo) + len(probe), desc="predicting", unit="file", disable=not cfg.progress)
     pending = [0]
 
     def on_rows(new: list[dict]) -> None:
@@ -304,6 +398,8 @@ def predict(raw: dict) -> int:
             atomic_write_parquet(out_path, pd.DataFrame(rows))
             pending[0] = 0
 
+    if probe:
+        on_rows(probe)
     _run_chunks(chunks, run, on_rows)
     bar.close()
     table = pd.DataFrame(rows)
@@ -315,8 +411,27 @@ def predict(raw: dict) -> int:
     faulty = int(table["faulty"].fillna(False).astype(bool).sum()) if "faulty" in table else 0
     print(f"{len(table)} files: {n_ok} ok ({skipped} already done), {len(failed)} failed, "
           f"{faulty} faulty; {time.perf_counter() - t0:.1f} s -> {out_path}")
-    for reason, n in failed.error_reason.value_counts().items():
-        print(f"  failed: {n} x {reason}")
-    for msg in failed.error.head(10):
-        print(f"    {msg}")
+    for reason, group in failed.groupby("error_reason", sort=False):
+        print(f"  failed: {len(group)} x {reason}")
+        for msg in group.error.head(_SHOWN_PER_REASON):
+            print(f"    {msg}")
+        if len(group) > _SHOWN_PER_REASON:
+            print(f"    ... and {len(group) - _SHOWN_PER_REASON} more: the rows with error_reason "
+                  f"{reason!r} in {out_path.name}")
+    if "warnings" in table:
+        warned = table.warnings.fillna("").str.split(";").explode()
+        for name, n in warned[warned != ""].value_counts().items():
+            print(f"  warned: {n} x {name} ({WARNINGS.get(name, '')})")
     return EXIT_SOME_FAILED if len(failed) else 0
+
+
+def _stop_on_shared_config_error(rows: list[dict], n_files: int) -> None:
+    """:class:`PredictConfigError` when every probed row failed for the same
+    :data:`CONFIG_REASONS` reason: one message, with the key that fixes it."""
+    reasons = {r.get("error_reason") for r in rows}
+    if len(reasons) != 1 or (reason := reasons.pop()) not in CONFIG_REASONS:
+        return
+    raise PredictConfigError(
+        f"the first {len(rows)} of {n_files} files all fail with {reason}, so the other "
+        f"{n_files - len(rows)} were not read: a setting every file needs.\n  {rows[0]['error']}\n"
+        f"  fix: {CONFIG_REASONS[reason]}")

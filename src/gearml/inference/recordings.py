@@ -4,7 +4,9 @@
 training -- the scalar feature rows or the images its :class:`~gearml.models.card.ModelCard`
 describes, window by window (a streamed channel is read window block by window block)
 -- and returns the prediction row. A problem with one file is a :class:`FileError` with
-a short ``reason`` (the row's ``error_reason``). The settings both commands read
+a short ``reason`` (the row's ``error_reason``). Each row carries ``warnings``
+(:data:`WARNINGS`: a file outside the model's training range, or without mesh lines) and
+their ``warning_details``. The settings both commands read
 recordings with are :class:`RecordingSettings` (channels by role, :class:`ChannelsConfig`;
 the fallback sampling rate and speed; resampling; the manifest), the base of
 ``PredictConfig`` and of evaluate's ``RecordingsConfig``; :func:`channel_specs` and
@@ -23,14 +25,31 @@ import pandas as pd
 
 from gearml.common.config import without_runtime
 from gearml.datasets.feature_cache import iter_recording_images, recording_scalar_features
+from gearml.features.mesh_lines import MESH_LINE_MIN_DB, mesh_line_contrast
 from gearml.features.tach import rpm_from_tach
 from gearml.io.readers import RecordingReadError
 from gearml.io.streaming import resampled
 from gearml.physics.geometry import gear_pair_preset
 from gearml.plots.features import plot_spectrograms
 
-__all__ = ["ChannelsConfig", "FileError", "RecordingSettings", "channel_specs",
-           "predict_file", "read_table", "split_runtime"]
+__all__ = ["RANGE_MARGIN", "WARNINGS", "ChannelsConfig", "FileError", "RecordingSettings",
+           "channel_specs", "predict_file", "read_table", "split_runtime"]
+
+#: The names a row's ``warnings`` may hold (";"-separated), with what each means. A warned
+#: row is still scored: the verdict is there, and the warning says why not to trust it.
+WARNINGS: dict[str, str] = {
+    "speed_out_of_range": "the speed used is outside the training recordings' speeds",
+    "torque_out_of_range": "the manifest's torque is outside the training recordings' torques",
+    "fs_out_of_range": "the file's sampling rate is not the training rate (resampled: another sensor chain)",
+    "shorter_than_training": "a whole-recording model given a file shorter than its training recordings",
+    "no_mesh_lines": f"no mesh harmonics {MESH_LINE_MIN_DB:g} dB above the neighbouring spectrum at the "
+                     "speed used: noise, a dead or wrong channel, or a wrong speed or rate",
+}
+#: A value this far (relative) beyond a training range's ends is outside it: the speed a
+#: tach measures scatters by well under this, and a nominal speed is rarely further off.
+RANGE_MARGIN = 0.05
+#: Samples (from the start) the mesh-line check reads: bounded time on long files.
+_MESH_CHECK_SAMPLES = 1 << 20
 
 def split_runtime(raw: dict) -> tuple[dict, Path]:
     """``(settings, cwd)``: the resolved config less the runtime keys
@@ -115,6 +134,43 @@ def _mean(x) -> float:
     return float(sum(float(np.sum(x[i:i + _STREAM_BLOCK_SAMPLES])) for i in range(0, n, _STREAM_BLOCK_SAMPLES)) / n)
 
 
+def _mesh_db(acc, fs: float, speed, card, head: int) -> float:
+    """Mesh-line contrast (dB) of the first ``head`` samples at ``speed`` (rpm: a number
+    or one per sample) for the model's pinion; NaN when it cannot be told (too short,
+    no speed, a stopped shaft)."""
+    if not np.all(np.isfinite(speed)):
+        return float("nan")
+    try:
+        return mesh_line_contrast(np.asarray(acc[:head], float), fs, speed,
+                                  gear_pair_preset(card.gear_pair).pinion.teeth).contrast_db
+    except ValueError:
+        return float("nan")
+
+
+def _range_warnings(warned: dict, card, rpm: float, torque: float, fs_file: float, fs_model: float,
+                    duration_s: float, feats_whole: bool) -> None:
+    """Add the training-range warnings of one recording to ``warned`` (name -> message)."""
+    ranges = card.training_ranges or {}
+
+    def outside(key: str, v: float) -> tuple[float, float] | None:
+        lo, hi = ranges.get(key, (None, None))
+        if lo is None or not np.isfinite(v):
+            return None
+        return (lo, hi) if v < lo * (1 - RANGE_MARGIN) or v > hi * (1 + RANGE_MARGIN) else None
+
+    if (r := outside("speed_rpm", rpm)) is not None:
+        warned["speed_out_of_range"] = f"speed {rpm:g} rpm, the model was trained on {r[0]:g}-{r[1]:g} rpm"
+    if (r := outside("torque_nm", torque)) is not None:
+        warned["torque_out_of_range"] = f"torque {torque:g} N m, the model was trained on {r[0]:g}-{r[1]:g} N m"
+    if abs(fs_file / fs_model - 1) > 1e-3:
+        warned["fs_out_of_range"] = (f"recorded at {fs_file:g} Hz and resampled to the model's {fs_model:g} Hz: "
+                                     "another sensor chain (bandwidth, anti-alias filter) than in training")
+    lo = ranges.get("duration_s", (None,))[0]
+    if feats_whole and lo is not None and duration_s < lo * (1 - RANGE_MARGIN):
+        warned["shorter_than_training"] = (f"{duration_s:g} s, the model takes a whole recording and was "
+                                           f"trained on {lo:g} s or longer")
+
+
 def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | None,
                  plot_dir: str | Path | None = None) -> dict:
     """Prediction row for one successfully read recording (raises FileError, or
@@ -135,6 +191,7 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
             raise FileError("missing_fs", "no sampling rate in the file, the manifest or fs_hz=")
         fs, fs_src = float(settings.fs_hz), "config"
     fs_model = float(card.fs_hz)
+    fs_file = fs     # the recording's own rate, reported beside the rate the model saw
     resampled = False
     if abs(fs / fs_model - 1) > 1e-3:
         if not settings.resample:
@@ -195,17 +252,34 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
         raise FileError("too_short" if "window" in str(exc) else "features", str(exc)) from None
     p = proba[:, 1] if model.task == "detect" else np.zeros(len(proba))
     thr = float(card.detect_threshold)
-    if rpm is not None:
-        rpm_used = _mean(rpm)
-    else:  # the operating point reported is the mean speed from the tach
+    head = min(len(acc), _MESH_CHECK_SAMPLES)
+    speed_head = None     # per-sample speed of the first samples (speed channel or tach)
+    if isinstance(rpm, (float, int)):
+        rpm_used = float(rpm)
+    elif rpm is not None:
+        rpm_used, speed_head = _mean(rpm), np.asarray(rpm[:head], float)
+    if rpm is None or tach is not None and speed_head is None:
         try:  # at most the first 1 M samples: enough for a mean speed, bounded memory
-            rpm_used = float(np.mean(rpm_from_tach(np.asarray(tach[:1_000_000], float), fs).rpm))
+            speed_head = rpm_from_tach(np.asarray(tach[:head], float), fs).rpm
         except ValueError:
-            rpm_used = float("nan")
+            speed_head = None
+        if rpm is None:  # the operating point reported is the mean speed from the tach
+            rpm_used = float(np.mean(speed_head)) if speed_head is not None else float("nan")
+    torque = float(meta["torque_nm"]) if meta.get("torque_nm") is not None else float("nan")
+    mesh_db, warned = _mesh_db(acc, fs, speed_head if speed_head is not None else rpm_used, card, head), {}
+    _range_warnings(warned, card, rpm_used, torque, fs_file, fs_model, len(acc) / fs, feats_whole=
+                    card.features.get("window_s") is None)
+    if mesh_db < MESH_LINE_MIN_DB:
+        warned["no_mesh_lines"] = (f"mesh harmonics ({gear_pair_preset(card.gear_pair).pinion.teeth} x "
+                                   f"{rpm_used:g} rpm / 60 and multiples, +-3 %) stand {mesh_db:.1f} dB above "
+                                   f"the neighbouring spectrum, below {MESH_LINE_MIN_DB:g} dB: no gear mesh "
+                                   "of the model's pair at this speed; the verdict is not to be trusted")
     out = {"p_faulty": float(np.mean(p)), "faulty": bool(np.mean(p) >= thr), "threshold": thr,
-           "n_windows": int(len(p)), "window_s": feats.get("window_s") or len(acc) / fs, "fs_hz": fs, "fs_source": fs_src, "resampled": resampled,
-           "speed_rpm": rpm_used, "speed_source": speed_src,
-           "torque_nm": float(meta["torque_nm"]) if meta.get("torque_nm") is not None else float("nan")}
+           "n_windows": int(len(p)), "window_s": feats.get("window_s") or len(acc) / fs,
+           "fs_hz": fs_file, "model_fs_hz": fs, "fs_source": fs_src, "resampled": resampled,
+           "speed_rpm": rpm_used, "speed_source": speed_src, "torque_nm": torque,
+           "mesh_line_db": mesh_db, "warnings": ";".join(warned),
+           "warning_details": "; ".join(f"{k}: {v}" for k, v in warned.items())}
     out["_proba"] = proba.mean(0)   # mean class probabilities (used by gearml.inference.evaluate)
     if plot_dir:
         verdict = (f"{'FAULTY' if out['faulty'] else 'healthy'} (P(faulty) {out['p_faulty']:.2f}"
