@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from gearml.io.pipeline import (
+    MAX_CHANNELS,
     TIME_NAME,
     BadCells,
     Options,
@@ -146,6 +147,26 @@ def _gunzip(path: Path, data: bytes, max_bytes: int | None) -> bytes:
         raise fail(path, "too_large", f"decompresses to > max_bytes={max_bytes} bytes",
                    value=len(out), limit=max_bytes)
     return out
+
+
+def _head(path: Path, data: bytes) -> bytes:
+    """The whole lines in the first :data:`_SNIFF_BYTES` of ``data`` -- or, when its first
+    line is longer (a signal written as one row), that whole line: sniffing a cut line
+    would count its fields wrong and report the full line as ragged against itself."""
+    head = data[:_SNIFF_BYTES]
+    if len(data) <= _SNIFF_BYTES:
+        return head
+    if b"\n" in head:
+        return head[: head.rindex(b"\n")]
+    nl = data.find(b"\n", _SNIFF_BYTES, _MAX_LINE_BYTES)
+    if nl < 0 and len(data) > _MAX_LINE_BYTES:
+        raise _long_line(path, 0)
+    return data[:nl] if nl >= 0 else data
+
+
+def _long_line(path: Path, line0: int) -> RecordingReadError:
+    return fail(path, "corrupt", f"line {line0 + 1} is longer than {_MAX_LINE_BYTES} bytes: not a "
+                "text recording", value=line0 + 1)
 
 
 def _sniff(head_lines: list[str]) -> tuple[str | None, str, int, int]:
@@ -264,9 +285,7 @@ def _read_text(path: Path, data: bytes, opts: Options, *,
     data, encoding, more = _decode_text(path, data)
     notes += more
 
-    head = data[:_SNIFF_BYTES]
-    if len(data) > _SNIFF_BYTES and b"\n" in head:
-        head = head[: head.rindex(b"\n")]
+    head = _head(path, data)
     byte_lines = head.split(b"\n")
     lines = [bl.decode(encoding, errors="replace") for bl in byte_lines]
     nonblank_idx = [i for i, ln in enumerate(lines) if ln.strip()]
@@ -325,6 +344,10 @@ def _read_text(path: Path, data: bytes, opts: Options, *,
     offset = sum(len(bl) + 1 for bl in byte_lines[:i0])
     body = data[offset:] if offset else data
     data_lines = _data_lines(path, body, delim, n, i0, i0, encoding)
+    if n > MAX_CHANNELS and data_lines.size == 1:
+        raise fail(path, "bad_shape", f"line {i0 + 1} holds the only row, of {n} values: a recording is "
+                   f"one sample per line and one column per channel (at most {MAX_CHANNELS}); "
+                   "is it a signal written as a row? transpose it", value=n, line=i0 + 1, fields=n)
     kw = dict(sep=r"\s+" if delim is None else delim, decimal=dec, header=None, names=names,
               index_col=False, engine="c", keep_default_na=False, na_values=[],
               skip_blank_lines=True, low_memory=False)
@@ -441,7 +464,16 @@ def _open_text(ctx: OpenContext, named_gz: bool) -> tuple[Parsed, list[str]]:
         first = first[3:]
     if not first.strip():
         raise _empty_error(path, named_gz, len(first))
-    head, rest = first[:_SNIFF_BYTES], first[_SNIFF_BYTES:]
+    while b"\n" not in first and len(first) >= _SNIFF_BYTES:   # a first line longer than the sniff
+        more = read(TEXT_BLOCK_BYTES)
+        if not more:
+            break
+        first += more
+        if len(first) > _MAX_LINE_BYTES and b"\n" not in first:
+            raise _long_line(path, 0)
+    nl = first.find(b"\n")
+    cut = len(first) if nl < 0 else max(_SNIFF_BYTES, nl + 1)
+    head, rest = first[:cut], first[cut:]
     more_data = bool(rest) or len(first) >= _SNIFF_BYTES
     if more_data and b"\n" in head:
         cut = head.rindex(b"\n") + 1
@@ -499,8 +531,7 @@ def _open_text(ctx: OpenContext, named_gz: bool) -> tuple[Parsed, list[str]]:
             cut = buf.rfind(b"\n")
             if cut < 0:
                 if len(buf) > _MAX_LINE_BYTES:
-                    raise fail(path, "corrupt", f"line {line0 + 1} is longer than "
-                               f"{_MAX_LINE_BYTES} bytes: not a text recording", value=line0 + 1)
+                    raise _long_line(path, line0)
                 more = read(TEXT_BLOCK_BYTES)
                 eof = not more
                 buf += more

@@ -48,6 +48,10 @@ def _rate_error(path: Path, rate: Any) -> RecordingReadError:
                 field="fs_hz")
 
 
+def _no_frames(path: Path) -> RecordingReadError:
+    return fail(path, "empty_file", "WAV data chunk holds no frames (0 samples)", value=0)
+
+
 def _add_channels(parsed: Parsed, n_ch: int, column: Callable[[int], Any], pcm: bool) -> None:
     for i in range(n_ch):
         parsed.columns[f"ch{i}"] = column(i)
@@ -71,6 +75,8 @@ def read_wav(path: Path, data: bytes, opts: Options) -> Parsed:
     for msg in notes:
         if "EOF prematurely" in msg:  # scipy returns the partial data with a warning
             raise fail(path, "truncated", f"WAV data chunk is truncated: {msg}", value=len(data))
+    if x.size == 0:   # a header and an empty data chunk: a recording that never started
+        raise _no_frames(path)
     code = f"{x.dtype.kind}{x.dtype.itemsize}"
     if x.dtype.kind == "f":
         y = x.astype(np.float64)
@@ -139,6 +145,8 @@ def open_wav(ctx: OpenContext) -> tuple[Parsed, list[str]]:
     if not rate > 0:
         raise _rate_error(path, rate)
     n_frames = nbytes // align
+    if n_frames == 0:
+        raise _no_frames(path)
     int24 = code == "i3"
     dtype = np.dtype(end + ("i4" if int24 else code))
     pcm = code[0] != "f"
