@@ -5,12 +5,26 @@ pytest imports this conftest with its folder first on ``sys.path`` (rootdir-rela
 included, import the shared test data as ``from recording_files import ...``.
 """
 
+import os
+from datetime import timedelta
+
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, settings
 
 from gearml.io import sources, streaming
 from gearml.io.formats import text
 from recording_files import FS_STREAM, N_STREAM
+
+# The readers' property tests (test_readers_fuzz.py). "ci", the default: few examples,
+# the same ones every run (derandomize: a shared CI box must not fail on a new draw that
+# a rerun would not repeat), a deadline generous for a loaded 2-core machine.
+# HYPOTHESIS_PROFILE=fuzz: thousands of fresh random examples, for a hunt.
+settings.register_profile("ci", max_examples=40, deadline=timedelta(seconds=5), derandomize=True,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile("fuzz", max_examples=3000, deadline=timedelta(seconds=5),
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
 @pytest.fixture

@@ -210,3 +210,38 @@ def test_to_recording_gives_the_simulated_form(tmp_path):
     with pytest.raises(RecordingReadError, match="no sampling rate") as e:
         to_recording(read_recording(path), "acc")
     assert e.value.reason == "missing_fs"
+
+
+# --------------------------------------------------------------------------------------
+# The odd files of issue #16 that got no named reason
+# --------------------------------------------------------------------------------------
+
+def test_a_wav_with_zero_frames_is_an_empty_file(tmp_path):
+    from scipy.io import wavfile
+    from recording_files import reasons
+    p = tmp_path / "zero.wav"
+    wavfile.write(p, 10_000, np.zeros((0, 2), np.int16))
+    fails("empty_file", p, "no frames")
+    assert reasons(p)[:2] == ("empty_file", "empty_file")
+
+
+@pytest.mark.parametrize("n", [40_000, 70])
+def test_a_signal_written_as_one_row_is_named_with_a_transpose_hint(tmp_path, n):
+    """One line of 40,000 values (longer than the 64 KiB sniffed head) used to be "ragged"
+    against its own cut copy; a row of more values than channels is a transposed signal."""
+    from recording_files import reasons
+    p = write(tmp_path / "row.csv", ",".join(repr(float(v)) for v in np.sin(np.arange(n))) + "\n")
+    fails("bad_shape", p, f"of {n} values", "transpose")
+    assert reasons(p)[:2] == ("bad_shape", "bad_shape")
+
+
+def test_a_header_longer_than_the_sniffed_head_is_read(tmp_path):
+    """60 channels named with 1,500 characters each: the first line alone exceeds the 64 KiB
+    sniffed head, and the file is still read whole and streamed alike."""
+    from recording_files import same
+    cols = {("c%02d" % i) * 500: SINE * (i + 1) for i in range(60)}
+    p = write(tmp_path / "wide.csv", csv_text(cols))
+    assert len(p.read_bytes().split(b"\n", 1)[0]) > 64 * 1024
+    rec, _ = same(p)
+    assert rec.n_samples == N and len(rec.channels) == 60
+    np.testing.assert_allclose(rec.channels["c59" * 500], SINE * 60)

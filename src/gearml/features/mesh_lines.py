@@ -57,10 +57,11 @@ __all__ = ["MESH_LINE_MIN_DB", "MeshLines", "mesh_line_contrast"]
 
 #: Below this contrast (dB) a recording shows no mesh lines at the speed it was scored at.
 #: Between what white noise and real gears give, measured by ``benchmarks/bench_predict.py
-#: mesh-lines``: white noise (2,000 draws; 10-25.6 kHz, 60-3000 rpm, 19/32 teeth, 2-40
-#: revolutions) at most 3.3 dB; the 14 SpectraQuest rig files (channels a1-a4, 32 teeth,
-#: 1800 rpm, the assumed 12.9 kHz) at least 6.6 dB (a1 at least 10.2); simulated seed pair
-#: recordings (100-500 rpm, 2-8 s, 10-30 dB SNR, healthy and pitted) at least 18 dB.
+#: mesh-lines``: white noise (1,920 draws; 10-25.6 kHz, 60-3000 rpm, 19/32 teeth, 2.2-40
+#: revolutions) at most 3.0 dB (99.9 % below 2.8); the 14 SpectraQuest rig files (channels
+#: a1-a4, 32 teeth, 1800 rpm, the assumed 12.9 kHz) at least 6.6 dB (a1 at least 10.2);
+#: simulated seed-pair recordings (healthy and 20 % pitted, 100-500 rpm, 2-8 s, 10-30 dB
+#: SNR) at least 18.0 dB.
 MESH_LINE_MIN_DB = 5.0
 
 

@@ -131,8 +131,11 @@ def open_npz(ctx: OpenContext) -> tuple[Parsed, list[str]]:
         raise _no_arrays(path)
 
     def load(key: str) -> np.ndarray:   # small members only (a rate)
-        with zf.open(members[key][0]) as fh:
-            return np.lib.format.read_array(fh, allow_pickle=False)
+        try:   # a member's CRC and local header are checked only when it is read
+            with zf.open(members[key][0]) as fh:
+                return np.lib.format.read_array(fh, allow_pickle=False)
+        except Exception as e:
+            raise _unreadable(path, key, e) from e
 
     used: set[str] = set()
     rate = rate_variable(path, members, lambda k: load(k) if int(np.prod(members[k][1].shape)) == 1
@@ -177,7 +180,11 @@ def open_npz(ctx: OpenContext) -> tuple[Parsed, list[str]]:
     spool = ctx.spool() if todo else None
     for key, chs in by_member.items():
         info, lay, _ = members[key]
-        with zf.open(info) as fh:
+        try:
+            fh = zf.open(info)   # checks the member's local header against the directory
+        except (zipfile.BadZipFile, zlib.error, EOFError, ValueError) as e:
+            raise _unreadable(path, key, e) from e
+        with fh:
             read_npy_header(path, fh, f"array {key!r}")
             _spool_elements(path, fh, lay, {ch: pending[ch][1:] for ch in chs}, spool, key)
         for ch in chs:

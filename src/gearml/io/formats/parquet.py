@@ -110,7 +110,11 @@ class _ParquetSource(ChannelSource):
 
     def _group(self, i: int) -> np.ndarray:
         if self._cached is None or self._cached[0] != i:
-            col = self.pf.read_row_group(i, columns=[self.column]).column(0)
+            try:
+                col = self.pf.read_row_group(i, columns=[self.column]).column(0)
+            except Exception as e:   # a damaged page shows only when its row group is read
+                raise fail(self.path, "corrupt", f"Parquet row group {i} of column {self.column!r} "
+                           f"unreadable ({type(e).__name__}: {e})", field=self.column, value=i) from e
             self._cached = (i, _to_float64(self.path, self.column, col))
         return self._cached[1]
 

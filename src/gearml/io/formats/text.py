@@ -151,17 +151,22 @@ def _gunzip(path: Path, data: bytes, max_bytes: int | None) -> bytes:
 
 def _head(path: Path, data: bytes) -> bytes:
     """The whole lines in the first :data:`_SNIFF_BYTES` of ``data`` -- or, when its first
-    line is longer (a signal written as one row), that whole line: sniffing a cut line
-    would count its fields wrong and report the full line as ragged against itself."""
+    line is longer (a long header, a signal written as one row), that line and the whole
+    lines in the :data:`_SNIFF_BYTES` after it: sniffing a cut line would count its fields
+    wrong and report the full line as ragged against itself."""
     head = data[:_SNIFF_BYTES]
     if len(data) <= _SNIFF_BYTES:
         return head
-    if b"\n" in head:
-        return head[: head.rindex(b"\n")]
-    nl = data.find(b"\n", _SNIFF_BYTES, _MAX_LINE_BYTES)
-    if nl < 0 and len(data) > _MAX_LINE_BYTES:
-        raise _long_line(path, 0)
-    return data[:nl] if nl >= 0 else data
+    if b"\n" not in head:
+        nl = data.find(b"\n", _SNIFF_BYTES, _MAX_LINE_BYTES)
+        if nl < 0:
+            if len(data) > _MAX_LINE_BYTES:
+                raise _long_line(path, 0)
+            return data
+        head = data[:nl + 1 + _SNIFF_BYTES]
+        if len(head) == len(data):
+            return head
+    return head[: head.rindex(b"\n")]
 
 
 def _long_line(path: Path, line0: int) -> RecordingReadError:
@@ -284,11 +289,15 @@ def _read_text(path: Path, data: bytes, opts: Options, *,
         raise _empty_error(path, named_gz, len(data))
     data, encoding, more = _decode_text(path, data)
     notes += more
+    if not data.strip():   # only a byte-order mark (and blanks)
+        raise _empty_error(path, named_gz, len(data))
 
     head = _head(path, data)
     byte_lines = head.split(b"\n")
     lines = [bl.decode(encoding, errors="replace") for bl in byte_lines]
     nonblank_idx = [i for i, ln in enumerate(lines) if ln.strip()]
+    if not nonblank_idx:   # only characters str.strip() takes for blanks (\x1c-\x1f, \x85, ...)
+        raise _empty_error(path, named_gz, len(data))
     delim, dec, n, k = _sniff(lines)
 
     if k == 0:
@@ -333,7 +342,10 @@ def _read_text(path: Path, data: bytes, opts: Options, *,
             header_line = j
             names = unique_names([t.strip().strip('"').strip() for t in toks])
         elif len(toks) == n and num >= 1:
-            # Shaped like data but with a bad cell: reject, never skip it silently.
+            # Shaped like data but with a bad cell: reject, never skip it silently. (All
+            # numeric: the sniffed data lines are the ones with a bad cell; name the first.)
+            if num == n:
+                j, toks = i0, info[i0][0]
             bad_j = next(c for c, t in enumerate(toks) if not _is_number(t, dec))
             raise fail(path, "non_numeric",
                        f"non-numeric value {show(toks[bad_j].strip())} in column {bad_j + 1} "
@@ -472,7 +484,9 @@ def _open_text(ctx: OpenContext, named_gz: bool) -> tuple[Parsed, list[str]]:
         if len(first) > _MAX_LINE_BYTES and b"\n" not in first:
             raise _long_line(path, 0)
     nl = first.find(b"\n")
-    cut = len(first) if nl < 0 else max(_SNIFF_BYTES, nl + 1)
+    if nl >= _SNIFF_BYTES:   # a long first line: the sniff also sees the lines after it
+        first += read(_SNIFF_BYTES)
+    cut = len(first) if nl < 0 else max(_SNIFF_BYTES, min(len(first), nl + 1 + _SNIFF_BYTES))
     head, rest = first[:cut], first[cut:]
     more_data = bool(rest) or len(first) >= _SNIFF_BYTES
     if more_data and b"\n" in head:
