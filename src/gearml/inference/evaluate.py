@@ -24,7 +24,8 @@ from gearml.datasets.store import open_dataset
 from gearml.datasets.feature_cache import feature_table, image_cache
 from gearml.models import metrics as M
 from gearml.tracking.loading import load_model
-from gearml.inference.recordings import FileError, RecordingSettings, channel_specs, predict_file, read_table, split_runtime
+from gearml.inference.recordings import (FileError, RecordingSettings, channel_specs, predict_file, read_table,
+                                         registry_hint, split_runtime)
 from gearml.io.public import PublicLayoutError, build_manifest
 from gearml.io.readers import RecordingReadError, read_recording
 from gearml.plots.ml import confusion_figure, roc_figure
@@ -180,7 +181,7 @@ def evaluate(raw: dict) -> dict:
     try:
         model = load_model(cfg.model_uri)
     except ValueError as exc:
-        raise EvaluateConfigError(str(exc)) from None
+        raise EvaluateConfigError(str(exc) + registry_hint(cfg.model_uri, "model_uri", uri)) from None
     split = cfg.split
     if isinstance(cfg.data, RecordingsConfig):
         rows, proba, source, ds_name = _manifest_rows(model, cfg.data, cwd)

@@ -39,7 +39,7 @@ import pandas as pd
 from gearml.common.atomic import atomic_write_parquet
 from gearml.common.config import from_dict
 from gearml.inference.recordings import (WARNINGS, FileError, RecordingSettings, channel_specs,
-                                         predict_file, read_table, split_runtime)
+                                         predict_file, read_table, registry_hint, split_runtime)
 from gearml.io.readers import RecordingReadError, collect_paths, detect_format, iter_recordings
 from gearml.io.streaming import open_recording
 from gearml.tracking.conventions import default_tracking_uri
@@ -177,39 +177,6 @@ def _models(run: PredictRun):
     return _MODELS[key]
 
 
-def _registry_hint(uri: str, key: str, tracking_uri: str) -> str:
-    """What to do about a ``models:/NAME@ALIAS`` or ``models:/NAME/VERSION`` that does not
-    resolve: the aliases and versions the store has, and the command that makes an alias."""
-    if not uri.startswith("models:/"):
-        return ""
-    spec = uri[len("models:/"):]
-    name, sep, _ = spec.partition("@") if "@" in spec else spec.rpartition("/")
-    name = name or spec
-    try:
-        from mlflow import MlflowClient
-        client = MlflowClient(tracking_uri)
-        names = sorted(m.name for m in client.search_registered_models())
-        if name not in names:
-            return (f"\n  no registered model {name!r} in {tracking_uri} (registered: "
-                    f"{', '.join(names) or 'none'}); python -m gearml.train registers gearml-detector "
-                    "and gearml-grader versions")
-        aliases = client.get_registered_model(name).aliases or {}
-        versions = sorted(int(v.version) for v in client.search_model_versions(f"name='{name}'"))
-    except Exception as exc:   # the store itself is unreadable: say so, not a hint
-        return f"\n  (the registry at {tracking_uri} could not be listed: {type(exc).__name__}: {exc})"
-    shown = ", ".join(f"@{a} -> v{v}" for a, v in sorted(aliases.items())) or "none"
-    alias = spec.partition("@")[2] or "champion"
-    src = next(iter(sorted(aliases)), None)
-    cmd = f"MLFLOW_TRACKING_URI={tracking_uri} python -m gearml.registry"
-    how = (f"{cmd} promote {name} @{src} --alias {alias}" if src else
-           f"{cmd} promote {name} {versions[-1]} --alias {alias}" if versions else
-           "python -m gearml.train")
-    return (f"\n  {name} has aliases {shown} and versions {versions or 'none'}; point @{alias} at "
-            f"one with\n    {how}\n  or pass {key}=models:/{name}@{src or 'ALIAS'}"
-            + (f" or {key}=models:/{name}/{versions[-1]}" if versions else "")
-            + f" (`{cmd} list` lists them)")
-
-
 @contextlib.contextmanager
 def _threads(n: int):
     """At most ``n`` torch intra-op and OpenMP/BLAS threads inside the block, restored after
@@ -339,7 +306,7 @@ def predict(raw: dict) -> int:
     except ValueError as exc:
         bad = ("grader_uri", cfg.grader_uri) if cfg.grader_uri and cfg.grader_uri in str(exc) \
             else ("model_uri", cfg.model_uri)
-        raise PredictConfigError(str(exc) + _registry_hint(bad[1], bad[0], tracking_uri)) from None
+        raise PredictConfigError(str(exc) + registry_hint(bad[1], bad[0], tracking_uri)) from None
     if model.task != "detect":
         raise PredictConfigError(f"model_uri = {cfg.model_uri!r}: is a {model.task} model, not a detector")
     if grader is not None and grader.task != "grade":

@@ -11,7 +11,8 @@ recordings with are :class:`RecordingSettings` (channels by role, :class:`Channe
 the fallback sampling rate and speed; resampling; the manifest), the base of
 ``PredictConfig`` and of evaluate's ``RecordingsConfig``; :func:`channel_specs` and
 :func:`read_table` are the channel request and the manifest/output reader both commands
-use.
+use; :func:`registry_hint` is what both say when a ``models:/`` URI does not resolve (the
+aliases and versions there are, and the promote command).
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from gearml.physics.geometry import gear_pair_preset
 from gearml.plots.features import plot_spectrograms
 
 __all__ = ["RANGE_MARGIN", "WARNINGS", "ChannelsConfig", "FileError", "RecordingSettings",
-           "channel_specs", "predict_file", "read_table", "split_runtime"]
+           "channel_specs", "predict_file", "read_table", "registry_hint", "split_runtime"]
 
 #: The names a row's ``warnings`` may hold (";"-separated), with what each means. A warned
 #: row is still scored: the verdict is there, and the warning says why not to trust it.
@@ -87,6 +88,39 @@ class FileError(Exception):
     def __init__(self, reason: str, message: str):
         super().__init__(message)
         self.reason = reason
+
+
+def registry_hint(uri: str, key: str, tracking_uri: str) -> str:
+    """What to do about a ``models:/NAME@ALIAS`` or ``models:/NAME/VERSION`` that does not
+    resolve: the aliases and versions the store has, and the command that makes an alias."""
+    if not uri.startswith("models:/"):
+        return ""
+    spec = uri[len("models:/"):]
+    name, sep, _ = spec.partition("@") if "@" in spec else spec.rpartition("/")
+    name = name or spec
+    try:
+        from mlflow import MlflowClient
+        client = MlflowClient(tracking_uri)
+        names = sorted(m.name for m in client.search_registered_models())
+        if name not in names:
+            return (f"\n  no registered model {name!r} in {tracking_uri} (registered: "
+                    f"{', '.join(names) or 'none'}); python -m gearml.train registers gearml-detector "
+                    "and gearml-grader versions")
+        aliases = client.get_registered_model(name).aliases or {}
+        versions = sorted(int(v.version) for v in client.search_model_versions(f"name='{name}'"))
+    except Exception as exc:   # the store itself is unreadable: say so, not a hint
+        return f"\n  (the registry at {tracking_uri} could not be listed: {type(exc).__name__}: {exc})"
+    shown = ", ".join(f"@{a} -> v{v}" for a, v in sorted(aliases.items())) or "none"
+    alias = spec.partition("@")[2] or "champion"
+    src = next(iter(sorted(aliases)), None)
+    cmd = f"MLFLOW_TRACKING_URI={tracking_uri} python -m gearml.registry"
+    how = (f"{cmd} promote {name} @{src} --alias {alias}" if src else
+           f"{cmd} promote {name} {versions[-1]} --alias {alias}" if versions else
+           "python -m gearml.train")
+    return (f"\n  {name} has aliases {shown} and versions {versions or 'none'}; point @{alias} at "
+            f"one with\n    {how}\n  or pass {key}=models:/{name}@{src or 'ALIAS'}"
+            + (f" or {key}=models:/{name}/{versions[-1]}" if versions else "")
+            + f" (`{cmd} list` lists them)")
 
 
 def read_table(path: Path) -> pd.DataFrame:
