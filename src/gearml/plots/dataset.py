@@ -13,6 +13,22 @@ from gearml.plots.canvas import colour_bar, new_figure
 __all__ = ["plot_dataset_overview"]
 
 
+#: operating-point values per axis drawn as grid cells; more (drawn duty points) are binned
+_MAX_GRID = 12
+
+
+def _bin_centres(values: pd.Series, n: int = 8) -> list[float]:
+    """Centres of ``n`` equal bins over the range of ``values`` (rounded for the labels)."""
+    edges = np.linspace(float(values.min()), float(values.max()), n + 1)
+    return [float(np.round(0.5 * (a + b), 1)) for a, b in zip(edges[:-1], edges[1:])]
+
+
+def _binned(values: pd.Series, centres: list[float]) -> np.ndarray:
+    """Each value replaced by the centre of its bin (:func:`_bin_centres`)."""
+    c = np.asarray(centres)
+    return c[np.argmin(np.abs(values.to_numpy()[:, None] - c[None, :]), axis=1)]
+
+
 def plot_dataset_overview(root, path) -> Path:
     """Write ``path`` (PNG) for the dataset at ``root`` (its manifest and shards).
 
@@ -35,7 +51,14 @@ def plot_dataset_overview(root, path) -> Path:
 
     speeds = sorted(manifest.speed_rpm.unique())
     torques = sorted(manifest.torque_nm.unique())
-    grids = {name: (manifest[manifest.grade_name == name].groupby(["torque_nm", "speed_rpm"]).size()
+    cells = manifest
+    if len(speeds) > _MAX_GRID or len(torques) > _MAX_GRID:
+        # drawn operating points (a fleet's per-unit duty points): counts in equal bins of
+        # the speed and torque ranges, labelled by the bins' centres
+        speeds, torques = _bin_centres(manifest.speed_rpm), _bin_centres(manifest.torque_nm)
+        cells = manifest.assign(speed_rpm=_binned(manifest.speed_rpm, speeds),
+                                torque_nm=_binned(manifest.torque_nm, torques))
+    grids = {name: (cells[cells.grade_name == name].groupby(["torque_nm", "speed_rpm"]).size()
                     .unstack(fill_value=0).reindex(index=torques, columns=speeds, fill_value=0))
              for name in classes}
     # one scale for every class, twice the largest count, so that the counts printed in the
@@ -57,7 +80,7 @@ def plot_dataset_overview(root, path) -> Path:
         ax.set_title(f"coverage: {name}", fontsize=9)
 
     ax = fig.add_subplot(gs[1, :])
-    ref_speed = speeds[len(speeds) // 2]
+    ref_speed = sorted(manifest.speed_rpm.unique())[manifest.speed_rpm.nunique() // 2]
     for name in classes:
         sub = manifest[(manifest.grade_name == name)]
         pick = sub[sub.speed_rpm == ref_speed]
