@@ -35,7 +35,7 @@ from gearml.common.atomic import atomic_save_npy, atomic_write_json, atomic_writ
 from gearml.common.config import to_dict
 from gearml.datasets.executors import ExecutorConfig, run_tasks
 from gearml.datasets.store import Dataset
-from gearml.features.baseline import BASELINE_KEYS, baseline_statistics, tsa_baseline
+from gearml.features.baseline import BASELINE_COLUMNS, baseline_columns, recording_tsas, tsa_baseline
 from gearml.features.config import FeatureConfig
 from gearml.features.scalar import scalar_features
 from gearml.features.spectral import spectrogram_image
@@ -55,8 +55,6 @@ LABEL_COLUMNS = ("recording_id", "fault_type", "grade", "grade_name", "pitted_ar
 
 #: what makes a baseline recording comparable with a recording of its unit
 OPERATING_POINT = ("speed_profile", "speed_rpm", "torque_nm")
-#: columns of :func:`baseline_table` besides ``recording_id``: pinion TSA, then wheel TSA
-BASELINE_COLUMNS = tuple(BASELINE_KEYS) + tuple("rel_wheel_" + k[len("rel_"):] for k in BASELINE_KEYS)
 
 
 def _merged(cfg: dict | None) -> dict:
@@ -224,17 +222,9 @@ def _image_shard(root: str, shard: str, rows: list[dict], feats: FeatureConfig, 
 
 
 def _recording_tsas(sig, channels: list[str], fs: float, feats: FeatureConfig, teeth: tuple[int, int]):
-    """Pinion and wheel TSAs of one recording (None where it spans < 2 revolutions)."""
+    """Pinion and wheel TSAs of one stored recording (:func:`gearml.features.baseline.recording_tsas`)."""
     acc, tach, rpm = (np.asarray(sig[channels.index(c)], float) for c in ("acceleration_m_s2", "tach_v", "speed_rpm"))
-    marks, ppr = reference_marks(fs, tach_v=tach, rpm=rpm, tsa_angle=feats.tsa_angle, n=acc.size)
-    out = []
-    for ratio in (1.0, teeth[0] / teeth[1]):
-        try:
-            res = time_synchronous_average(acc, fs, rev_times_s=marks, shaft_ratio=ratio, pulses_per_rev=ppr)
-        except ValueError:                 # shorter than one revolution of this shaft
-            res = None
-        out.append(res if res is not None and res.n_averages >= 2 else None)
-    return out
+    return recording_tsas(acc, fs, teeth, tach_v=tach, rpm=rpm, tsa_angle=feats.tsa_angle)
 
 
 def _unit_baseline_rows(root: str, rows: list[dict], feats: FeatureConfig, teeth: tuple[int, int],
@@ -246,21 +236,18 @@ def _unit_baseline_rows(root: str, rows: list[dict], feats: FeatureConfig, teeth
         arr = shards.setdefault(r["shard"], np.load(Path(root) / r["shard"], mmap_mode="r"))
         tsas[r["recording_id"]] = _recording_tsas(arr[r["shard_row"]], channels, fs, feats, teeth)
     out = []
-    nan = {k: float("nan") for k in BASELINE_COLUMNS}
     means: dict[tuple, object] = {}     # one baseline per (shaft, recordings): the states share it
     for r in rows:
         point = tuple(r[k] for k in OPERATING_POINT)
         base = tuple(b["recording_id"] for b in rows if b["baseline"] and b["recording_id"] != r["recording_id"]
                      and tuple(b[k] for k in OPERATING_POINT) == point)
-        values = dict(nan)
-        for shaft, (prefix, z) in enumerate((("rel_", teeth[0]), ("rel_wheel_", teeth[1]))):
-            mine, theirs = tsas[r["recording_id"]][shaft], [tsas[b][shaft] for b in base]
-            theirs = [t for t in theirs if t is not None]
-            if mine is not None and theirs:
-                if (shaft, base) not in means:
-                    means[shaft, base] = tsa_baseline(theirs)
-                st = baseline_statistics(mine, means[shaft, base], z)
-                values.update({prefix + k[len("rel_"):]: v for k, v in st.items()})
+        shafts = []
+        for shaft in range(2):
+            theirs = [t for t in (tsas[b][shaft] for b in base) if t is not None]
+            if theirs and (shaft, base) not in means:
+                means[shaft, base] = tsa_baseline(theirs)
+            shafts.append(means[shaft, base] if theirs else None)
+        values = baseline_columns(tsas[r["recording_id"]], shafts, teeth)
         out.append({"recording_id": r["recording_id"], "n_baseline": len(base), **values})
     return out
 

@@ -50,14 +50,17 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from gearml.common.checks import positive_int, require
-from gearml.features.tsa import TSAResult
+from gearml.features.tsa import TSAResult, reference_marks, time_synchronous_average
 
-__all__ = ["BASELINE_KEYS", "TSABaseline", "baseline_statistics", "tsa_baseline", "tsa_noise_power",
+__all__ = ["BASELINE_COLUMNS", "BASELINE_KEYS", "TSABaseline", "baseline_columns", "baseline_statistics",
+           "recording_tsas", "tsa_baseline", "tsa_noise_power",
            "tsa_spectrum"]
 
 #: keys of :func:`baseline_statistics`, in order
 BASELINE_KEYS = ("rel_z", "rel_mesh_z", "rel_nonmesh_z", "rel_sector_z_max", "rel_sector_argmax",
                  "rel_band_sector_z_max", "rel_excess_db")
+#: the columns of :func:`baseline_columns`: the pinion TSA's statistics, then the wheel's
+BASELINE_COLUMNS = tuple(BASELINE_KEYS) + tuple("rel_wheel_" + k[len("rel_"):] for k in BASELINE_KEYS)
 _FLOOR_DB = -120.0
 #: orders each side over which the baseline's recording-to-recording spread is averaged
 SPREAD_HALF_WIDTH = 8
@@ -207,3 +210,32 @@ def baseline_statistics(result: TSAResult, baseline: TSABaseline, teeth: int) ->
     return {"rel_z": _z(ratio), "rel_mesh_z": _z(ratio[near_mesh]), "rel_nonmesh_z": _z(ratio[~near_mesh]),
             "rel_sector_z_max": sector_max, "rel_sector_argmax": float(best), "rel_band_sector_z_max": band_max,
             "rel_excess_db": max(excess_db, _FLOOR_DB)}
+
+
+def recording_tsas(acc, fs_hz: float, teeth: tuple[int, int], *, tach_v=None, rpm=None,
+                   tsa_angle: str = "speed") -> tuple[TSAResult | None, TSAResult | None]:
+    """Pinion and wheel TSAs of one recording (``teeth`` = (Z_pinion, Z_wheel), the tach or
+    speed channel on the pinion shaft; :func:`gearml.features.tsa.reference_marks` for
+    ``tsa_angle``); None for a shaft with fewer than 2 whole revolutions."""
+    acc = np.asarray(acc, float)
+    marks, ppr = reference_marks(fs_hz, tach_v=tach_v, rpm=rpm, tsa_angle=tsa_angle, n=acc.size)
+    out = []
+    for ratio in (1.0, teeth[0] / teeth[1]):
+        try:
+            res = time_synchronous_average(acc, fs_hz, rev_times_s=marks, shaft_ratio=ratio, pulses_per_rev=ppr)
+        except ValueError:                 # shorter than one revolution of this shaft
+            res = None
+        out.append(res if res is not None and res.n_averages >= 2 else None)
+    return tuple(out)
+
+
+def baseline_columns(tsas, baselines, teeth: tuple[int, int]) -> dict[str, float]:
+    """:data:`BASELINE_COLUMNS` of one recording: its pinion and wheel TSAs (``tsas``, from
+    :func:`recording_tsas`) against the baseline of each shaft (``baselines``: two
+    :class:`TSABaseline` or None); NaN for a shaft without either."""
+    values = {k: float("nan") for k in BASELINE_COLUMNS}
+    for mine, base, prefix, z in zip(tsas, baselines, ("rel_", "rel_wheel_"), teeth):
+        if mine is not None and base is not None:
+            st = baseline_statistics(mine, base, z)
+            values.update({prefix + k[len("rel_"):]: v for k, v in st.items()})
+    return values
