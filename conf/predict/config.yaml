@@ -34,6 +34,10 @@ executor:
   n_jobs: -1                # local: -1 = all cores
   address: null             # dask: tcp://scheduler:8786, or null for a LocalCluster
   n_workers: 2              # dask LocalCluster size
+# a baseline-relative model (card monitoring: baseline) compares each file with the machine's
+# healthy baseline: a folder/glob of its first healthy recordings, or a table (.csv/.parquet:
+# file[, fs_hz, speed_rpm, torque_nm]); grouped by operating point (speed within 5 %)
+baseline: null
 progress: true
 data_root: data             # where the default MLflow store lives
 tracking_uri: null          # null: $MLFLOW_TRACKING_URI, else sqlite:///<abs data_root>/mlflow.db

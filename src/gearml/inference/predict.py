@@ -27,6 +27,7 @@ Exit codes: 0 every file processed; 1 some files failed (their rows are written)
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import os
 import sys
 import time
@@ -111,6 +112,10 @@ class PredictConfig(RecordingSettings):
     # where 1 thread held 98-110 (issue #16)
     threads_per_worker: int = 1
     executor: ExecutorConfig = field(default_factory=ExecutorConfig)
+    # a baseline-relative model (card monitoring: baseline): the machine's healthy baseline
+    # recordings -- a folder, glob or file, or a table (.csv/.parquet: file[, fs_hz,
+    # speed_rpm, torque_nm]); grouped by operating point (gearml.inference.baseline)
+    baseline: str | None = None
     progress: bool = True
     data_root: str = "data"                       # where the default MLflow store lives
     tracking_uri: str | None = None               # null: $MLFLOW_TRACKING_URI, else <data_root>/mlflow.db
@@ -133,6 +138,7 @@ class PredictRun:
     tracking_uri: str                                   # the MLflow store the models load from
     manifest: dict = field(default_factory=dict)        # manifest rows by resolved path and unique file name
     plot_dir: str | None = None                         # where per-file plots go; None: no plots
+    baseline: object | None = None                      # the MachineBaseline of baseline=, read once
 
 
 def _manifest(m: str | None) -> dict[str, dict]:
@@ -202,7 +208,8 @@ def _file_row(path: str, rec, model, grader, run: PredictRun) -> dict:
         return row
     row["sha256"] = rec.metadata.get("sha256", "")
     try:
-        res = predict_file(rec, model, grader, run.cfg, _manifest_entry(run, path), run.plot_dir)
+        res = predict_file(rec, model, grader, run.cfg, _manifest_entry(run, path), run.plot_dir,
+                           baseline=run.baseline)
         res.pop("_proba")
         row.update(status="ok", error_reason="", error="", **res)
     except FileError as exc:
@@ -319,6 +326,7 @@ def predict(raw: dict) -> int:
     inp = [absolute(q) for q in cfg.input] if isinstance(cfg.input, tuple) else absolute(cfg.input)
     run = PredictRun(cfg, tracking_uri, _manifest(cfg.manifest),
                      str(out_path.with_name(out_path.stem + "_plots")) if cfg.plots else None)
+    run = dataclasses.replace(run, baseline=_machine_baseline(run, model.card, cwd))
     try:
         files, walk_errors = collect_paths(inp)
     except RecordingReadError as exc:
@@ -390,6 +398,32 @@ def predict(raw: dict) -> int:
         for name, n in warned[warned != ""].value_counts().items():
             print(f"  warned: {n} x {name} ({WARNINGS.get(name, '')})")
     return EXIT_SOME_FAILED if len(failed) else 0
+
+
+def _machine_baseline(run: PredictRun, card, cwd: Path):
+    """The MachineBaseline of ``baseline=`` for a baseline-relative model (None for a cold
+    one); PredictConfigError when the two do not go together or no baseline file is usable."""
+    cfg = run.cfg
+    if card.monitoring != "baseline":
+        if cfg.baseline:
+            raise PredictConfigError(f"baseline = {cfg.baseline!r}: model_uri = {cfg.model_uri!r} scores a "
+                                     "recording on its own (card monitoring: cold) and takes no baseline")
+        return None
+    if not cfg.baseline:
+        raise PredictConfigError(f"model_uri = {cfg.model_uri!r}: compares each recording with its machine's "
+                                 "healthy baseline (card monitoring: baseline): give baseline=FOLDER_OR_TABLE, "
+                                 "the machine's first healthy recordings")
+    from gearml.inference.baseline import build_baseline
+    try:
+        base = build_baseline(cfg.baseline, cfg, card, cwd, lambda p: _manifest_entry(run, p))
+    except ValueError as exc:
+        raise PredictConfigError(str(exc)) from None
+    pts = ", ".join(f"{p.speed_rpm:.1f} rpm x {len(p.files)}" for p in base.points)
+    print(f"baseline {cfg.baseline}: {sum(len(p.files) for p in base.points)} recordings at "
+          f"{len(base.points)} operating point(s) ({pts})"
+          + (f"; {len(base.rejected)} not usable: " + "; ".join(f"{Path(f).name} ({r})" for f, r in base.rejected[:3])
+             if base.rejected else ""))
+    return base
 
 
 def _stop_on_shared_config_error(rows: list[dict], n_files: int) -> None:

@@ -33,8 +33,8 @@ from gearml.io.streaming import resampled
 from gearml.physics.geometry import gear_pair_preset
 from gearml.plots.features import plot_spectrograms
 
-__all__ = ["RANGE_MARGIN", "WARNINGS", "ChannelsConfig", "FileError", "RecordingSettings",
-           "channel_specs", "predict_file", "read_table", "registry_hint", "split_runtime"]
+__all__ = ["RANGE_MARGIN", "WARNINGS", "ChannelsConfig", "FileError", "RecordingSettings", "Signals",
+           "channel_specs", "per_sample_rpm", "predict_file", "recording_signals", "read_table", "registry_hint", "split_runtime"]
 
 #: The names a row's ``warnings`` may hold (";"-separated), with what each means. A warned
 #: row is still scored: the verdict is there, and the warning says why not to trust it.
@@ -205,18 +205,28 @@ def _range_warnings(warned: dict, card, rpm: float, torque: float, fs_file: floa
                                            f"trained on {lo:g} s or longer")
 
 
-def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | None,
-                 plot_dir: str | Path | None = None) -> dict:
-    """Prediction row for one successfully read recording (raises FileError, or
-    RecordingReadError when a streamed file fails while it is read).
+@dataclass(frozen=True)
+class Signals:
+    """A read recording's channels by role, at the model's rate (:func:`recording_signals`)."""
 
-    ``meta``: the recording's manifest row (its ``fs_hz``, ``speed_rpm``, ``torque_nm``
-    come before ``settings``'); ``plot_dir``: a folder for a spectrogram with the verdict
-    (None: no plot)."""
-    card = model.card
+    acc: object                 # acceleration (an array, or a streamed channel)
+    tach: object | None         # once-per-revolution pulses, or None
+    rpm: object | None          # speed channel (per sample) or a nominal speed (float), or None
+    fs_hz: float                # the rate of the channels above (the model's)
+    fs_file_hz: float           # the recording's own rate
+    fs_source: str              # file, manifest or config
+    resampled: bool
+    speed_source: str | None    # speed_channel, manifest, config, tach (+tach)
+
+
+def recording_signals(rec, settings: RecordingSettings, meta: dict, fs_model_hz: float) -> Signals:
+    """The channels of ``rec`` by role, the sampling rate (file, else the manifest row
+    ``meta``, else ``settings.fs_hz``), resampled to ``fs_model_hz`` when ``settings.resample``
+    (else a rate mismatch is a FileError), and the speed (speed channel, manifest, nominal
+    ``speed_rpm``; a tach is used too). Raises FileError ``missing_fs``, ``fs_mismatch``,
+    ``missing_speed``."""
     acc, tach, speed = _roles(rec, settings.channels)
     streamed = not isinstance(acc, np.ndarray)
-    meta = meta or {}
     fs, fs_src = rec.fs_hz, rec.metadata.get("fs_source", "file")
     if meta.get("fs_hz") is not None and not pd.isna(meta.get("fs_hz")):
         fs, fs_src = float(meta["fs_hz"]), "manifest"
@@ -224,17 +234,16 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
         if settings.fs_hz is None:
             raise FileError("missing_fs", "no sampling rate in the file, the manifest or fs_hz=")
         fs, fs_src = float(settings.fs_hz), "config"
-    fs_model = float(card.fs_hz)
-    fs_file = fs     # the recording's own rate, reported beside the rate the model saw
+    fs_file = fs
     resampled = False
-    if abs(fs / fs_model - 1) > 1e-3:
+    if abs(fs / fs_model_hz - 1) > 1e-3:
         if not settings.resample:
             raise FileError("fs_mismatch", f"sampling rate {fs:g} Hz differs from the model's "
-                                            f"training rate {fs_model:g} Hz; set resample=true to resample")
-        acc = _resample(acc, fs, fs_model)
-        tach = None if tach is None else _resample(tach, fs, fs_model)
-        speed = None if speed is None else _resample(speed, fs, fs_model)
-        fs, resampled = fs_model, True
+                                            f"training rate {fs_model_hz:g} Hz; set resample=true to resample")
+        acc = _resample(acc, fs, fs_model_hz)
+        tach = None if tach is None else _resample(tach, fs, fs_model_hz)
+        speed = None if speed is None else _resample(speed, fs, fs_model_hz)
+        fs, resampled = fs_model_hz, True
     rpm, speed_src = None, None
     if speed is not None:
         rpm, speed_src = (speed if streamed else np.asarray(speed, float)), "speed_channel"
@@ -246,6 +255,35 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
         speed_src = "tach" if speed_src is None else speed_src + "+tach"
     if rpm is None and tach is None:
         raise FileError("missing_speed", "no tach or speed channel, manifest speed_rpm or speed_rpm=")
+    return Signals(acc, tach, rpm, float(fs), float(fs_file), fs_src, resampled, speed_src)
+
+
+def per_sample_rpm(sig, n: int) -> np.ndarray:
+    """The speed at every sample: the speed channel, a nominal speed repeated, or the tach's
+    (the TSA's angle reference of a ``tsa_angle: speed`` model)."""
+    if sig.rpm is not None:
+        return np.full(n, float(sig.rpm)) if np.isscalar(sig.rpm) else np.asarray(sig.rpm, float)
+    return np.asarray(rpm_from_tach(np.asarray(sig.tach, float), sig.fs_hz).rpm, float)
+
+
+def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | None,
+                 plot_dir: str | Path | None = None, baseline=None) -> dict:
+    """Prediction row for one successfully read recording (raises FileError, or
+    RecordingReadError when a streamed file fails while it is read).
+
+    ``meta``: the recording's manifest row (its ``fs_hz``, ``speed_rpm``, ``torque_nm``
+    come before ``settings``'); ``plot_dir``: a folder for a spectrogram with the verdict
+    (None: no plot); ``baseline``: the machine's :class:`~gearml.inference.baseline.MachineBaseline`
+    (a ``monitoring: baseline`` model needs it: FileError ``needs_baseline`` without)."""
+    card = model.card
+    if card.monitoring == "baseline" and baseline is None:
+        raise FileError("needs_baseline", "the model compares each recording with its machine's "
+                                          "healthy baseline (card monitoring: baseline): give baseline=FOLDER_OR_TABLE")
+    meta = meta or {}
+    sig = recording_signals(rec, settings, meta, float(card.fs_hz))
+    acc, tach, rpm, fs = sig.acc, sig.tach, sig.rpm, sig.fs_hz
+    fs_file, fs_src, resampled, speed_src = sig.fs_file_hz, sig.fs_source, sig.resampled, sig.speed_source
+    streamed = not isinstance(acc, np.ndarray)
     feats = card.features
     train_s = card.recording_duration_s
     if feats.get("window_s") is None and train_s and len(acc) / fs > 1.5 * float(train_s):
@@ -266,6 +304,15 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
             # one window at a time: a streamed channel is read window by window
             rows = recording_scalar_features(acc, fs, feats, teeth, tach_v=tach, rpm=rpm)
             inputs = pd.DataFrame(rows)
+            if baseline is not None:
+                a = np.asarray(acc, float)
+                rpm_s = per_sample_rpm(sig, a.size)
+                torque_m = float(meta["torque_nm"]) if meta.get("torque_nm") is not None else float("nan")
+                rel = baseline.columns(rec.path, a, tach, rpm_s, fs, teeth, feats.get("tsa_angle", "speed"),
+                                       float(np.mean(rpm_s)), torque_m)
+                base_info = {"n_baseline": rel.pop("n_baseline"), "baseline_speed_rpm": rel.pop("baseline_speed_rpm")}
+                for k, v in rel.items():
+                    inputs[k] = v
             proba = model.predict_proba(inputs)
             pg_all = grader.predict_proba(inputs) if grader is not None else None
         else:
@@ -301,7 +348,7 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
             rpm_used = float(np.mean(speed_head)) if speed_head is not None else float("nan")
     torque = float(meta["torque_nm"]) if meta.get("torque_nm") is not None else float("nan")
     mesh_db, warned = _mesh_db(acc, fs, speed_head if speed_head is not None else rpm_used, card, head), {}
-    _range_warnings(warned, card, rpm_used, torque, fs_file, fs_model, len(acc) / fs, feats_whole=
+    _range_warnings(warned, card, rpm_used, torque, fs_file, float(card.fs_hz), len(acc) / fs, feats_whole=
                     card.features.get("window_s") is None)
     if mesh_db < MESH_LINE_MIN_DB:
         warned["no_mesh_lines"] = (f"mesh harmonics ({gear_pair_preset(card.gear_pair).pinion.teeth} x "
@@ -312,7 +359,8 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
            "n_windows": int(len(p)), "window_s": feats.get("window_s") or len(acc) / fs,
            "fs_hz": fs_file, "model_fs_hz": fs, "fs_source": fs_src, "resampled": resampled,
            "speed_rpm": rpm_used, "speed_source": speed_src, "torque_nm": torque,
-           "mesh_line_db": mesh_db, "warnings": ";".join(warned),
+           "mesh_line_db": mesh_db, **(base_info if baseline is not None else {}),
+           "warnings": ";".join(warned),
            "warning_details": "; ".join(f"{k}: {v}" for k, v in warned.items())}
     out["_proba"] = proba.mean(0)   # mean class probabilities (used by gearml.inference.evaluate)
     if plot_dir:

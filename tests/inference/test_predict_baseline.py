@@ -1,0 +1,112 @@
+"""``gearml.predict baseline=...``: a baseline-relative model scores real files of one
+machine against that machine's healthy baseline, with the inputs it was trained on."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import mlflow
+import numpy as np
+import pandas as pd
+import pytest
+
+from gearml.datasets.store import open_dataset
+from gearml.inference.predict import PredictConfigError, predict
+from predict_setup import _cfg
+
+
+@pytest.fixture(scope="module")
+def units_model(ci_units_root, tmp_path_factory):
+    """A baseline-relative boosting model trained on a copy of the session's ci_units
+    (4 gearboxes: 2 baseline, 1 healthy, 1 severe state at 300 rpm), and each unit's
+    recordings written as NPZ files (accel, tach, speed channels): ``<root>/files/<unit>/
+    {baseline,monitored}/<recording_id>.npz``."""
+    from gearml._app import compose_config
+    from gearml.training.run import train
+    root = tmp_path_factory.mktemp("units_predict")
+    shutil.copytree(ci_units_root, root, dirs_exist_ok=True)
+    cfg = compose_config("train", ["data=demo_units", "data.dataset=${data_root}/datasets/ci_units",
+                                   f"data_root={root}", f"logger.tracking_uri=sqlite:///{root}/mlflow.db",
+                                   "features.baseline=true", "features.tsa_angle=speed",
+                                   "model.n_estimators=20", "trainer.progress=false"])
+    cfg["_cwd"] = str(root)
+    res = train(cfg)
+    ds = open_dataset(root / "datasets" / "ci_units")
+    for i, row in enumerate(ds.manifest.to_dict("records")):
+        x = ds.signals(i)
+        d = root / "files" / row["unit_id"] / ("baseline" if row["baseline"] else "monitored")
+        d.mkdir(parents=True, exist_ok=True)
+        np.savez(d / f"{row['recording_id']}.npz", accel=x[0], tach=x[1], speed=x[2], fs_hz=ds.fs_hz)
+    local = mlflow.artifacts.download_artifacts(run_id=res["run_id"], artifact_path="tables",
+                                                tracking_uri=res["tracking_uri"])
+    test_pred = pd.read_parquet(Path(local) / "test_predictions.parquet")
+    return root, res, ds, test_pred
+
+
+def _run(root, res, folder, out, **kw):
+    cfg = _cfg(root, res, folder, out, model_uri=f"models:/gearml-detector/{res['registered']['gearml-detector']}",
+               grader_uri=None, channels={"acceleration": "accel", "tach": "tach", "speed": "speed"}, **kw)
+    code = predict(cfg)
+    return code, pd.read_parquet(out)
+
+
+def test_files_of_a_held_out_unit_score_as_in_training(units_model, tmp_path):
+    """The held-out unit's monitored files, against its baseline folder: every row ok, its
+    baseline point found (2 recordings at 300 rpm), and P(faulty) the training run's test
+    prediction for the same recording -- the inputs are the training inputs."""
+    root, res, ds, test_pred = units_model
+    unit = ds.manifest.set_index("recording_id").loc[test_pred.recording_id.iloc[0], "unit_id"]
+    files = root / "files" / unit
+    code, out = _run(root, res, files / "monitored", tmp_path / "p.parquet", baseline=str(files / "baseline"))
+    assert code == 0 and (out.status == "ok").all(), out[["file", "error"]]
+    assert (out.n_baseline == 2).all() and np.allclose(out.baseline_speed_rpm, 300.0, rtol=0.01)
+    out["recording_id"] = out.file.map(lambda f: Path(f).stem)
+    both = out.merge(test_pred[["recording_id", "p_faulty"]], on="recording_id", suffixes=("", "_train"))
+    assert len(both) == len(out) == 2
+    np.testing.assert_allclose(both.p_faulty, both.p_faulty_train, rtol=1e-6, atol=1e-9)
+
+
+def test_a_baseline_table_and_a_baseline_file_scored_against_the_others(units_model, tmp_path):
+    """A table of baseline files (relative to the table) works like the folder; a baseline
+    file scored itself is compared with the other baseline file only (leave one out, as in
+    training)."""
+    root, res, ds, _ = units_model
+    files = root / "files" / "u0001"
+    table = files / "baseline.csv"
+    pd.DataFrame({"file": [f"baseline/{p.name}" for p in sorted((files / "baseline").glob("*.npz"))]}).to_csv(table, index=False)
+    code, out = _run(root, res, files / "baseline", tmp_path / "b.parquet", baseline=str(table))
+    assert code == 0 and (out.status == "ok").all() and (out.n_baseline == 1).all()
+
+
+def test_baseline_settings_that_do_not_fit_are_refused(units_model, trained, tmp_path):
+    root, res, ds, _ = units_model
+    files = root / "files" / "u0001"
+    with pytest.raises(PredictConfigError, match="give baseline=FOLDER_OR_TABLE"):
+        _run(root, res, files / "monitored", tmp_path / "x.parquet")
+    with pytest.raises(PredictConfigError, match="no usable baseline recording"):
+        (tmp_path / "junk").mkdir()
+        (tmp_path / "junk" / "a.csv").write_text("accel,tach,speed\n1,0,300\n")
+        _run(root, res, files / "monitored", tmp_path / "x.parquet", baseline=str(tmp_path / "junk"))
+    # a cold model takes no baseline
+    croot, cres, folder = trained
+    with pytest.raises(PredictConfigError, match="takes no baseline"):
+        predict(_cfg(croot, cres, folder, tmp_path / "c.parquet", baseline=str(files / "baseline")))
+
+
+def test_a_file_at_another_operating_point_is_reported_not_guessed(units_model, tmp_path):
+    """A monitored file at a speed the baseline does not cover gets the no_baseline reason
+    (the points the baseline has are named), and the other files are still scored."""
+    root, res, ds, _ = units_model
+    files = root / "files" / "u0001"
+    mixed = tmp_path / "mixed"
+    shutil.copytree(files / "monitored", mixed)
+    src = sorted(mixed.glob("*.npz"))[0]
+    z = dict(np.load(src))
+    z["speed"] = z["speed"] * 1.6          # the machine now runs at 480 rpm
+    z["fs_hz"] = ds.fs_hz
+    np.savez(mixed / "faster.npz", **z)
+    code, out = _run(root, res, mixed, tmp_path / "m.parquet", baseline=str(files / "baseline"))
+    bad = out[out.file.str.endswith("faster.npz")].iloc[0]
+    assert code == 1 and bad.status == "error" and bad.error_reason == "no_baseline"
+    assert "300.0 rpm" in bad.error and (out[~out.file.str.endswith("faster.npz")].status == "ok").all()
