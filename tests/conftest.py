@@ -42,6 +42,19 @@ def train_cfg(root: Path, *overrides, tracking_uri: str | None = None) -> dict:
     return cfg
 
 
+@pytest.fixture(autouse=True)
+def _tracking_uri_restored():
+    """``$MLFLOW_TRACKING_URI`` as it was before each test: MLflow 3's ``set_tracking_uri``
+    exports it, and a test that calls it directly would send every later test of its worker
+    into its store (a test-order dependence CI once hit)."""
+    before = os.environ.get("MLFLOW_TRACKING_URI")
+    yield
+    if before is None:
+        os.environ.pop("MLFLOW_TRACKING_URI", None)
+    else:
+        os.environ["MLFLOW_TRACKING_URI"] = before
+
+
 @pytest.fixture(scope="session")
 def ci_root(tmp_path_factory) -> Path:
     """A data_root holding ``datasets/ci`` (see CI_GENERATE), generated once per session.

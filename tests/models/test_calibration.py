@@ -153,7 +153,10 @@ def test_boosting_calibrate_none_restores_the_raw_detector():
 
 def _in_a_run(tmp_path, log):
     import mlflow
-    mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/mlflow.db")
+    from gearml.tracking.conventions import use_tracking_uri
+    # not mlflow.set_tracking_uri: MLflow 3 exports $MLFLOW_TRACKING_URI with it, and later
+    # tests in this worker would log into this store
+    use_tracking_uri(f"sqlite:///{tmp_path}/mlflow.db")
     mlflow.set_experiment("calibration-test")
     with mlflow.start_run():
         return log()
