@@ -100,7 +100,7 @@ def _plot(table: pd.DataFrame, path: Path, title: str) -> None:
     lo = float(np.nanmin(table.filter(like="auroc").to_numpy()))
     ax.set_ylim(max(0.0, lo - 0.05), 1.0)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(title="SNR", fontsize=8)
+    ax.legend(title="SNR", fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
     ax.set_title(title, fontsize=10)
     fig.savefig(path, dpi=120)
     plt.close(fig)
