@@ -18,9 +18,9 @@ _MAX_GRID = 12
 
 
 def _bin_centres(values: pd.Series, n: int = 8) -> list[float]:
-    """Centres of ``n`` equal bins over the range of ``values`` (rounded for the labels)."""
+    """Centres of ``n`` equal bins over the range of ``values`` (3 significant figures: the labels)."""
     edges = np.linspace(float(values.min()), float(values.max()), n + 1)
-    return [float(np.round(0.5 * (a + b), 1)) for a, b in zip(edges[:-1], edges[1:])]
+    return [float(f"{0.5 * (a + b):.3g}") for a, b in zip(edges[:-1], edges[1:])]
 
 
 def _binned(values: pd.Series, centres: list[float]) -> np.ndarray:
