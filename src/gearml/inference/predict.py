@@ -39,6 +39,7 @@ import pandas as pd
 
 from gearml.common.atomic import atomic_write_parquet
 from gearml.common.config import from_dict
+from gearml.datasets.executors import ExecutorConfig as SharedExecutorConfig, run_tasks
 from gearml.inference.recordings import (WARNINGS, FileError, RecordingSettings, channel_specs,
                                          predict_file, read_table, registry_hint, split_runtime)
 from gearml.io.readers import RecordingReadError, collect_paths, detect_format, iter_recordings
@@ -72,17 +73,11 @@ class PredictConfigError(ValueError):
 
 
 @dataclass(frozen=True)
-class ExecutorConfig:
-    """The ``executor`` mapping of ``conf/predict/config.yaml``: where chunks of files run."""
+class ExecutorConfig(SharedExecutorConfig):
+    """The ``executor`` mapping of ``conf/predict/config.yaml``: where chunks of files run
+    (:class:`gearml.datasets.executors.ExecutorConfig`; a call without the key runs serially)."""
 
-    kind: str = "local"           # local worker processes, or dask
     n_jobs: int | None = 1        # local: worker processes, -1 or null = all cores (the config: -1)
-    address: str | None = None    # dask: tcp://scheduler:8786, or null for a LocalCluster
-    n_workers: int = 2            # dask LocalCluster size
-
-    def __post_init__(self):
-        if self.kind not in ("local", "dask"):
-            raise ValueError(f"executor.kind = {self.kind!r}: must be local or dask")
 
 
 @dataclass(frozen=True)
@@ -267,35 +262,8 @@ def _stat(path: str) -> tuple[int, int]:
 
 
 def _run_chunks(chunks, run: PredictRun, on_rows) -> None:
-    ex = run.cfg.executor
-    n = ex.n_jobs
-    n = (os.cpu_count() or 1) if n is None or n <= 0 else int(n)
-    if ex.kind == "local" and (n == 1 or len(chunks) <= 1):
-        for c in chunks:
-            on_rows(predict_chunk(c, run))
-    elif ex.kind == "local":
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-        ctx = mp.get_context("forkserver")
-        with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
-            for fut in as_completed([pool.submit(predict_chunk, c, run) for c in chunks]):
-                on_rows(fut.result())
-    else:   # dask (ExecutorConfig admits no other kind)
-        from dask.distributed import Client, LocalCluster, as_completed
-        cluster = None
-        if ex.address:
-            client = Client(ex.address)
-        else:
-            cluster = LocalCluster(n_workers=ex.n_workers, threads_per_worker=1,
-                                   processes=True, host="127.0.0.1", dashboard_address=None)
-            client = Client(cluster)
-        try:
-            for fut in as_completed([client.submit(predict_chunk, c, run, pure=False) for c in chunks]):
-                on_rows(fut.result())
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+    """Every chunk through :func:`predict_chunk` on the configured executor, rows as they come."""
+    run_tasks(predict_chunk, [(c, run) for c in chunks], run.cfg.executor, lambda _, rows: on_rows(rows))
 
 
 def predict(raw: dict) -> int:
