@@ -125,25 +125,23 @@ def main() -> None:
 
     import mlflow
     from mlflow.tracking import MlflowClient
+
+    from gearml.datasets.splits import limit_train_units
     uri = cfg.logger.uri(cfg.data_root, str(ROOT))
     client = MlflowClient(uri)
     exp = client.get_experiment_by_name(cfg.logger.experiment)
     rows = []
     for n in sizes:
         run = _latest_run(client, exp.experiment_id, n, args.model)
-        row = {"train_units": n, "n_train": int(round(n * per_unit)), "run_id": run.info.run_id,
-               "wall_s": walls[n]}
+        split = limit_train_units(man, man.split, n, cfg.data.split.seed)   # the run's exact count
+        row = {"train_units": n, "n_train": int(((split == "train") & ~man.baseline.astype(bool)).sum()),
+               "run_id": run.info.run_id, "wall_s": walls[n]}
         for k in ("test_detect_auroc", "test_detect_balanced_accuracy", "test_grade_macro_f1",
                   "test_detect_ece"):
             row[k] = run.data.metrics.get(k, float("nan"))
         row.update({f"auroc_snr{s:g}": v for s, v in _per_snr_auroc(client, run).items()})
         rows.append(row)
     table = pd.DataFrame(rows)
-    # the exact count of monitored training recordings of each run
-    for i, n in enumerate(sizes):
-        from gearml.datasets.splits import limit_train_units
-        split = limit_train_units(man, man.split, n, cfg.data.split.seed)
-        table.loc[i, "n_train"] = int(((split == "train") & ~man.baseline.astype(bool)).sum())
     print(table.drop(columns="run_id").to_string(index=False, float_format=lambda v: f"{v:.3f}"))
 
     err = 1.0 - table.test_detect_auroc.to_numpy()

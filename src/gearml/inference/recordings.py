@@ -284,6 +284,8 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
     acc, tach, rpm, fs = sig.acc, sig.tach, sig.rpm, sig.fs_hz
     fs_file, fs_src, resampled, speed_src = sig.fs_file_hz, sig.fs_source, sig.resampled, sig.speed_source
     streamed = not isinstance(acc, np.ndarray)
+    torque = float(meta["torque_nm"]) if meta.get("torque_nm") is not None else float("nan")
+    base_info = {}      # n_baseline, baseline_speed_rpm of a baseline-relative model's row
     feats = card.features
     train_s = card.recording_duration_s
     if feats.get("window_s") is None and train_s and len(acc) / fs > 1.5 * float(train_s):
@@ -307,9 +309,8 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
             if baseline is not None:
                 a = np.asarray(acc, float)
                 rpm_s = per_sample_rpm(sig, a.size)
-                torque_m = float(meta["torque_nm"]) if meta.get("torque_nm") is not None else float("nan")
                 rel = baseline.columns(rec.path, a, tach, rpm_s, fs, teeth, feats.get("tsa_angle", "speed"),
-                                       float(np.mean(rpm_s)), torque_m)
+                                       float(np.mean(rpm_s)), torque)
                 base_info = {"n_baseline": rel.pop("n_baseline"), "baseline_speed_rpm": rel.pop("baseline_speed_rpm")}
                 for k, v in rel.items():
                     inputs[k] = v
@@ -346,7 +347,6 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
             speed_head = None
         if rpm is None:  # the operating point reported is the mean speed from the tach
             rpm_used = float(np.mean(speed_head)) if speed_head is not None else float("nan")
-    torque = float(meta["torque_nm"]) if meta.get("torque_nm") is not None else float("nan")
     mesh_db, warned = _mesh_db(acc, fs, speed_head if speed_head is not None else rpm_used, card, head), {}
     _range_warnings(warned, card, rpm_used, torque, fs_file, float(card.fs_hz), len(acc) / fs, feats_whole=
                     card.features.get("window_s") is None)
@@ -359,7 +359,7 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
            "n_windows": int(len(p)), "window_s": feats.get("window_s") or len(acc) / fs,
            "fs_hz": fs_file, "model_fs_hz": fs, "fs_source": fs_src, "resampled": resampled,
            "speed_rpm": rpm_used, "speed_source": speed_src, "torque_nm": torque,
-           "mesh_line_db": mesh_db, **(base_info if baseline is not None else {}),
+           "mesh_line_db": mesh_db, **base_info,
            "warnings": ";".join(warned),
            "warning_details": "; ".join(f"{k}: {v}" for k, v in warned.items())}
     out["_proba"] = proba.mean(0)   # mean class probabilities (used by gearml.inference.evaluate)

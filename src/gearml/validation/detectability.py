@@ -260,7 +260,6 @@ def run_to_run_pairs(dataset, monitored: pd.DataFrame, dynamics: dict, tsa_angle
     """
     fs, ch = dataset.fs_hz, list(dataset.channels)
     man = monitored.copy()
-    man["_i"] = np.arange(len(man))
     index = {rid: i for i, rid in enumerate(dataset.manifest.recording_id)}
     tsa: dict[str, np.ndarray] = {}
 
