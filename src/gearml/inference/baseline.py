@@ -37,6 +37,11 @@ __all__ = ["POINT_MARGIN", "BaselinePoint", "MachineBaseline", "build_baseline"]
 POINT_MARGIN = 0.05
 
 
+def _within(value: float, reference: float) -> bool:
+    """``value`` within :data:`POINT_MARGIN` of ``reference`` (relative; False for NaN)."""
+    return abs(value - reference) <= POINT_MARGIN * max(abs(reference), 1e-9)
+
+
 @dataclass(frozen=True)
 class BaselinePoint:
     """The baseline recordings of one operating point and their TSAs."""
@@ -69,9 +74,8 @@ class MachineBaseline:
         """The point nearest in speed within :data:`POINT_MARGIN` (torques compared where both
         are known), else FileError ``no_baseline`` naming the points there are."""
         ok = [p for p in self.points
-              if abs(p.speed_rpm / speed_rpm - 1) <= POINT_MARGIN
-              and (math.isnan(torque_nm) or math.isnan(p.torque_nm)
-                   or abs(p.torque_nm - torque_nm) <= POINT_MARGIN * max(abs(p.torque_nm), 1e-9))]
+              if _within(p.speed_rpm, speed_rpm)
+              and (math.isnan(torque_nm) or math.isnan(p.torque_nm) or _within(torque_nm, p.torque_nm))]
         if not ok:
             have = ", ".join(f"{p.speed_rpm:.1f} rpm" + ("" if math.isnan(p.torque_nm) else f" / {p.torque_nm:g} N m")
                              for p in self.points)
@@ -156,9 +160,9 @@ def build_baseline(spec: str, settings, card, cwd: Path = Path("."), manifest_en
     points: list[BaselinePoint] = []
     for r in sorted(rows, key=lambda r: r["speed_rpm"]):
         last = points[-1] if points else None
-        same_torque = last is not None and ((math.isnan(r["torque_nm"]) and math.isnan(last.torque_nm))
-                                            or abs(r["torque_nm"] - last.torque_nm) <= POINT_MARGIN * max(abs(last.torque_nm), 1e-9))
-        if last is not None and same_torque and abs(r["speed_rpm"] / last.speed_rpm - 1) <= POINT_MARGIN:
+        same_point = last is not None and _within(r["speed_rpm"], last.speed_rpm) and (
+            _within(r["torque_nm"], last.torque_nm) or (math.isnan(r["torque_nm"]) and math.isnan(last.torque_nm)))
+        if same_point:
             n = len(last.files)
             points[-1] = BaselinePoint((last.speed_rpm * n + r["speed_rpm"]) / (n + 1), last.torque_nm,
                                        last.files + (r["file"],), last.tsas + (r["tsas"],))
