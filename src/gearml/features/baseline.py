@@ -52,9 +52,9 @@ import numpy as np
 from gearml.common.checks import positive_int, require
 from gearml.features.tsa import TSAResult, reference_marks, time_synchronous_average
 
-__all__ = ["BASELINE_COLUMNS", "BASELINE_KEYS", "TSABaseline", "baseline_columns", "baseline_statistics",
-           "recording_tsas", "tsa_baseline", "tsa_noise_power",
-           "tsa_spectrum"]
+__all__ = ["BASELINE_COLUMNS", "BASELINE_KEYS", "TSABaseline", "WhitenedDifference", "baseline_columns",
+           "baseline_statistics", "recording_tsas", "tsa_baseline", "tsa_noise_power", "tsa_spectrum",
+           "whitened_difference"]
 
 #: keys of :func:`baseline_statistics`, in order
 BASELINE_KEYS = ("rel_z", "rel_mesh_z", "rel_nonmesh_z", "rel_sector_z_max", "rel_sector_argmax",
@@ -173,12 +173,29 @@ def _null(result: TSAResult, baseline: TSABaseline, k: int) -> tuple[np.ndarray,
     return noise, nu
 
 
-def baseline_statistics(result: TSAResult, baseline: TSABaseline, teeth: int) -> dict[str, float]:
-    """Statistics of ``result``'s TSA minus the ``baseline`` (see the module docstring).
+class WhitenedDifference(NamedTuple):
+    """A recording's TSA minus its baseline, order by order, in units of its healthy spread
+    (:func:`whitened_difference`)."""
 
-    ``teeth``: teeth of the gear on the averaged shaft (sets the mesh orders and the sectors).
-    Orders above the lower of the two Nyquist orders are left out; the Nyquist order itself
-    is too (it has no phase).
+    white: np.ndarray       #: (k-1,) complex ``D_k / sqrt(N_k)``, orders 1 .. k-1
+    ratio: np.ndarray       #: (k-1,) ``|D_k|² / N_k`` scaled for the estimated null (mean 1 healthy)
+    transfer_gain: np.ndarray  #: (k-1,) sqrt of the unit's smoothed mesh-harmonic power, max 1
+    difference_power: np.ndarray  #: (k-1,) ``|D_k|²``
+    noise: np.ndarray       #: (k-1,) ``N_k``
+
+
+def whitened_difference(result: TSAResult, baseline: TSABaseline, teeth: int) -> WhitenedDifference:
+    """``result``'s TSA spectrum minus the ``baseline``'s, each order divided by the noise
+    a healthy recording of the unit shows in it (see the module docstring), on orders
+    1 .. k-1 (k: the lower of the two Nyquist orders; the Nyquist order has no phase).
+
+    ``irfft`` of ``white`` on a grid of ``n = 2k`` angles (padded with zeros at orders 0
+    and k) is the difference in the angle domain with unit noise power per order: the
+    input of the tooth-sector statistics here and of :mod:`gearml.features.localization`.
+    ``transfer_gain``: the unit's transfer shape (the baseline's mesh-harmonic power,
+    smoothed over +-2 mesh harmonics, square-rooted): a pit's transient rings where the
+    mesh excitation rings, so weighting ``white`` by it is a matched filter's weighting in
+    frequency.
     """
     z = positive_int("", "teeth", teeth, 1)
     require(result.n_averages >= 2, "", "result.n_averages", result.n_averages,
@@ -191,20 +208,31 @@ def baseline_statistics(result: TSAResult, baseline: TSABaseline, teeth: int) ->
     # freedom): scale it back so healthy z stay centred
     ratio = np.abs(D) ** 2 / noise * np.where(nu > 2, (nu - 2) / nu, 1.0)
     orders = np.arange(1, k)
-    near_mesh = np.isin(orders % z, (0, 1, z - 1))
-    # whitened difference, back in the angle domain: unit noise power in orders 1 .. k-1,
-    # on a grid of n = 2k angles (so none of them is the grid's Nyquist order)
-    white = D / np.sqrt(noise)
-    sector_max, best = _sector_z(white, np.ones(k - 1), z)
-    # the same with each order weighted by the unit's transfer shape (the baseline's
-    # mesh-harmonic power, smoothed over +-2 mesh harmonics): a pit's transient rings where
-    # the mesh excitation rings, so this is the matched filter's weighting in frequency
     mesh = orders[orders % z == 0]
     shape = np.interp(orders, mesh, np.abs(baseline.spectrum[mesh]) ** 2)
     shape = np.convolve(shape, np.ones(4 * z) / (4 * z), mode="same")
     shape = shape / shape.max() if shape.max() > 0 else np.ones_like(shape)
-    band_max, _ = _sector_z(white, np.sqrt(shape), z)
-    excess = float(np.sum(np.maximum(np.abs(D) ** 2 - noise, 0.0)))
+    return WhitenedDifference(D / np.sqrt(noise), ratio, np.sqrt(shape), np.abs(D) ** 2, noise)
+
+
+def baseline_statistics(result: TSAResult, baseline: TSABaseline, teeth: int) -> dict[str, float]:
+    """Statistics of ``result``'s TSA minus the ``baseline`` (see the module docstring).
+
+    ``teeth``: teeth of the gear on the averaged shaft (sets the mesh orders and the sectors).
+    Orders above the lower of the two Nyquist orders are left out; the Nyquist order itself
+    is too (it has no phase).
+    """
+    z = positive_int("", "teeth", teeth, 1)
+    wd = whitened_difference(result, baseline, z)
+    ratio = wd.ratio
+    k = ratio.size + 1
+    orders = np.arange(1, k)
+    near_mesh = np.isin(orders % z, (0, 1, z - 1))
+    # whitened difference, back in the angle domain: unit noise power in orders 1 .. k-1,
+    # on a grid of n = 2k angles (so none of them is the grid's Nyquist order)
+    sector_max, best = _sector_z(wd.white, np.ones(k - 1), z)
+    band_max, _ = _sector_z(wd.white, wd.transfer_gain, z)
+    excess = float(np.sum(np.maximum(wd.difference_power - wd.noise, 0.0)))
     base_power = float(np.sum(np.abs(baseline.spectrum[1:k]) ** 2))
     excess_db = 10.0 * math.log10(excess / base_power) if excess > 0 and base_power > 0 else _FLOOR_DB
     return {"rel_z": _z(ratio), "rel_mesh_z": _z(ratio[near_mesh]), "rel_nonmesh_z": _z(ratio[~near_mesh]),

@@ -78,6 +78,8 @@ __all__ = [
     "tooth_sector_statistics",
     "tsa_residual_image",
     "TSASignals",
+    "WhitenedResidual",
+    "whitened_residual",
     "envelope_spectrum",
     "fm4",
     "gear_condition_metrics",
@@ -525,6 +527,36 @@ def _tsa_noise_spectrum(result: TSAResult, z: int):
     if not np.any(noise[nonmesh] > 0):
         return None
     return Y, np.where(noise > 0, noise, np.min(noise[noise > 0])), nonmesh
+
+
+class WhitenedResidual(NamedTuple):
+    """The TSA without its mesh orders, each order in units of the noise left in it
+    (:func:`whitened_residual`); ``rfft`` layout of the TSA's ``samples_per_rev`` grid."""
+
+    white: np.ndarray          #: (spr // 2 + 1,) complex ``Y_k / sqrt(N_k)``; 0 at order 0, mesh orders, Nyquist
+    transfer_gain: np.ndarray  #: (spr // 2 + 1,) sqrt of the smoothed mesh-harmonic power, max 1
+    samples_per_rev: int
+
+
+def whitened_residual(result: TSAResult, teeth: int) -> WhitenedResidual | None:
+    """The cold (no-baseline) counterpart of
+    :func:`gearml.features.baseline.whitened_difference`: the TSA's non-mesh orders divided
+    by the noise amplitude left in each (revolution-to-revolution scatter / M), and the
+    transfer shape of :func:`tooth_sector_statistics`; None when the noise cannot be
+    estimated (fewer than 2 revolutions). A healthy *perfect* gear has only noise there; a
+    real one also has its own pitch and profile deviations, which this cannot tell from a
+    fault (the baseline-relative form can)."""
+    z = positive_int("", "teeth", teeth, 1)
+    spec = _tsa_noise_spectrum(result, z)
+    if spec is None:
+        return None
+    Y, noise, nonmesh = spec
+    k = np.arange(Y.size)
+    mesh = k[(k % z == 0) & (k > 0)]
+    shape = np.interp(k, mesh, np.abs(Y[mesh]) ** 2)
+    shape = np.convolve(shape, np.ones(4 * z) / (4 * z), mode="same")   # +-2 mesh harmonics
+    shape = shape / shape.max() if shape.max() > 0 else np.ones_like(shape)
+    return WhitenedResidual(np.where(nonmesh, Y / np.sqrt(noise), 0.0), np.sqrt(shape), result.samples_per_rev)
 
 
 def tsa_residual_image(result: TSAResult, teeth: int, *, n_freq: int = 64, n_time: int = 64,
