@@ -83,18 +83,24 @@ class MachineBaseline:
                                            f"{speed_rpm:.1f} rpm in baseline={self.source!r} (it has: {have})")
         return min(ok, key=lambda p: abs(p.speed_rpm - speed_rpm))
 
-    def columns(self, path: str, acc, tach, rpm, fs_hz: float, teeth, tsa_angle: str,
-                speed_rpm: float, torque_nm: float = math.nan) -> dict:
-        """The baseline-relative columns of one recording against its point (itself left out
-        if it is a baseline file), with ``n_baseline`` and ``baseline_speed_rpm``."""
+    def shafts_for(self, path: str, speed_rpm: float, torque_nm: float = math.nan):
+        """``((pinion, wheel) TSABaseline, n files)`` of the point of one recording (itself
+        left out if it is a baseline file); FileError ``no_baseline`` where none is usable."""
         point = self.point_for(speed_rpm, torque_nm)
-        mine = recording_tsas(acc, fs_hz, teeth, tach_v=tach, rpm=rpm, tsa_angle=tsa_angle)
         shafts, n = point.baselines(exclude=str(Path(path).resolve()))
         if n == 0 or shafts[0] is None:
             raise FileError("no_baseline", f"baseline={self.source!r}: the point at {point.speed_rpm:.1f} rpm "
                                            "holds only this recording (or none of its files covers 2 revolutions)")
-        return {**baseline_columns(mine, shafts, teeth), "n_baseline": n,
-                "baseline_speed_rpm": point.speed_rpm}
+        return shafts, n, point
+
+    def columns(self, path: str, tsas, teeth, speed_rpm: float, torque_nm: float = math.nan) -> tuple[dict, tuple]:
+        """``(columns, shafts)``: the baseline-relative columns of one recording, whose
+        ``(pinion, wheel)`` TSAs are ``tsas`` (:func:`~gearml.features.baseline.recording_tsas`),
+        against its point, with ``n_baseline`` and ``baseline_speed_rpm``; and the point's
+        ``(pinion, wheel)`` TSABaseline (:meth:`shafts_for`)."""
+        shafts, n, point = self.shafts_for(path, speed_rpm, torque_nm)
+        return {**baseline_columns(tsas, shafts, teeth), "n_baseline": n,
+                "baseline_speed_rpm": point.speed_rpm}, shafts
 
 
 def _baseline_files(spec: str, cwd: Path) -> tuple[list[str], dict[str, dict]]:

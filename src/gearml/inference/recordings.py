@@ -17,7 +17,7 @@ aliases and versions there are, and the promote command).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from pathlib import Path
 
@@ -26,12 +26,14 @@ import pandas as pd
 
 from gearml.common.config import without_runtime
 from gearml.datasets.feature_cache import iter_recording_images, recording_scalar_features
+from gearml.features.baseline import recording_tsas
 from gearml.features.mesh_lines import MESH_LINE_MIN_DB, mesh_line_contrast
 from gearml.features.tach import rpm_from_tach
+from gearml.inference.localization import tooth_columns
 from gearml.io.readers import RecordingReadError
 from gearml.io.streaming import resampled
 from gearml.physics.geometry import gear_pair_preset
-from gearml.plots.features import plot_spectrograms
+from gearml.plots.features import plot_spectrograms, plot_tooth_localization
 
 __all__ = ["RANGE_MARGIN", "WARNINGS", "ChannelsConfig", "FileError", "RecordingSettings", "Signals",
            "channel_specs", "per_sample_rpm", "predict_file", "recording_signals", "read_table", "registry_hint", "split_runtime"]
@@ -51,6 +53,10 @@ WARNINGS: dict[str, str] = {
 RANGE_MARGIN = 0.05
 #: Samples (from the start) the mesh-line check reads: bounded time on long files.
 _MESH_CHECK_SAMPLES = 1 << 20
+# the most samples the faulty-tooth TSA reads from a file: 13 s at 10 kHz (65 revolutions
+# at 300 rpm). The TSA's 4x oversampled spline takes about 0.5 kB per sample (1.9 GB for
+# 4 M samples, measured), so this bounds a streamed file's extra memory to ~60 MB.
+_LOCALIZE_MAX_SAMPLES = 1 << 17
 
 def split_runtime(raw: dict) -> tuple[dict, Path]:
     """``(settings, cwd)``: the resolved config less the runtime keys
@@ -266,6 +272,16 @@ def per_sample_rpm(sig, n: int) -> np.ndarray:
     return np.asarray(rpm_from_tach(np.asarray(sig.tach, float), sig.fs_hz).rpm, float)
 
 
+def _recording_tsas(sig: Signals, teeth: tuple[int, int], tsa_angle: str, n: int):
+    """``((pinion, wheel) TSAs, mean speed rpm)`` of the first ``n`` samples of a recording,
+    revolutions from its tach (the TSA's origin) where it has one."""
+    a = np.asarray(sig.acc[:n], float)
+    tach = None if sig.tach is None else np.asarray(sig.tach[:n], float)
+    rpm = sig.rpm if sig.rpm is None or np.isscalar(sig.rpm) else sig.rpm[:n]
+    rpm_s = per_sample_rpm(replace(sig, acc=a, tach=tach, rpm=rpm), n)
+    return recording_tsas(a, sig.fs_hz, teeth, tach_v=tach, rpm=rpm_s, tsa_angle=tsa_angle), float(np.mean(rpm_s))
+
+
 def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | None,
                  plot_dir: str | Path | None = None, baseline=None) -> dict:
     """Prediction row for one successfully read recording (raises FileError, or
@@ -276,6 +292,7 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
     (None: no plot); ``baseline``: the machine's :class:`~gearml.inference.baseline.MachineBaseline`
     (a ``monitoring: baseline`` model needs it: FileError ``needs_baseline`` without)."""
     card = model.card
+    tsas, shafts = None, (None, None)   # (pinion, wheel) TSAs and baselines, where computed
     if card.monitoring == "baseline" and baseline is None:
         raise FileError("needs_baseline", "the model compares each recording with its machine's "
                                           "healthy baseline (card monitoring: baseline): give baseline=FOLDER_OR_TABLE")
@@ -307,10 +324,8 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
             rows = recording_scalar_features(acc, fs, feats, teeth, tach_v=tach, rpm=rpm)
             inputs = pd.DataFrame(rows)
             if baseline is not None:
-                a = np.asarray(acc, float)
-                rpm_s = per_sample_rpm(sig, a.size)
-                rel = baseline.columns(rec.path, a, tach, rpm_s, fs, teeth, feats.get("tsa_angle", "speed"),
-                                       float(np.mean(rpm_s)), torque)
+                tsas, speed_mean = _recording_tsas(sig, teeth, feats.get("tsa_angle", "speed"), len(acc))
+                rel, shafts = baseline.columns(rec.path, tsas, teeth, speed_mean, torque)
                 base_info = {"n_baseline": rel.pop("n_baseline"), "baseline_speed_rpm": rel.pop("baseline_speed_rpm")}
                 for k, v in rel.items():
                     inputs[k] = v
@@ -362,6 +377,17 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
            "mesh_line_db": mesh_db, **base_info,
            "warnings": ";".join(warned),
            "warning_details": "; ".join(f"{k}: {v}" for k, v in warned.items())}
+    teeth = (gear_pair_preset(card.gear_pair).pinion.teeth, gear_pair_preset(card.gear_pair).wheel.teeth)
+    if out["faulty"] and tach is not None and tsas is None:
+        tsas, _ = _recording_tsas(sig, teeth, feats.get("tsa_angle", "speed"), min(len(acc), _LOCALIZE_MAX_SAMPLES))
+    located, location = tooth_columns(out["faulty"], tach is not None, tsas[0] if tsas else None, shafts[0],
+                                      teeth[0])
+    out.update(located)
+    if plot_dir and location is not None:
+        Path(plot_dir).mkdir(parents=True, exist_ok=True)
+        plot_tooth_localization(tsas[0], location, teeth[0], Path(plot_dir) / f"{Path(rec.path).stem}_tooth.png",
+                                title=f"{Path(rec.path).name}: P(faulty) {out['p_faulty']:.2f}",
+                                baseline=shafts[0])
     out["_proba"] = proba.mean(0)   # mean class probabilities (used by gearml.inference.evaluate)
     if plot_dir:
         verdict = (f"{'FAULTY' if out['faulty'] else 'healthy'} (P(faulty) {out['p_faulty']:.2f}"

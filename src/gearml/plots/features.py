@@ -31,6 +31,7 @@ from gearml.features.spectral import (
     spectrogram,
 )
 from gearml.common.checks import positive_finite
+from gearml.features.localization import TOOTH_WINDOW_START_MESH_PERIODS
 from gearml.features.tsa import gear_condition_metrics, tsa_signals
 from gearml.plots.canvas import colour_bar, db_colour_limits, new_figure, png_path, save_png
 
@@ -39,6 +40,7 @@ __all__ = [
     "plot_rpm_frequency_map",
     "plot_rpm_frequency_waterfall",
     "plot_spectrograms",
+    "plot_tooth_localization",
     "plot_tsa",
 ]
 
@@ -455,5 +457,80 @@ def plot_tsa(
         fig.suptitle(f"{title}\n{txt}", fontsize="medium")
     else:
         fig.suptitle(txt, fontsize="small")
+    fig.tight_layout()
+    return save_png(fig, p)
+
+
+def plot_tooth_localization(
+    result,
+    location,
+    teeth: int,
+    path,
+    *,
+    baseline=None,
+    unit: str = "m/s²",
+    figsize: tuple[float, float] = (10.0, 6.0),
+    dpi: int = 100,
+    title: str | None = None,
+) -> Path:
+    """The pinion TSA of a flagged recording against the pinion angle from the tach mark, its
+    teeth's windows marked and numbered (:mod:`gearml.features.localization`'s convention),
+    the named tooth's window in red and the runner-up's in orange, the event angle as a
+    line; ``baseline`` (the machine's pinion TSABaseline) is overlaid in grey. Below: every
+    tooth's score (energy z-score of its window).
+
+    ``result``: the recording's :class:`~gearml.features.tsa.TSAResult`; ``location``: its
+    :class:`~gearml.features.localization.ToothLocation`.
+    """
+    start = TOOTH_WINDOW_START_MESH_PERIODS
+    p = png_path(path)
+    z = int(teeth)
+    y = np.asarray(result.tsa, float)
+    n = y.size
+    a = np.arange(n) * 360.0 / n
+    pitch = 360.0 / z
+    fig = new_figure(figsize, dpi)
+    ax, bx = fig.subplots(2, 1, gridspec_kw={"height_ratios": [2.0, 1.0]})
+    if baseline is not None:
+        spec = np.asarray(baseline.spectrum)
+        nb = 2 * (spec.size - 1)
+        yb = np.fft.irfft(spec * nb, n=nb)
+        ax.plot(np.arange(nb) * 360.0 / nb, yb - yb.mean(), color="0.55", lw=0.7,
+                label="machine's healthy baseline (mean TSA)")
+    ax.plot(a, y - y.mean(), color="tab:blue", lw=0.8, label="this recording's TSA (mean removed)")
+    for k in range(z):
+        lo = (k + start) * pitch
+        colour = {location.tooth: "tab:red", location.runner_up: "tab:orange"}.get(k)
+        for seg in ((lo, min(lo + pitch, 360.0)), (0.0, lo + pitch - 360.0)) if lo + pitch > 360.0 else ((lo, lo + pitch),):
+            if colour:
+                ax.axvspan(*seg, color=colour, alpha=0.18 if k == location.tooth else 0.12, lw=0)
+            elif k % 2:
+                ax.axvspan(*seg, color="0.9", alpha=0.5, lw=0)
+        ax.text(((k + start + 0.5) * pitch) % 360.0, 1.0, str(k), transform=ax.get_xaxis_transform(),
+                ha="center", va="bottom", fontsize="x-small",
+                color=colour or "0.3", fontweight="bold" if colour else "normal")
+    ax.axvline(location.angle_deg, color="tab:red", lw=1.0, ls="--",
+               label=f"event {location.angle_deg:.1f}°: tooth {location.tooth} "
+                     f"(runner-up {location.runner_up})")
+    ax.set_xlim(0.0, 360.0)
+    ax.set_xlabel("Pinion angle from the tach mark (deg, direction of rotation)", fontsize="small")
+    ax.set_ylabel(f"Acceleration ({unit})", fontsize="small")
+    ax.legend(loc="lower right", fontsize="x-small", framealpha=0.9)
+    ax.grid(True, lw=0.3, alpha=0.5)
+    ax.tick_params(labelsize="x-small")
+    scores = np.asarray(location.scores, float)
+    colours = ["tab:red" if k == location.tooth else "tab:orange" if k == location.runner_up else "0.6"
+               for k in range(z)]
+    bx.bar(np.arange(z), scores, color=colours)
+    bx.set_xticks(np.arange(z))
+    bx.set_xlim(-0.6, z - 0.4)
+    bx.tick_params(labelsize="x-small")
+    bx.set_xlabel("Pinion tooth (k: the k-th to engage after the mark)", fontsize="small")
+    bx.set_ylabel("Score (z)", fontsize="small")
+    bx.grid(True, axis="y", lw=0.3, alpha=0.5)
+    method = {"baseline": "TSA minus the machine's baseline", "residual": "TSA residual (no baseline)"}
+    what = (f"tooth k engages {pitch:.2f}°·k after the mark; its window: [k + ½, k + 1½) mesh periods; "
+            f"score: window energy of the whitened {method.get(location.method, location.method)}")
+    fig.suptitle(f"{title}\n{what}" if title else what, fontsize="small")
     fig.tight_layout()
     return save_png(fig, p)

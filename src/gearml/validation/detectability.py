@@ -58,7 +58,7 @@ from gearml.signals.simulate import simulate_batch
 
 __all__ = ["baseline_relative_deflection", "grading_bound_table", "grading_deflections",
            "run_to_run_pairs", "run_to_run_table", "DetectabilityConfig", "DetectabilityConfigError", "bound", "known_signal_auroc", "known_signal_balanced_accuracy", "known_signal_detection_probability",
-           "pooled_balanced_accuracy_bound", "deflections", "bound_table"]
+           "pooled_balanced_accuracy_bound", "deflections", "bound_table", "noiseless_twins", "spec_from_manifest_row"]
 
 
 def known_signal_detection_probability(deflection, false_alarm_rate):
@@ -110,7 +110,7 @@ def pooled_balanced_accuracy_bound(deflections, n_grid: int = 2001) -> float:
     return float(np.max((tnr + tpr) / 2.0))
 
 
-def _noiseless_twins(jobs: list[tuple[dict, tuple]], dynamics: dict, batch_size: int, progress: bool,
+def noiseless_twins(jobs: list[tuple[dict, tuple]], dynamics: dict, batch_size: int, progress: bool,
                      desc: str):
     """For each ``(spec, twin_faults)``: the spec's recording and its twin with ``twin_faults``
     instead of its own faults, both simulated without noise (the noise is what the bounds are
@@ -155,7 +155,7 @@ def deflections(specs: list[dict], dynamics: dict, batch_size: int = 16,
         raise ValueError("no faulty recordings in the selection: nothing to bound")
     rows = []
     # each faulty recording against its healthy twin (no faults)
-    for s, f, h in _noiseless_twins([(s, ()) for s in faulty], dynamics, batch_size, progress, "noiseless twins"):
+    for s, f, h in noiseless_twins([(s, ()) for s in faulty], dynamics, batch_size, progress, "noiseless twins"):
         rms = float(np.sqrt(np.mean(f ** 2)))
         snr = s.get("snr_db")
         sigma = _noise_sigma(rms, snr)
@@ -200,7 +200,7 @@ def grading_deflections(specs: list[dict], dynamics: dict, batch_size: int = 16,
         g = sorted(g, key=lambda s: s["state"])
         pairs += [(lo, hi) for lo, hi in zip(g, g[1:]) if lo["grade"] != hi["grade"]]
     rows = []
-    twins = _noiseless_twins([(hi, spec_faults(lo)) for lo, hi in pairs], dynamics, batch_size, progress,
+    twins = noiseless_twins([(hi, spec_faults(lo)) for lo, hi in pairs], dynamics, batch_size, progress,
                              "noiseless state pairs")
     for (lo, hi), (_, f_hi, f_lo) in zip(pairs, twins):
         snr = hi.get("snr_db")
@@ -273,7 +273,7 @@ def run_to_run_pairs(dataset, monitored: pd.DataFrame, dynamics: dict, tsa_angle
     faulty = man[(man.fault_type != "healthy") & ~man.baseline.astype(bool)]
     specs = [spec_from_manifest_row(r) for r in faulty.to_dict("records")]
     rows = []
-    twins = _noiseless_twins([(s, ()) for s in specs], dynamics, batch_size, progress, "noiseless twins (TSA)")
+    twins = noiseless_twins([(s, ()) for s in specs], dynamics, batch_size, progress, "noiseless twins (TSA)")
     for s, f, h in twins:
         _, tach, rpm = channels(s["recording_id"])
         sig = _pinion_orders(f, tach, rpm, fs, tsa_angle) - _pinion_orders(h, tach, rpm, fs, tsa_angle)

@@ -7,6 +7,19 @@ baselines: the plain sector ``floor(θ Z / 360°)`` with the largest TSA-residua
 (the textbook answer, cold) and the same sector of the whitened baseline difference
 (``rel_sector_argmax``). :func:`accuracy_table` summarises top-1 (and within-one-tooth)
 accuracy per SNR and grade.
+
+The reference it is read against (``tooth_oracle``, with ``dynamics``): a matched filter
+that knows each pit's signature exactly. For a pitted recording ``x`` the signature in the
+TSA domain is ``S = TSA(f) - TSA(h)`` (``x``'s noiseless recording and its healthy twin,
+averaged on ``x``'s own speed and tach channels, as in
+:func:`gearml.validation.detectability.run_to_run_pairs`); a pit on tooth ``j`` instead of
+the true tooth ``t`` gives the same signature turned by ``j - t`` tooth pitches (order k
+times ``exp(-i 2π k (j - t) / Z)``; the pinion TSA averages over the wheel teeth, so the
+teeth are alike). The oracle names ``argmax_j Re Σ_k conj(S_k^(j)) D_k / N_k`` with ``D``
+the recording's difference from its unit's baseline and ``N`` its healthy spread (the
+whitened matched filter, optimal for Gaussian noise of known spectrum): what any localizer
+could reach on these recordings if it knew the signature, so the gap to it is the
+localizer's, and the rest is the data's.
 """
 
 from __future__ import annotations
@@ -15,10 +28,12 @@ import numpy as np
 import pandas as pd
 
 from gearml.datasets.feature_cache import OPERATING_POINT
-from gearml.features.baseline import baseline_statistics, recording_tsas, tsa_baseline
+from gearml.features.baseline import (baseline_statistics, recording_tsas, tsa_baseline, tsa_spectrum,
+                                      whitened_difference)
 from gearml.features.localization import locate_tooth
 from gearml.features.tsa import tsa_signals
 from gearml.physics.geometry import gear_pair_preset
+from gearml.validation.detectability import noiseless_twins, spec_from_manifest_row
 
 __all__ = ["accuracy_table", "localization_table", "residual_sector_tooth"]
 
@@ -40,24 +55,51 @@ def _tsas(ds, i: int, teeth, tsa_angle: str):
     return recording_tsas(acc, ds.fs_hz, teeth, tach_v=tach, rpm=rpm, tsa_angle=tsa_angle)
 
 
-def localization_table(ds, units=None, tsa_angle: str = "speed", progress: bool = False) -> pd.DataFrame:
+def _oracle_teeth(ds, pitted: pd.DataFrame, whitened: dict, dynamics: dict, tsa_angle: str, teeth,
+                  progress: bool) -> dict:
+    """recording_id -> the tooth the signature-knowing matched filter names (module docstring)."""
+    z = teeth[0]
+    specs = [spec_from_manifest_row(r) for r in pitted.to_dict("records") if r["recording_id"] in whitened]
+    index = {rid: i for i, rid in enumerate(ds.manifest.recording_id)}
+    ch = list(ds.channels)
+    out = {}
+    for s, f, h in noiseless_twins([(s, ()) for s in specs], dynamics, 16, progress, "noiseless twins"):
+        sig = ds.signals(index[s["recording_id"]])
+        tach, rpm = (np.asarray(sig[ch.index(c)], float) for c in ("tach_v", "speed_rpm"))
+        tf, th = (recording_tsas(x, ds.fs_hz, teeth, tach_v=tach, rpm=rpm, tsa_angle=tsa_angle)[0] for x in (f, h))
+        white, noise = whitened[s["recording_id"]]
+        k = min(white.size + 1, tf.samples_per_rev // 2, th.samples_per_rev // 2)
+        S = (tsa_spectrum(tf)[1:k] - tsa_spectrum(th)[1:k]) / np.sqrt(noise[:k - 1])
+        orders = np.arange(1, k)
+        t = int(s["faulty_tooth"])
+        stat = [float(np.real(np.vdot(S * np.exp(-2j * np.pi * orders * (j - t) / z), white[:k - 1])))
+                for j in range(z)]
+        out[s["recording_id"]] = int(np.argmax(stat))
+    return out
+
+
+def localization_table(ds, units=None, tsa_angle: str = "speed", progress: bool = False,
+                       dynamics: dict | None = None) -> pd.DataFrame:
     """One row per pitted (``fault_type == 'pitting'``) recording of ``units`` (all units
     if None) of the units dataset ``ds`` (:func:`gearml.datasets.store.open_dataset`):
     the true tooth, the tooth each method names (``tooth_baseline`` with its runner-up,
     z-score and event angle, ``tooth_cold``, ``tooth_residual_sector``,
-    ``tooth_rel_sector``), with unit, grade, SNR and operating point."""
+    ``tooth_rel_sector``), with unit, grade, SNR and operating point. With ``dynamics``
+    (the dataset's ``dynamics`` config: ``ds.card["config"]["dynamics"]``) also
+    ``tooth_oracle``, the signature-knowing matched filter of the module docstring."""
     m = ds.manifest
     pair = gear_pair_preset(str(m.gear_pair.iloc[0]))
     teeth = (pair.pinion.teeth, pair.wheel.teeth)
     z = teeth[0]
     if units is not None:
         m = m[m.unit_id.isin(set(units))]
-    rows = []
+    rows, whitened, all_pitted = [], {}, []
     from tqdm.auto import tqdm
     for unit, mu in tqdm(m.groupby("unit_id", sort=True), desc="localize", unit="unit", disable=not progress):
         pitted = mu[mu.fault_type == "pitting"]
         if pitted.empty:
             continue
+        all_pitted.append(pitted)
         bases = {}
         for point, mp in mu[mu.baseline.astype(bool)].groupby(list(OPERATING_POINT)):
             got = [t for t in (_tsas(ds, i, teeth, tsa_angle)[0] for i in mp.index) if t is not None]
@@ -82,11 +124,18 @@ def localization_table(ds, units=None, tsa_angle: str = "speed", progress: bool 
                            score_baseline=loc.score, runner_up_score_baseline=loc.runner_up_score,
                            angle_deg_baseline=loc.angle_deg,
                            tooth_rel_sector=int(baseline_statistics(t, base, z)["rel_sector_argmax"]))
+                if dynamics is not None:
+                    wd = whitened_difference(t, base, z)
+                    whitened[r.recording_id] = (wd.white, wd.noise)
             rows.append(row)
-    return pd.DataFrame(rows)
+    table = pd.DataFrame(rows)
+    if dynamics is not None and whitened:
+        oracle = _oracle_teeth(ds, pd.concat(all_pitted), whitened, dynamics, tsa_angle, teeth, progress)
+        table["tooth_oracle"] = table.recording_id.map(oracle).fillna(-1).astype(int)
+    return table
 
 
-METHODS = ("tooth_baseline", "tooth_cold", "tooth_rel_sector", "tooth_residual_sector")
+METHODS = ("tooth_oracle", "tooth_baseline", "tooth_cold", "tooth_rel_sector", "tooth_residual_sector")
 
 
 def accuracy_table(table: pd.DataFrame, by=("snr_db", "grade_name")) -> pd.DataFrame:

@@ -1,0 +1,76 @@
+"""Faulty-tooth localization on the held-out units of a dataset (issue #17).
+
+    .venv/bin/python benchmarks/localization_accuracy.py [--experiment fleet] [--split test]
+        [--max-units N] [--no-oracle] [-- extra train overrides]
+
+Composes ``python -m gearml.train experiment=<experiment>`` (its dataset and its split by
+unit), takes the units of ``--split``, names the pitted tooth of every pitting recording of
+them (:func:`gearml.validation.localization.localization_table`: baseline-relative against
+the unit's healthy baseline at the same operating point, cold, and the two simple
+baselines; and, unless ``--no-oracle``, the matched filter that knows each pit's signature
+from the recording's noiseless twins: what the data allow), prints top-1 accuracy per SNR
+and grade, writes the per-recording table to
+``data/localization/<dataset>_<split>.parquet`` and ends with one ``RESULT`` line (top-1 of
+the baseline-relative method for moderate-and-worse pits at >= 10 dB and slight pits at
+20 dB: the issue's goals).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--experiment", default="fleet")
+    ap.add_argument("--split", default="test", choices=("train", "val", "test"))
+    ap.add_argument("--max-units", type=int, default=None, help="the first N units of the split (quick look)")
+    ap.add_argument("--no-oracle", action="store_true", help="skip the signature-knowing reference (no simulation)")
+    ap.add_argument("extra", nargs="*", help="further train overrides (after --)")
+    args = ap.parse_args()
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+    from gearml._app import compose_config
+    from gearml.datasets.store import open_dataset
+    from gearml.training.run import RunContext, TrainConfig
+    from gearml.validation.localization import accuracy_table, localization_table
+
+    t0 = time.perf_counter()
+    public, _ = RunContext.split(compose_config("train", [f"experiment={args.experiment}", *args.extra]))
+    cfg = TrainConfig.from_dict(public)
+    ds = open_dataset(cfg.data.path(ROOT))
+    split = cfg.data.split.assign(ds.manifest)
+    units = sorted(ds.manifest.unit_id[split.to_numpy() == args.split].unique())
+    if args.max_units:
+        units = units[:args.max_units]
+    table = localization_table(ds, units, tsa_angle=cfg.features.get("tsa_angle", "speed"), progress=True,
+                               dynamics=None if args.no_oracle else ds.card["config"]["dynamics"])
+    acc = accuracy_table(table)
+    print(f"{Path(cfg.data.dataset).name}, {args.split} units: {len(units)}, pitted recordings: {len(table)}")
+    print(acc.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+    out = ROOT / "data" / "localization"
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f"{Path(cfg.data.dataset).name}_{args.split}.parquet"
+    table.to_parquet(path)
+    print(f"per-recording table: {path}")
+
+    def top1(mask, col="tooth_baseline") -> float:
+        g = table[mask]
+        return float(np.mean(g[col] == g.faulty_tooth)) if len(g) and col in g else float("nan")
+
+    hi, slight = (table.grade >= 2) & (table.snr_db >= 10), (table.grade == 1) & (table.snr_db == 20)
+    print(f"RESULT top1_moderate_plus_ge10db={top1(hi):.3f} top1_slight_20db={top1(slight):.3f} "
+          f"oracle_moderate_plus_ge10db={top1(hi, 'tooth_oracle'):.3f} "
+          f"oracle_slight_20db={top1(slight, 'tooth_oracle'):.3f} "
+          f"n={len(table)} wall_s={time.perf_counter() - t0:.0f}")
+
+
+if __name__ == "__main__":
+    main()
