@@ -110,3 +110,68 @@ def test_a_file_at_another_operating_point_is_reported_not_guessed(units_model, 
     bad = out[out.file.str.endswith("faster.npz")].iloc[0]
     assert code == 1 and bad.status == "error" and bad.error_reason == "no_baseline"
     assert "300.0 rpm" in bad.error and (out[~out.file.str.endswith("faster.npz")].status == "ok").all()
+
+
+def _simulated_machine(folder: Path) -> dict:
+    """NPZ files (accel, tach; 10 kHz) of one simulated seed_19_48 machine at 300 rpm,
+    10 N m, 30 dB: 3 healthy baseline recordings at different start angles, and monitored
+    ones with a severe pit on pinion tooth 7 or 13 (2 s each); returns file stem -> tooth."""
+    from gearml.physics.faults import Pit, PittedTooth
+    from gearml.physics.geometry import gear_pair_preset
+    from gearml.physics.speed import SpeedProfile
+    from gearml.signals.sensor import SensorModel
+    from gearml.signals.simulate import SimulationInput, simulate_batch
+    pair = gear_pair_preset("seed_19_48")
+    pit = (Pit(1.2e-3, 4e-4, 0.0306, 0.01), Pit(1.0e-3, 4e-4, 0.0300, 0.004))
+    cases = [("baseline", f"base{i}", (), a) for i, a in enumerate((0.4, 2.2, 5.0))]
+    cases += [("monitored", f"pit_tooth{t}", (PittedTooth(t, pit),), a) for t, a in ((7, 1.3), (13, 3.9))]
+    items = [SimulationInput(pair=pair, speed=SpeedProfile.constant(300.0, 2.0, initial_angle_rad=a),
+                             torque_nm=10.0, faults=f, sensor=SensorModel(snr_db=30.0, seed=i), seed=i)
+             for i, (_, _, f, a) in enumerate(cases)]
+    # (no speed channel written: at constant speed it would be a constant channel, refused)
+    truth = {}
+    for (kind, name, faults, _), rec in zip(cases, simulate_batch(items, 2.0)):
+        (folder / kind).mkdir(parents=True, exist_ok=True)
+        s = rec.signals
+        np.savez(folder / kind / f"{name}.npz", accel=s["acceleration_m_s2"], tach=s["tach_v"], fs_hz=rec.fs_hz)
+        truth[name] = faults[0].tooth if faults else -1
+    return truth
+
+
+def test_flagged_files_name_the_pitted_tooth_and_files_without_a_tach_name_none(units_model, tmp_path):
+    """A simulated machine's monitored files against its baseline folder: a file called
+    faulty names the pinion tooth the pit was put on (the localization's convention is the
+    simulator's), with its angle inside that tooth's window, a runner-up, the 19 per-tooth
+    scores and a TSA plot; a file called healthy names none (reason not_faulty). Read
+    without the tach channel, a flagged file names no tooth (reason no_tach): no origin,
+    no guess."""
+    from gearml.features.localization import tooth_of_angle
+    root, res, _, _ = units_model
+    machine = tmp_path / "machine"
+    truth = _simulated_machine(machine)
+    uri = f"models:/gearml-detector/{res['registered']['gearml-detector']}"
+    # a constant-speed rig: the tach gives the speed (a constant speed channel is refused)
+    code = predict(_cfg(root, res, str(machine / "monitored"), tmp_path / "m.parquet", model_uri=uri,
+                        grader_uri=None, channels={"acceleration": "accel", "tach": "tach", "speed": None},
+                        baseline=str(machine / "baseline"), plots=True))
+    out = pd.read_parquet(tmp_path / "m.parquet")
+    assert code == 0 and (out.status == "ok").all(), out.error
+    out["name"] = out.file.map(lambda f: Path(f).stem)
+    flagged = out[out.faulty]
+    assert len(flagged) >= 1, out[["name", "p_faulty", "faulty"]]
+    for _, r in flagged.iterrows():
+        t = truth[r["name"]]
+        assert (r.faulty_tooth, r.faulty_tooth_method, r.faulty_tooth_reason) == (t, "baseline", "")
+        assert tooth_of_angle(r.faulty_tooth_angle_deg, 19) == t
+        assert r.faulty_tooth_runner_up != t and r.faulty_tooth_score > r.faulty_tooth_runner_up_score + 5
+        assert len(r.tooth_scores.split(";")) == 19
+        assert (tmp_path / "m_plots" / f"{r['name']}_tooth.png").is_file()
+    calm = out[~out.faulty]
+    assert (calm.faulty_tooth_reason == "not_faulty").all() and calm.faulty_tooth.isna().all()
+
+    predict(_cfg(root, res, str(machine / "monitored"), tmp_path / "notach.parquet", model_uri=uri, grader_uri=None,
+                 channels={"acceleration": "accel", "tach": None, "speed": None}, speed_rpm=300.0,
+                 baseline=str(machine / "baseline")))
+    no_tach = pd.read_parquet(tmp_path / "notach.parquet")
+    hit = no_tach[no_tach.faulty]
+    assert len(hit) >= 1 and (hit.faulty_tooth_reason == "no_tach").all() and hit.faulty_tooth.isna().all()

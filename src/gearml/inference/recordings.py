@@ -321,7 +321,12 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
             pair = gear_pair_preset(card.gear_pair)
             teeth = (pair.pinion.teeth, pair.wheel.teeth)
             # one window at a time: a streamed channel is read window by window
-            rows = recording_scalar_features(acc, fs, feats, teeth, tach_v=tach, rpm=rpm)
+            rpm_feat = rpm
+            if feats.get("tsa_angle") == "speed" and not streamed and (rpm is None or np.isscalar(rpm)):
+                # the encoder-grade angle wants a speed per sample: the tach's, or the
+                # nominal speed repeated (the TSA still starts at a tach edge if there is one)
+                rpm_feat = per_sample_rpm(sig, len(acc))
+            rows = recording_scalar_features(acc, fs, feats, teeth, tach_v=tach, rpm=rpm_feat)
             inputs = pd.DataFrame(rows)
             if baseline is not None:
                 tsas, speed_mean = _recording_tsas(sig, teeth, feats.get("tsa_angle", "speed"), len(acc))

@@ -469,15 +469,17 @@ def plot_tooth_localization(
     *,
     baseline=None,
     unit: str = "m/s²",
-    figsize: tuple[float, float] = (10.0, 6.0),
+    figsize: tuple[float, float] = (10.0, 7.5),
     dpi: int = 100,
     title: str | None = None,
 ) -> Path:
-    """The pinion TSA of a flagged recording against the pinion angle from the tach mark, its
-    teeth's windows marked and numbered (:mod:`gearml.features.localization`'s convention),
-    the named tooth's window in red and the runner-up's in orange, the event angle as a
-    line; ``baseline`` (the machine's pinion TSABaseline) is overlaid in grey. Below: every
-    tooth's score (energy z-score of its window).
+    """The pinion TSA of a flagged recording against the pinion angle from the tach mark,
+    its teeth's windows marked and numbered (:mod:`gearml.features.localization`'s
+    convention), the named tooth's window in red and the runner-up's in orange, the event
+    angle as a dashed line. Rows: the TSA (with the machine's baseline mean TSA if
+    ``baseline``, the pinion TSABaseline, is given); what the scores look at, the TSA minus
+    the baseline (or, without one, the residual: TSA without its regular signal); every
+    tooth's score (the energy z-score of its window).
 
     ``result``: the recording's :class:`~gearml.features.tsa.TSAResult`; ``location``: its
     :class:`~gearml.features.localization.ToothLocation`.
@@ -490,34 +492,43 @@ def plot_tooth_localization(
     a = np.arange(n) * 360.0 / n
     pitch = 360.0 / z
     fig = new_figure(figsize, dpi)
-    ax, bx = fig.subplots(2, 1, gridspec_kw={"height_ratios": [2.0, 1.0]})
+    ax, dx, bx = fig.subplots(3, 1, gridspec_kw={"height_ratios": [1.6, 1.6, 1.0]})
+    ax.plot(a, y - y.mean(), color="tab:blue", lw=0.7, label="this recording's TSA (mean removed)")
     if baseline is not None:
         spec = np.asarray(baseline.spectrum)
-        nb = 2 * (spec.size - 1)
-        yb = np.fft.irfft(spec * nb, n=nb)
-        ax.plot(np.arange(nb) * 360.0 / nb, yb - yb.mean(), color="0.55", lw=0.7,
-                label="machine's healthy baseline (mean TSA)")
-    ax.plot(a, y - y.mean(), color="tab:blue", lw=0.8, label="this recording's TSA (mean removed)")
-    for k in range(z):
-        lo = (k + start) * pitch
-        colour = {location.tooth: "tab:red", location.runner_up: "tab:orange"}.get(k)
-        for seg in ((lo, min(lo + pitch, 360.0)), (0.0, lo + pitch - 360.0)) if lo + pitch > 360.0 else ((lo, lo + pitch),):
-            if colour:
-                ax.axvspan(*seg, color=colour, alpha=0.18 if k == location.tooth else 0.12, lw=0)
-            elif k % 2:
-                ax.axvspan(*seg, color="0.9", alpha=0.5, lw=0)
-        ax.text(((k + start + 0.5) * pitch) % 360.0, 1.0, str(k), transform=ax.get_xaxis_transform(),
-                ha="center", va="bottom", fontsize="x-small",
-                color=colour or "0.3", fontweight="bold" if colour else "normal")
-    ax.axvline(location.angle_deg, color="tab:red", lw=1.0, ls="--",
-               label=f"event {location.angle_deg:.1f}°: tooth {location.tooth} "
-                     f"(runner-up {location.runner_up})")
-    ax.set_xlim(0.0, 360.0)
-    ax.set_xlabel("Pinion angle from the tach mark (deg, direction of rotation)", fontsize="small")
-    ax.set_ylabel(f"Acceleration ({unit})", fontsize="small")
-    ax.legend(loc="lower right", fontsize="x-small", framealpha=0.9)
-    ax.grid(True, lw=0.3, alpha=0.5)
-    ax.tick_params(labelsize="x-small")
+        k = min(spec.size, n // 2 + 1)
+        # the baseline on this TSA's grid (its orders up to the common Nyquist)
+        yb = np.fft.irfft(np.concatenate([spec[:k], np.zeros(n // 2 + 1 - k)]) * n, n=n)
+        ax.plot(a, yb - yb.mean(), color="k", lw=0.5, alpha=0.6, label="machine's healthy baseline (mean TSA)")
+        d = (y - y.mean()) - (yb - yb.mean())
+        what_d = "TSA − baseline"
+    else:
+        d = tsa_signals(y, z).residual
+        what_d = "residual (TSA − regular signal)"
+    dx.plot(a, d, color="tab:purple", lw=0.7, label=what_d)
+    for axis in (ax, dx):
+        for k in range(z):
+            lo = (k + start) * pitch
+            colour = {location.tooth: "tab:red", location.runner_up: "tab:orange"}.get(k)
+            segs = ((lo, 360.0), (0.0, lo + pitch - 360.0)) if lo + pitch > 360.0 else ((lo, lo + pitch),)
+            for seg in segs:
+                if colour:
+                    axis.axvspan(*seg, color=colour, alpha=0.2 if k == location.tooth else 0.14, lw=0)
+                elif k % 2:
+                    axis.axvspan(*seg, color="0.9", alpha=0.6, lw=0)
+            if axis is ax:
+                axis.text(((k + start + 0.5) * pitch) % 360.0, 1.0, str(k), transform=axis.get_xaxis_transform(),
+                          ha="center", va="bottom", fontsize="x-small", color=colour or "0.3",
+                          fontweight="bold" if colour else "normal")
+        axis.axvline(location.angle_deg, color="tab:red", lw=1.0, ls="--",
+                     label=f"event {location.angle_deg:.1f}°: tooth {location.tooth} (runner-up {location.runner_up})")
+        axis.set_xlim(0.0, 360.0)
+        axis.set_ylabel(f"Acceleration ({unit})", fontsize="small")
+        axis.legend(loc="lower right", fontsize="x-small", framealpha=0.9)
+        axis.grid(True, lw=0.3, alpha=0.5)
+        axis.tick_params(labelsize="x-small")
+    dx.set_xlabel("Pinion angle from the tach mark (deg, direction of rotation; numbers on top: tooth windows)",
+                  fontsize="small")
     scores = np.asarray(location.scores, float)
     colours = ["tab:red" if k == location.tooth else "tab:orange" if k == location.runner_up else "0.6"
                for k in range(z)]
