@@ -475,8 +475,7 @@ def _no_gap(total_min: float, where: str) -> None:
 @njit(cache=True)
 def _fill_cells(k, e, k0, dk, e0, de):
     """The work of :func:`_excitation_cells`, into given (n, n_slots) arrays (compiled: the
-    batch driver fills its packed tables with it, per recording). Returns the smallest and
-    largest total stiffness."""
+    batch kernels fill their tables with it, per recording)."""
     n, ns = k.shape
     for s in range(ns):
         for i in range(n):
@@ -506,6 +505,12 @@ def _fill_cells(k, e, k0, dk, e0, de):
             k0[i, s] = k[i, s]
             dk[i, s] = k[j, s] - k[i, s]
             de[i, s] = e0[j, s] - e0[i, s]
+
+
+@njit(cache=True)
+def _total_range(k):
+    """Smallest and largest total stiffness sum_s k[i, s] (the TVMS) of an (n, n_slots) table."""
+    n, ns = k.shape
     tmin = math.inf
     tmax = -math.inf
     for i in range(n):
@@ -514,7 +519,51 @@ def _fill_cells(k, e, k0, dk, e0, de):
             t += k[i, s]
         tmin = min(tmin, t)
         tmax = max(tmax, t)
-    return tmin, tmax  # of the total stiffness (the TVMS)
+    return tmin, tmax
+
+
+@njit(cache=True)
+def _bridged_error(k, e, j, s):
+    """e0[j, s] of :func:`_fill_cells` without filling the table: the error itself where the
+    slot is in contact (or never is), else the straight line between the nearest points in
+    contact before and after j (cyclic), with the same arithmetic as the fill's walk."""
+    n = k.shape[0]
+    if k[j, s] > 0.0:
+        return e[j, s]
+    back = 1
+    last = j
+    while back < n:
+        last = j - back if j >= back else j - back + n
+        if k[last, s] > 0.0:
+            break
+        back += 1
+    if back >= n:
+        return e[j, s]  # no point of this slot in contact: the fill leaves e as it is
+    fwd = 1
+    nxt = j + 1 if j + 1 < n else 0
+    while not k[nxt, s] > 0.0:
+        fwd += 1
+        nxt = nxt + 1 if nxt + 1 < n else 0
+    ea = e[last, s]
+    return ea + (e[nxt, s] - ea) * back / (back + fwd)
+
+
+@njit(cache=True)
+def _cell_row(k, e, i):
+    """Row i of the four cell tables of :func:`_fill_cells` (each (n_slots,)), from the
+    (n, n_slots) pair tables alone: for one angle (the static start of a recording)."""
+    n, ns = k.shape
+    j = i + 1 if i + 1 < n else 0
+    k0 = np.empty(ns)
+    dk = np.empty(ns)
+    e0 = np.empty(ns)
+    de = np.empty(ns)
+    for s in range(ns):
+        k0[s] = k[i, s]
+        dk[s] = k[j, s] - k[i, s]
+        e0[s] = _bridged_error(k, e, i, s)
+        de[s] = _bridged_error(k, e, j, s) - e0[s]
+    return k0, dk, e0, de
 
 
 def excitation_at(excitation: MeshExcitation, pinion_angle_rad):
@@ -531,12 +580,25 @@ def excitation_at(excitation: MeshExcitation, pinion_angle_rad):
 def _cells_at(cells, period_rad: float, pinion_angle_rad):
     k0, dk, e0, de = cells
     n = k0.shape[0]
-    inv_dphi = n / period_rad
-    u = np.mod(np.asarray(pinion_angle_rad, dtype=float), period_rad) * inv_dphi
+    i0, frac = _cell_index(n, period_rad, pinion_angle_rad)
+    return k0[i0] + dk[i0] * frac, e0[i0] + de[i0] * frac, de[i0] * (n / period_rad)
+
+
+def _cell_index(n: int, period_rad: float, pinion_angle_rad):
+    """(cell, fraction of the cell ``[..., None]``) of an n-cell periodic table at the angle(s)."""
+    u = np.mod(np.asarray(pinion_angle_rad, dtype=float), period_rad) * (n / period_rad)
     i0 = np.floor(u).astype(np.int64)
     frac = (u - i0)[..., None]
     i0 %= n
-    return k0[i0] + dk[i0] * frac, e0[i0] + de[i0] * frac, de[i0] * inv_dphi
+    return i0, frac
+
+
+def _slots_at_start(k, e, period_rad: float, pinion_angle_rad: float):
+    """``(k, e)`` of every slot at one angle, as :func:`_cells_at` of the full cell tables,
+    from the pair tables and the one cell that holds the angle (:func:`_cell_row`)."""
+    i0, frac = _cell_index(k.shape[0], period_rad, pinion_angle_rad)
+    k0, dk, e0, de = _cell_row(k, e, int(i0))
+    return k0 + dk * frac, e0 + de * frac
 
 
 def static_mesh_deflection(pair_stiffness, pair_error, force_n: float) -> float:
@@ -1674,11 +1736,41 @@ def _rk4x_output(o, jn, w, phib, kb, k0t, dkt, e0t, det, off, n, per, r1, r2, u0
         vs[o, 5] = v5
 
 
+@njit(cache=True)
+def _slot_tables(k, e, corner):
+    """The tables :func:`_rk4x_one` reads, of one recording: the cell sums ``ct`` (n, _NCELL)
+    and the four per-slot cell tables (n, _SLOTS), padded with empty slots (k = 0 never
+    touches), from its (n, n_slots) pair tables and corner-contact mask."""
+    n, ns = k.shape
+    k0t = np.zeros((n, _SLOTS))
+    dkt = np.zeros((n, _SLOTS))
+    e0t = np.zeros((n, _SLOTS))
+    det = np.zeros((n, _SLOTS))
+    _fill_cells(k, e, k0t[:, :ns], dkt[:, :ns], e0t[:, :ns], det[:, :ns])
+    cp = np.zeros((n, _SLOTS), dtype=np.bool_)
+    cp[:, :ns] = corner
+    ct = np.empty((n, _NCELL))
+    _fill_cell_sums(k0t, dkt, e0t, det, cp, ct)
+    return ct, k0t, dkt, e0t, det
+
+
 @njit(cache=True, parallel=True)
-def _rk4x_batch(par, ct, k0t, dkt, e0t, det, offs, lens, pers, coefs, h, n_steps, every, nsub,
+def _rk4x_batch(par, kf, ef, cf, foffs, lens, nss, pers, coefs, h, n_steps, every, nsub,
                 q0s, acc, phis, ks, dfl, frc, ncon, qs, vs, extras, state):
+    """:func:`_rk4x_one` over the batch. Recording b's pair tables are ``(lens[b], nss[b])``
+    at ``foffs[b]`` of the flat ``kf``, ``ef`` (stiffness, error) and ``cf`` (corner mask);
+    each worker builds that recording's cell tables itself (:func:`_slot_tables`): in
+    parallel and in its own cache, where one set for the whole batch, built serially
+    beforehand, cost as much as a tenth of the batch (mostly first-touch page faults on
+    ~1 MB per recording)."""
     for b in prange(par.shape[0]):
-        _rk4x_one(par[b], ct, k0t, dkt, e0t, det, offs[b], lens[b], pers[b], coefs[b], h,
+        n = lens[b]
+        m = n * nss[b]
+        o = foffs[b]
+        ct, k0t, dkt, e0t, det = _slot_tables(kf[o:o + m].reshape((n, nss[b])),
+                                              ef[o:o + m].reshape((n, nss[b])),
+                                              cf[o:o + m].reshape((n, nss[b])))
+        _rk4x_one(par[b], ct, k0t, dkt, e0t, det, foffs[b] * 0, n, pers[b], coefs[b], h,
                   n_steps, every, nsub, q0s[b], acc[b], phis[b], ks[b], dfl[b], frc[b],
                   ncon[b], qs[b], vs[b], extras, state)
 
@@ -2042,33 +2134,75 @@ def _galpha_factors(params_l, pairs, am, af, gam, bet, h):
     return s0invs, wvs, pws
 
 
+@dataclass(frozen=True)
+class _PairTables:
+    """The pair tables of a batch of excitations, each distinct table once (by identity):
+    ``tables[id(x)] = (k, e)`` ((n, n_slots) each), ``k_range[id(x)]`` its smallest and largest
+    total stiffness; flat per recording for the compiled kernels: ``k``, ``e`` and the corner
+    mask ``corner`` (True where the slot holds corner contact at either end of the cell), the
+    recording's table at ``offs[b]``, ``lens[b]`` rows by ``n_slots[b]``."""
+
+    tables: dict
+    k_range: dict
+    k: np.ndarray
+    e: np.ndarray
+    corner: np.ndarray
+    offs: np.ndarray
+    lens: np.ndarray
+    n_slots: np.ndarray
+
+
+def _pair_tables(excs) -> _PairTables:
+    tables, k_range, first_use, flat = {}, {}, {}, []
+    B = len(excs)
+    offs, lens, n_slots = (np.empty(B, dtype=np.int64) for _ in range(3))
+    at = 0
+    for b, x in enumerate(excs):
+        if id(x) not in tables:
+            k = np.ascontiguousarray(x.pair_stiffness_n_per_m, dtype=float)
+            e = np.ascontiguousarray(x.pair_error_m, dtype=float)
+            corner = np.zeros(k.shape, dtype=bool)
+            if x.pair_on_path is not None:
+                off_path = (k > 0) & ~np.asarray(x.pair_on_path)
+                corner = off_path | np.roll(off_path, -1, axis=0)
+            tables[id(x)] = (k, e)
+            k_range[id(x)] = _total_range(k)
+            first_use[id(x)] = at
+            flat.append((k, e, corner))
+            at += k.size
+        k = tables[id(x)][0]
+        offs[b], lens[b], n_slots[b] = first_use[id(x)], k.shape[0], k.shape[1]
+    return _PairTables(tables, k_range, np.concatenate([f[0].ravel() for f in flat]),
+                       np.concatenate([f[1].ravel() for f in flat]),
+                       np.concatenate([f[2].ravel() for f in flat]), offs, lens, n_slots)
+
+
+def _packed_cells(excs, raw: _PairTables):
+    """The per-slot cell tables of every distinct table stacked ((rows, _SLOTS) each, padded
+    with empty slots: k = 0 never touches) for the generalized-alpha kernel, with each
+    recording's row offset and length."""
+    B = len(excs)
+    first_use, offs, lens = {}, np.empty(B, dtype=np.int64), np.empty(B, dtype=np.int64)
+    rows = 0
+    for b, x in enumerate(excs):
+        lens[b] = raw.tables[id(x)][0].shape[0]
+        if id(x) not in first_use:
+            first_use[id(x)] = rows
+            rows += int(lens[b])
+        offs[b] = first_use[id(x)]
+    packed = [np.zeros((rows, _SLOTS)) for _ in range(4)]
+    for key, o in first_use.items():
+        k, e = raw.tables[key]
+        sl = (slice(o, o + k.shape[0]), slice(0, k.shape[1]))
+        _fill_cells(k, e, *(t[sl] for t in packed))
+    return packed, offs, lens
+
+
 def _run_excitation(pairs, params_l, excs, speeds, torques, h, n_steps, method, output_every,
                     rho_inf, extras, state):
     """The MeshExcitation path of :func:`_run` (validated inputs): one-sided pair contacts."""
     B = len(pairs)
-    # slot tables stacked (rows of every distinct table, padded with empty slots: k = 0
-    # never touches), filled in place by the compiled cell builder
-    first_use, offs, lens, uniq = {}, np.empty(B, dtype=np.int64), np.empty(B, dtype=np.int64), []
-    rows = 0
-    for b, x in enumerate(excs):
-        lens[b] = x.pair_stiffness_n_per_m.shape[0]
-        if id(x) not in first_use:
-            first_use[id(x)] = rows
-            uniq.append((rows, x))
-            rows += int(lens[b])
-        offs[b] = first_use[id(x)]
-    packed = [np.zeros((rows, _SLOTS)) for _ in range(4)]
-    corner = np.zeros((rows, _SLOTS), dtype=bool)   # per cell: corner contact at either end
-    k_range = {}
-    for o, x in uniq:
-        k = np.asarray(x.pair_stiffness_n_per_m, dtype=float)
-        sl = (slice(o, o + k.shape[0]), slice(0, k.shape[1]))
-        k_range[o] = _fill_cells(k, np.asarray(x.pair_error_m, dtype=float),
-                                 *(t[sl] for t in packed))
-        if x.pair_on_path is not None:
-            off_path = (k > 0) & ~np.asarray(x.pair_on_path)
-            corner[sl] = off_path | np.roll(off_path, -1, axis=0)
-    k0t, dkt, e0t, det = packed
+    raw = _pair_tables(excs)
     pers = np.array([float(x.period_rad) for x in excs])
     coefs = _speed_coefs(speeds)
     par = np.stack([_pack_params(params_l[b], pairs[b], float(torques[b])) for b in range(B)])
@@ -2076,8 +2210,8 @@ def _run_excitation(pairs, params_l, excs, speeds, torques, h, n_steps, method, 
     q0s = np.empty((B, 6))
     checked = set()
     for b in range(B):
-        rows_b = slice(offs[b], offs[b] + lens[b])
-        kmin, kmax = k_range[offs[b]]
+        k, e = raw.tables[id(excs[b])]
+        kmin, kmax = raw.k_range[id(excs[b])]
         _no_gap(kmin, f"[{b}]" if B > 1 else "")
         if method == "rk4":  # the stiffest state is every pair touching at the largest k_t
             key = (params_l[b], pairs[b], kmin, kmax)
@@ -2085,8 +2219,7 @@ def _run_excitation(pairs, params_l, excs, speeds, torques, h, n_steps, method, 
                 _check_rk4_stable(params_l[b], pairs[b], key[2], key[3], h,
                                   f"[{b}]" if B > 1 else "")
                 checked.add(key)
-        k0, e0, _ = _cells_at(tuple(t[rows_b] for t in packed), float(pers[b]),
-                              float(speeds[b].angle_rad(0.0)))
+        k0, e0 = _slots_at_start(k, e, float(pers[b]), float(speeds[b].angle_rad(0.0)))
         q0s[b] = static_deflection_with_errors(params_l[b], pairs[b], k0, e0, float(torques[b]),
                                                float(speeds[b].accel_rad_s2(0.0)))
 
@@ -2098,14 +2231,13 @@ def _run_excitation(pairs, params_l, excs, speeds, torques, h, n_steps, method, 
     qs = np.empty((B, n_out if state else 0, 6))
     vs = np.empty((B, n_out if state else 0, 6))
     if method == "rk4":
-        ct = np.empty((rows, _NCELL))
-        _fill_cell_sums(k0t, dkt, e0t, det, corner, ct)
-        _rk4x_batch(par, ct, k0t, dkt, e0t, det, offs, lens, pers, coefs, h, n_steps,
-                    int(output_every), int(RK4_CONTACT_SUBSTEPS), q0s, acc, phis, ks, dfl, frc,
-                    ncon, qs, vs, bool(extras), bool(state))
+        _rk4x_batch(par, raw.k, raw.e, raw.corner, raw.offs, raw.lens, raw.n_slots, pers, coefs,
+                    h, n_steps, int(output_every), int(RK4_CONTACT_SUBSTEPS), q0s, acc, phis, ks,
+                    dfl, frc, ncon, qs, vs, bool(extras), bool(state))
     else:
         am, af, gam, bet = generalized_alpha_coefficients(float(rho_inf))
         s0invs, wvs, pws = _galpha_factors(params_l, pairs, am, af, gam, bet, h)
+        (k0t, dkt, e0t, det), offs, lens = _packed_cells(excs, raw)
         _galphax_batch(par, k0t, dkt, e0t, det, offs, lens, pers, coefs, h, n_steps,
                        int(output_every), q0s, s0invs, wvs, pws, am, af, gam, bet, acc, phis, ks,
                        dfl, frc, ncon, qs, vs, bool(extras), bool(state))
