@@ -71,7 +71,18 @@ hydra:
 
       Columns: status, error_reason, error; p_faulty, faulty, threshold, grade, p_grade_*;
       fs_hz (the file's rate), model_fs_hz (the rate the model saw), resampled; speed_rpm,
-      speed_source; mesh_line_db; warnings (;-separated) and warning_details. A warned row is
+      speed_source; mesh_line_db; warnings (;-separated) and warning_details.
+      Which tooth, for a file called faulty: faulty_tooth (pinion tooth k = the k-th tooth to
+      enter the mesh after the tach's once-per-revolution mark passes, k = 0 entering as it
+      passes; on the gear body the count runs against the rotation), faulty_tooth_angle_deg
+      (pinion angle of the event, degrees from the mark in the direction of rotation),
+      faulty_tooth_score (z-score of the energy in that tooth's window, the mesh period
+      centred one mesh period after its engagement), faulty_tooth_runner_up and its score,
+      tooth_scores (every tooth's z, tooth 0 first, ;-separated), faulty_tooth_method
+      (baseline: against baseline=; residual: the TSA alone, which a real gear's own pitch
+      errors can fool) and faulty_tooth_reason when no tooth is named: not_faulty, no_tach
+      (no tach channel: no angle origin, no guess), too_short (< 2 revolutions). plots=true
+      adds <file>_tooth.png: the TSA with the tooth windows and the named tooth. A warned row is
       scored, but the model did not see such a file in training:
         speed_out_of_range     speed outside the training speeds (+-5 %), e.g. 1800 rpm on a
                                100-500 rpm model (the model card holds the training ranges)

@@ -508,3 +508,23 @@ def test_rk4_hard_impact_with_contact_substeps(pair, physical, w_seed, ratio, mo
     monkeypatch.setattr(dyn, "RK4_CONTACT_SUBSTEPS", 1)
     plain = dyn.simulate_dynamics(pair, physical, exc, speed, T_SEED, 4e-3)
     assert rel_l2(plain.pinion_accel_m_s2, ref.pinion_accel_m_s2) > 1.5 * err
+
+
+@pytest.mark.slow
+def test_a_recording_with_errors_does_not_depend_on_its_batch_neighbours(tmp_path):
+    """A recording is a function of its own spec: rig_sim_errors recording 13 simulated alone
+    and after its shard neighbour 12 gives the same bits. (The RK4 cell tables of a batch were once
+    packed end to end, and the first cell's slope jump of one recording read the previous
+    recording's last row: this recording came out differently in its shard.)"""
+    import hashlib
+
+    from gearml._app import compose_config
+    from gearml.datasets.design import build_design
+    from gearml.datasets.generation import simulate_shard
+
+    cfg = compose_config("generate", ["experiment=rig_sim_errors", f"data_root={tmp_path}"])
+    _, specs = build_design(cfg)
+    alone = simulate_shard(specs[13:14], cfg["dynamics"])[0]
+    in_shard = simulate_shard(specs[12:14], cfg["dynamics"])[1]   # after recording 12, as in its shard
+    digest = lambda a: hashlib.sha256(np.ascontiguousarray(a).tobytes()).hexdigest()  # noqa: E731
+    assert digest(alone) == digest(in_shard)

@@ -35,7 +35,8 @@ from gearml.features.tsa import tsa_signals
 from gearml.physics.geometry import gear_pair_preset
 from gearml.validation.detectability import noiseless_twins, spec_from_manifest_row
 
-__all__ = ["accuracy_table", "localization_table", "residual_sector_tooth"]
+__all__ = ["SQ_GEARS", "accuracy_table", "channel_agreement", "localization_table", "residual_sector_tooth",
+           "spectraquest_localization"]
 
 
 def residual_sector_tooth(result, teeth: int) -> int:
@@ -153,4 +154,62 @@ def accuracy_table(table: pd.DataFrame, by=("snr_db", "grade_name")) -> pd.DataF
             d = (g.tooth_baseline - g.faulty_tooth).abs()
             row["baseline_within_1"] = float(np.mean(np.minimum(d, g.teeth - d) <= 1))
         out.append(row)
+    return pd.DataFrame(out)
+
+
+# --------------------------------------------------------------------------------------------
+# SpectraQuest (no tach): does the event sit at the same angle on every accelerometer?
+# --------------------------------------------------------------------------------------------
+#: SpectraQuest's first stage (README of ../shared/data): the input pinion's teeth, the
+#: 80-tooth gear's, and the input-shaft order of the 32x mesh line
+SQ_GEARS = {"input_32": (32, 1.0), "gear_80": (80, 32.0 / 80.0)}
+
+
+def spectraquest_localization(folder, channels=("a1", "a2", "a3", "a4"), speed_channel: str = "a1") -> pd.DataFrame:
+    """Cold localization (:func:`~gearml.features.localization.locate_tooth` on the TSA
+    residual) of every SpectraQuest file, accelerometer and first-stage gear
+    (:data:`SQ_GEARS`), with the input-shaft revolutions from ``speed_channel``'s 32x line
+    (no tach: the TSA starts at the file's first sample, so the tooth index is relative to
+    an origin that differs from file to file; only the channels of one file share it).
+    One row per (file, gear, channel): ``tooth``, ``score``, ``runner_up``, ``angle_deg``."""
+    from gearml.features.order_domain import estimate_samples_per_rev
+    from gearml.features.tsa import time_synchronous_average
+    from gearml.io.spectraquest import read_spectraquest
+
+    chans = list(dict.fromkeys([speed_channel, *channels]))
+    rows = []
+    for rec in read_spectraquest(folder, channels=chans):
+        fs = float(rec.fs_hz)
+        ref = np.asarray(rec.channels[speed_channel], float)
+        spr = estimate_samples_per_rev(ref, 32.0, (400.0, 470.0))
+        marks = np.arange(0.0, (ref.size - 1) / spr) * spr / fs      # input-shaft revolutions
+        for gear, (teeth, ratio) in SQ_GEARS.items():
+            for ch in channels:
+                x = np.asarray(rec.channels[ch], float)
+                res = time_synchronous_average(x, fs, rev_times_s=marks, shaft_ratio=ratio)
+                loc = locate_tooth(res, teeth)
+                rows.append({"file": rec.path.name, "label": rec.metadata["label"],
+                             "load_percent": int(rec.metadata["load_percent"]), "gear": gear, "channel": ch,
+                             "revolutions": res.n_averages,
+                             "tooth": loc.tooth if loc else -1, "score": loc.score if loc else np.nan,
+                             "runner_up": loc.runner_up if loc else -1,
+                             "runner_up_score": loc.runner_up_score if loc else np.nan,
+                             "angle_deg": loc.angle_deg if loc else np.nan})
+    return pd.DataFrame(rows)
+
+
+def channel_agreement(table: pd.DataFrame) -> pd.DataFrame:
+    """Per (file, gear) of :func:`spectraquest_localization`: the tooth most channels name,
+    how many of them name it (within one tooth) and the mean score: agreement between
+    accelerometers of one file is what a tooth-locked event shows (chance: about
+    3 / teeth per other channel for the within-one rule)."""
+    out = []
+    for (f, gear), g in table.groupby(["file", "gear"], sort=True):
+        teeth = SQ_GEARS[gear][0]
+        mode = int(g.tooth.mode().iloc[0])
+        d = (g.tooth - mode).abs()
+        agree = int(np.sum(np.minimum(d, teeth - d) <= 1))
+        out.append({"file": f, "label": g.label.iloc[0], "load_percent": int(g.load_percent.iloc[0]),
+                    "gear": gear, "mode_tooth": mode, "channels_agreeing": agree, "channels": len(g),
+                    "teeth_named": ",".join(str(int(v)) for v in g.tooth), "mean_score": float(g.score.mean())})
     return pd.DataFrame(out)
