@@ -11,6 +11,12 @@ defaults:
   - optional experiment: null
 
 seed: 0
+# conformal grade sets and pitted-area intervals (gearml.models.conformal, by crepes), fitted
+# after the model on the calibration units: coverage null = none; split auto = the units of
+# data.split.calibration_fraction when there are some, else the validation units
+conformal:
+  coverage: 0.9
+  split: auto               # auto | calibration | val
 data_root: data
 
 hydra:

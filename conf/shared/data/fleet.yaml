@@ -10,3 +10,4 @@ split:
   val_fraction: 0.15
   seed: 0
   train_units: null
+  calibration_fraction: 0.0  # (by: unit) units per SNR held out for conformal calibration (0: the val units)

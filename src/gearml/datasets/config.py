@@ -25,7 +25,9 @@ class SplitConfig:
     a units design): whole gearboxes, ``test_fraction`` and ``val_fraction`` of the units of
     each SNR, shuffled with ``seed``; ``train_units`` (learning curves) keeps that many of
     the training units, nested subsets (:func:`gearml.datasets.splits.limit_train_units`),
-    the others in no split.
+    the others in no split. ``calibration_fraction`` (``by="unit"`` only; 0: none) of the
+    units of each SNR form the ``calibration`` split of conformal prediction, dealt after
+    the test and val units so those stay the units of a run without it.
     """
 
     by: Literal["condition", "unit"] = "condition"
@@ -35,17 +37,23 @@ class SplitConfig:
     val_fraction: float = 0.25
     seed: int = 0
     train_units: int | None = None
+    calibration_fraction: float = 0.0
 
     def __post_init__(self) -> None:
+        if self.calibration_fraction and self.by != "unit":
+            raise ValueError(f"data.split.calibration_fraction = {self.calibration_fraction!r}: only with "
+                             "data.split.by = unit (it holds out whole gearboxes; a condition split "
+                             "calibrates on its validation seeds)")
         if self.train_units is not None and self.by != "unit":
             raise ValueError(f"data.split.train_units = {self.train_units!r}: only with "
                              "data.split.by = unit (it keeps whole training gearboxes)")
 
     def assign(self, manifest: pd.DataFrame) -> pd.Series:
-        """The split label (train / val / test, or ``unused`` with ``train_units``) of every
-        manifest row."""
+        """The split label (train / val / test, ``calibration`` with ``calibration_fraction``,
+        or ``unused`` with ``train_units``) of every manifest row."""
         if self.by == "unit":
-            split = assign_unit_splits(manifest, self.test_fraction, self.val_fraction, self.seed)
+            split = assign_unit_splits(manifest, self.test_fraction, self.val_fraction, self.seed,
+                                       calibration_fraction=self.calibration_fraction)
             if self.train_units is not None:
                 split = limit_train_units(manifest, split, self.train_units, self.seed)
             return split

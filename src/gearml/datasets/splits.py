@@ -11,12 +11,15 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-__all__ = ["SPLITS", "UNUSED", "assign_splits", "assign_unit_splits", "check_no_leak",
+__all__ = ["CALIBRATION", "SPLITS", "UNUSED", "assign_splits", "assign_unit_splits", "check_no_leak",
            "limit_train_units", "split_by_file"]
 
 SPLITS = ("train", "val", "test")
 #: the label of training units left out by :func:`limit_train_units` (in no split)
 UNUSED = "unused"
+#: the label of the conformal calibration units of :func:`assign_unit_splits`
+#: (``calibration_fraction > 0``): never trained on, never early-stopped or tested on
+CALIBRATION = "calibration"
 
 
 def assign_splits(manifest: pd.DataFrame, test_conditions, val_replicates=None,
@@ -60,7 +63,8 @@ def assign_splits(manifest: pd.DataFrame, test_conditions, val_replicates=None,
 
 
 def assign_unit_splits(manifest: pd.DataFrame, test_fraction: float = 0.25, val_fraction: float = 0.25,
-                       seed: int = 0, stratify: str | None = "snr_db") -> pd.Series:
+                       seed: int = 0, stratify: str | None = "snr_db",
+                       calibration_fraction: float = 0.0) -> pd.Series:
     """Split label per manifest row of a units design: whole units per split.
 
     A unit is one gearbox over its life (``unit_id``): all its recordings, baseline included,
@@ -68,6 +72,12 @@ def assign_unit_splits(manifest: pd.DataFrame, test_fraction: float = 0.25, val_
     ``seed`` and dealt to test / val / train in the given fractions within each value of the
     ``stratify`` column (a unit's SNR: every split sees every noise level); each split gets at
     least one unit per stratum where the stratum has three or more.
+
+    ``calibration_fraction > 0`` deals a further fraction of each stratum's units to
+    :data:`CALIBRATION` (conformal prediction, :mod:`gearml.models.conformal`), after the
+    test and val units in the same shuffled order: the test and validation units are
+    exactly those of the same call without it, and only the training split shrinks.
+    ``0`` (the default) gives the three splits of before, unchanged.
     """
     if "unit_id" not in manifest.columns:
         raise ValueError("manifest has no column 'unit_id': not a units design "
@@ -75,9 +85,11 @@ def assign_unit_splits(manifest: pd.DataFrame, test_fraction: float = 0.25, val_
     for name, v in (("test_fraction", test_fraction), ("val_fraction", val_fraction)):
         if not 0.0 < float(v) < 1.0:
             raise ValueError(f"data.split.{name} = {v!r}: must lie in (0, 1)")
-    if test_fraction + val_fraction >= 1.0:
-        raise ValueError(f"data.split.test_fraction + val_fraction = {test_fraction + val_fraction!r}: "
-                         "must leave units for training")
+    if not 0.0 <= float(calibration_fraction) < 1.0:
+        raise ValueError(f"data.split.calibration_fraction = {calibration_fraction!r}: must lie in [0, 1)")
+    if test_fraction + val_fraction + calibration_fraction >= 1.0:
+        raise ValueError(f"data.split.test_fraction + val_fraction + calibration_fraction = "
+                         f"{test_fraction + val_fraction + calibration_fraction!r}: must leave units for training")
     units = manifest.groupby("unit_id", sort=True).first()
     strata = units[stratify].fillna(-1.0) if stratify and stratify in units else pd.Series(0, index=units.index)
     rng = np.random.default_rng(seed)
@@ -88,13 +100,16 @@ def assign_unit_splits(manifest: pd.DataFrame, test_fraction: float = 0.25, val_
         n = len(ids)
         n_test = max(1, int(round(test_fraction * n))) if n >= 3 else 0
         n_val = max(1, int(round(val_fraction * n))) if n >= 3 else 0
+        n_cal = max(1, int(round(calibration_fraction * n))) if n >= 4 and calibration_fraction > 0 else 0
         for i, u in enumerate(ids):
-            label[u] = "test" if i < n_test else "val" if i < n_test + n_val else "train"
+            label[u] = ("test" if i < n_test else "val" if i < n_test + n_val
+                        else CALIBRATION if i < n_test + n_val + n_cal else "train")
     out = pd.Series(manifest.unit_id.map(label).to_numpy(), index=manifest.index, name="split")
-    for name in SPLITS:
+    for name in SPLITS + ((CALIBRATION,) if calibration_fraction > 0 else ()):
         if not (out == name).any():
             raise ValueError(f"split {name!r} is empty: {units.shape[0]} units are too few for "
-                             f"test_fraction {test_fraction} and val_fraction {val_fraction}")
+                             f"test_fraction {test_fraction}, val_fraction {val_fraction} and "
+                             f"calibration_fraction {calibration_fraction}")
     return out
 
 

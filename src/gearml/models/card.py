@@ -23,6 +23,12 @@ Versions (``schema_version``):
 sampling rate, duration; predict warns outside it) is optional in every version: a card
 without it reads as ``None`` (no range check).
 
+``conformal`` (:class:`ConformalSummary`: the conformal grade sets and area intervals of
+:mod:`gearml.models.conformal` -- their target coverage, the calibration split, the
+coverage measured on it and on the test split, and the date) is optional in every
+version too: a card without it reads as ``None`` (no sets or intervals). The calibration
+scores themselves are ``extra_files/conformal.json`` beside the grader.
+
 A newer version than :data:`SCHEMA_VERSION`, an unknown field, or a missing or invalid
 value is a :class:`ModelCardError` naming the file, the field and the value.
 """
@@ -34,8 +40,8 @@ import math
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
-__all__ = ["CALIBRATIONS", "CARD_FILE", "MONITORING", "RANGE_KEYS", "SCHEMA_VERSION", "TASKS", "ModelCard",
-           "ModelCardError", "operating_ranges"]
+__all__ = ["CALIBRATIONS", "CARD_FILE", "MONITORING", "RANGE_KEYS", "SCHEMA_VERSION", "TASKS",
+           "ConformalSummary", "ModelCard", "ModelCardError", "operating_ranges"]
 
 #: The card's file name among a logged model's ``extra_files``.
 CARD_FILE = "feature_config.json"
@@ -55,11 +61,60 @@ CALIBRATIONS = ("none", "sigmoid", "isotonic")
 #: ModelCard.training_ranges keys: [low, high] of the training recordings' operating points
 RANGE_KEYS = ("speed_rpm", "torque_nm", "fs_hz", "duration_s")
 #: fields a card of any version may lack, and the value it then has
-_OPTIONAL = {"training_ranges": None}
+_OPTIONAL = {"training_ranges": None, "conformal": None}
 
 
 class ModelCardError(ValueError):
     """A card that cannot be read; the message names the file, field and value."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class ConformalSummary:
+    """The conformal prediction a run's grader carries (:mod:`gearml.models.conformal`).
+
+    ``split``: the units it was calibrated on -- ``calibration`` (held out of training,
+    validation and test) or ``val`` (the validation units: only approximately
+    exchangeable, they also chose the early stopping and the detector calibration);
+    ``n_units`` of them (None: a split by condition, not by unit) and ``n_recordings``.
+    Coverages are fractions of recordings whose true grade is in its set / true pitted
+    area in its interval, on the calibration recordings themselves and on the run's test
+    recordings (None where not measured). ``date``: when it was calibrated (ISO 8601).
+    """
+
+    coverage: float                   # target (nominal) coverage, e.g. 0.9
+    split: str                        # calibration | val
+    n_units: int | None
+    n_recordings: int
+    calibration_set_coverage: float
+    calibration_area_coverage: float | None
+    test_set_coverage: float | None
+    test_area_coverage: float | None
+    date: str
+    method: str = "crepes split conformal: grade sets (hinge score), area intervals (absolute residual)"
+
+    def __post_init__(self):
+        def bad(name, why):
+            raise ModelCardError(f"model card: field 'conformal.{name}' = {getattr(self, name)!r}: {why}")
+
+        if not _number(self.coverage) or not 0.0 < self.coverage < 1.0:
+            bad("coverage", "must be a probability in (0, 1)")
+        if self.split not in ("calibration", "val"):
+            bad("split", "must be calibration or val")
+        if self.n_units is not None and (not isinstance(self.n_units, int) or isinstance(self.n_units, bool)
+                                         or self.n_units < 1):
+            bad("n_units", "must be a positive integer or null")
+        if not isinstance(self.n_recordings, int) or isinstance(self.n_recordings, bool) or self.n_recordings < 1:
+            bad("n_recordings", "must be a positive integer")
+        for name in ("calibration_set_coverage", "calibration_area_coverage", "test_set_coverage",
+                     "test_area_coverage"):
+            v = getattr(self, name)
+            if (v is not None or name == "calibration_set_coverage") and (
+                    not _number(v) or not 0.0 <= v <= 1.0):
+                bad(name, "must be a fraction in [0, 1]" + ("" if name == "calibration_set_coverage" else " or null"))
+        if not isinstance(self.date, str) or len(self.date) < 10:
+            bad("date", "must be an ISO 8601 date, e.g. 2026-05-01")
+        if not isinstance(self.method, str):
+            bad("method", "must be a string")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -90,6 +145,8 @@ class ModelCard:
     # [low, high] per RANGE_KEYS key over the training split's recordings; None: unknown
     # (cards written before the field): inference then cannot warn outside the range
     training_ranges: dict[str, tuple[float, float]] | None = None
+    # the conformal grade sets and area intervals the grader carries; None: none
+    conformal: ConformalSummary | None = None
 
     def __post_init__(self):
         _validate(self, "model card")
@@ -185,6 +242,15 @@ def _from_json_types(d: dict) -> dict:
     gaf = out["grade_area_fraction"]
     if isinstance(gaf, list):
         out["grade_area_fraction"] = tuple(tuple(r) if isinstance(r, list) else r for r in gaf)
+    conf = out["conformal"]
+    if isinstance(conf, dict):
+        unknown = sorted(set(conf) - {f.name for f in fields(ConformalSummary)})
+        if unknown:
+            raise ModelCardError(f"model card: unknown field 'conformal.{unknown[0]}' = {conf[unknown[0]]!r}")
+        try:
+            out["conformal"] = ConformalSummary(**conf)
+        except TypeError as exc:        # a missing field
+            raise ModelCardError(f"model card: field 'conformal': {exc}") from None
     tr = out["training_ranges"]
     if isinstance(tr, dict):
         out["training_ranges"] = {k: tuple(v) if isinstance(v, list) else v for k, v in tr.items()}
@@ -238,6 +304,8 @@ def _validate(card: ModelCard, source: str) -> None:
     t = card.detect_threshold
     if not _number(t) or math.isnan(t) or not 0.0 <= t <= 1.0:
         bad("detect_threshold", "must be a probability in [0, 1]")
+    if card.conformal is not None and not isinstance(card.conformal, ConformalSummary):
+        bad("conformal", "must be null or a mapping of the ConformalSummary fields")
     tr = card.training_ranges
     if tr is not None and (not isinstance(tr, dict) or not set(tr) <= set(RANGE_KEYS) or not all(
             isinstance(r, tuple) and len(r) == 2 and all(_number(x) and math.isfinite(x) for x in r)

@@ -12,7 +12,8 @@ from matplotlib.figure import Figure
 
 from gearml.plots.canvas import colour_bar, new_figure
 
-__all__ = ["confusion_figure", "roc_figure", "reliability_figure", "condition_heatmap_figure", "learning_curve_figure",
+__all__ = ["confusion_figure", "roc_figure", "reliability_figure", "coverage_figure", "condition_heatmap_figure",
+           "learning_curve_figure",
            "importance_figure", "examples_figure", "indicator_auroc_figure"]
 
 
@@ -76,6 +77,41 @@ def reliability_figure(table: pd.DataFrame, ece: float, raw: tuple[pd.DataFrame,
     ax.set_ylabel("observed fraction faulty")
     ax.set_title("detection reliability, test recordings (10 equal-width bins)", fontsize=9)
     ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    return fig
+
+
+def coverage_figure(table: pd.DataFrame, coverage: float, title: str, band: float = 0.02) -> Figure:
+    """Empirical coverage of the conformal grade sets and area intervals per SNR and over
+    all recordings (``table``: :func:`gearml.models.conformal.coverage_table`), with the
+    nominal ``coverage`` line and the ``coverage +- band`` goal band; each bar is labelled
+    with its mean set size (grades) or mean interval width (area fraction)."""
+    t = table.reset_index(drop=True)
+    fig = _fig(max(4.5, 1.6 + 1.1 * len(t)), 4.0)
+    ax = fig.add_subplot()
+    x = np.arange(len(t))
+    w = 0.38
+    ax.axhspan(coverage - band, coverage + band, color="C2", alpha=0.15,
+               label=f"goal {coverage - band:.2f}-{coverage + band:.2f}")
+    ax.axhline(coverage, color="k", ls=":", lw=0.9, label=f"nominal {coverage:.2f}")
+    for off, col, extra, fmt, color, name in (
+            (-w / 2, "set_coverage", "mean_set_size", "{:.2f} gr.", "C0", "grade set (label: mean size, grades)"),
+            (w / 2, "area_coverage", "mean_area_width", "w {:.3f}", "C1",
+             "area interval (label: mean width, area fraction)")):
+        vals = t[col].to_numpy(float)
+        if not np.isfinite(vals).any():
+            continue
+        ax.bar(x + off, np.nan_to_num(vals), w, color=color, label=name)
+        for xi, v, e in zip(x + off, vals, t[extra].to_numpy(float)):
+            if np.isfinite(v):
+                ax.text(xi, min(v, 1.0) + 0.01, fmt.format(e), ha="center", va="bottom", fontsize=6, rotation=90)
+    ax.set_xticks(x, [("all" if s == "all" else f"{s} dB" if s != "clean" else "clean") + f"\n(n={int(n)})"
+                      for s, n in zip(t.snr_db, t.n)])
+    ax.set_ylim(min(0.5, float(np.nanmin(t[["set_coverage", "area_coverage"]].to_numpy(float))) - 0.05), 1.12)
+    ax.set_xlabel("SNR of the recordings (dB)")
+    ax.set_ylabel("empirical coverage (fraction of recordings)")
+    ax.set_title(f"conformal coverage, {title}", fontsize=9)
+    ax.legend(fontsize=6, loc="lower right")
     fig.tight_layout()
     return fig
 

@@ -33,10 +33,13 @@ from gearml.common.config import from_dict
 from gearml.datasets.config import DataConfig
 from gearml.datasets.executors import ExecutorConfig
 from gearml.datasets.store import open_dataset
-from gearml.datasets.splits import check_no_leak
+from gearml.datasets.splits import CALIBRATION, check_no_leak
 from gearml.datasets.feature_cache import baseline_table, feature_table, image_cache
 from gearml.features.config import FeatureConfig
-from gearml.models.card import CALIBRATIONS, CARD_FILE, TASKS, ModelCard, operating_ranges
+from gearml.models.card import CALIBRATIONS, CARD_FILE, TASKS, ConformalSummary, ModelCard, operating_ranges
+from gearml.models.conformal import (CONFORMAL_FILE, ConformalConfig, ConformalPredictor, evaluate_conformal,
+                                     grade_area_estimate)
+from gearml.models import metrics as M
 from gearml.models.evaluation import (baseline_metrics, choose_threshold, evaluate_predictions, flat_metrics,
                                       task_labels)
 from gearml.models.families import FAMILIES
@@ -86,6 +89,8 @@ class TrainConfig:
     logger: LoggerConfig = field(default_factory=LoggerConfig)
     # where features are computed: the executor generate uses (None: local, trainer.n_jobs)
     executor: ExecutorConfig | None = None
+    # conformal grade sets and area intervals, fitted after the model on calibration units
+    conformal: ConformalConfig = field(default_factory=ConformalConfig)
     seed: int = 0                # seeds the model family
     data_root: str = "data"      # where the default MLflow store and its artifacts go
 
@@ -156,31 +161,40 @@ def _split(rows: pd.DataFrame, inputs, name: str, grades) -> Split:
 
 
 def _card(cfg: TrainConfig, ds, grades: list[int], grade_names: list[str], threshold: float,
-          monitoring: str, train_manifest) -> ModelCard:
+          monitoring: str, train_manifest, conformal: ConformalSummary | None = None) -> ModelCard:
     """What a user of the logged models needs to rebuild their inputs from recordings."""
-    ranges = {int(g["grade"]): [float(v) for v in g["area_fraction"]]
-              for g in ds.card["config"]["faults"]["grades"]}
     return ModelCard(
         family=cfg.model_family, model=cfg.model_name, features=cfg.features,
         grades=tuple(grades), grade_names=tuple(grade_names),
         # pitted-area range of each grade, for an area estimate from the grade
         # probabilities (its spread is the model's uncertainty)
-        grade_area_fraction=tuple(tuple(ranges.get(g, [float("nan")] * 2)) for g in grades),
+        grade_area_fraction=_grade_area_fraction(ds, grades),
         gear_pair=ds.card["gear_pair"]["preset"], fs_hz=ds.fs_hz,
         # predict windows longer files by this when features.window_s is null
         recording_duration_s=float(ds.manifest["duration_s"].iloc[0]),
         dataset_hash=ds.card["content_hash"], task="detect", detect_threshold=threshold,
         monitoring=monitoring, calibration=cfg.calibration,
         # the training split's operating range: predict warns on recordings outside it
-        training_ranges=operating_ranges(train_manifest))
+        training_ranges=operating_ranges(train_manifest), conformal=conformal)
 
 
-def _card_files(card: ModelCard, folder: Path) -> dict[str, list[str]]:
-    """One card per task model, written under ``folder``: the ``extra_files`` of each."""
+def _grade_area_fraction(ds, grades: list[int]) -> tuple[tuple[float, float], ...]:
+    """The dataset's pitted-area fraction range [low, high] of each of ``grades`` (NaN for a
+    grade its card does not list)."""
+    ranges = {int(g["grade"]): [float(v) for v in g["area_fraction"]]
+              for g in ds.card["config"]["faults"]["grades"]}
+    return tuple(tuple(ranges.get(g, [float("nan")] * 2)) for g in grades)
+
+
+def _card_files(card: ModelCard, folder: Path, conformal: ConformalPredictor | None = None) -> dict[str, list[str]]:
+    """One card per task model, written under ``folder``: the ``extra_files`` of each; the
+    grader's also holds the conformal calibration scores (``conformal.json``)."""
     out = {}
     for task in TASKS:
         (folder / task).mkdir(exist_ok=True)
         out[task] = [str(card.for_task(task).write(folder / task / CARD_FILE))]
+    if conformal is not None:
+        out["grade"].append(str(conformal.write(folder / "grade" / CONFORMAL_FILE)))
     return out
 
 
@@ -237,6 +251,7 @@ def train(raw: dict) -> dict:
         mlflow.log_params({"n_train_recordings": int((split == "train").sum()),
                            "n_val_recordings": int((split == "val").sum()),
                            "n_test_recordings": int((split == "test").sum()),
+                           "n_calibration_recordings": int((split == CALIBRATION).sum()),
                            "grades": json.dumps(dict(zip(grades, grade_names)))})
         base = baseline_metrics(table[table.split == "train"], test_rows, grades, grade_names)
         thr_feature = base.pop("baseline_threshold_feature")
@@ -255,6 +270,8 @@ def train(raw: dict) -> dict:
         else:
             rows = inputs = table
         parts = {s: _split(rows, inputs, s, grades) for s in SPLITS}
+        if (rows.split == CALIBRATION).any():
+            parts[CALIBRATION] = _split(rows, inputs, CALIBRATION, grades)
         family.fit(parts["train"], parts["val"], len(grades),
                    on_epoch=lambda e, r: mlflow.log_metrics(r, step=e), progress=trainer.progress)
         # the raw test probabilities, for the calibration error before calibration
@@ -277,10 +294,12 @@ def train(raw: dict) -> dict:
         # validation scores: what the registry's alias choice compares (never the test's)
         val_metrics = flat_metrics(evaluate_predictions(val_rows, pred_val, grades, grade_names, threshold), "val_")
         family.log_diagnostics(parts["val"], parts["test"], pred, grade_names)
+        conformal = _fit_conformal(cfg.conformal, family, parts, pred, _grade_area_fraction(ds, grades))
         with tempfile.TemporaryDirectory() as tmp:
             card = _card(cfg, ds, grades, grade_names, threshold, "baseline" if feats.baseline else "cold",
-                         manifest[split == "train"])
-            infos = family.log_models(parts["test"].inputs, _card_files(card, Path(tmp)))
+                         manifest[split == "train"], conformal.summary if conformal else None)
+            infos = family.log_models(parts["test"].inputs,
+                                      _card_files(card, Path(tmp), conformal.predictor if conformal else None))
 
         ev = evaluate_predictions(test_rows, pred, grades, grade_names, threshold)
         metrics = flat_metrics(ev, "test_")
@@ -290,9 +309,14 @@ def train(raw: dict) -> dict:
             ev["reliability_raw"] = raw_reliability
         mlflow.log_param("detect_threshold", round(threshold, 6))
         metrics.update(base)
+        if conformal is not None:
+            metrics.update({f"test_conformal_{k}": v for k, v in conformal.test.metrics.items()})
+            metrics.update({f"cal_conformal_{k}": v for k, v in conformal.calibration.metrics.items()})
         mlflow.log_metrics(metrics)
         mlflow.log_metrics({k: v for k, v in val_metrics.items() if k in _VAL_SCORES.values()})
         log_evaluation_artifacts(ev, grade_names, baseline_roc)
+        if conformal is not None:
+            _log_conformal(conformal)
         mlflow.log_dict(public, "config/resolved_config.yaml")
         if ctx.hydra_dir and Path(ctx.hydra_dir).is_dir():
             mlflow.log_artifacts(ctx.hydra_dir, ".hydra")
@@ -314,9 +338,90 @@ def train(raw: dict) -> dict:
                    "metrics": metrics, "val_metrics": val_metrics, "registered": registered,
                    "alias": cfg.logger.alias, "alias_moved": aliases, "tracking_uri": uri,
                    "calibration": cfg.calibration, "device": family.device,
+                   "conformal": conformal.summary if conformal else None,
                    "wall_s": time.perf_counter() - t0}
     _print_summary(results, run_name)
     return results
+
+
+@dataclass(frozen=True)
+class _Conformal:
+    """A run's fitted conformal predictor, its card summary and its coverage on the
+    calibration and test recordings."""
+
+    predictor: ConformalPredictor
+    summary: ConformalSummary
+    calibration: Any     # ConformalEvaluation of the calibration recordings
+    test: Any            # ConformalEvaluation of the test recordings
+
+
+def _per_recording(part: Split, pred, area_ranges):
+    """A split's recordings: their label rows and, from ``pred`` (its windows'
+    Predictions), the mean grade probabilities and the grade-mixture area estimate."""
+    ids, agg = M.aggregate_by_recording(part.rows.recording_id.to_numpy(), pred.grade_proba)
+    rec = part.rows.drop_duplicates("recording_id").set_index("recording_id").loc[ids].reset_index()
+    return rec, agg, grade_area_estimate(agg, area_ranges)
+
+
+def _fit_conformal(conf: ConformalConfig, family: ModelFamily, parts: dict, test_pred, area_ranges):
+    """Fit the conformal grade sets and area intervals (``conf``) on the calibration units
+    -- or the validation units (``conformal.split``) -- after the model and its detector
+    calibration, and measure their coverage there and on the test recordings; None with
+    ``conformal.coverage`` null."""
+    if conf.coverage is None:
+        return None
+    which = conf.split if conf.split != "auto" else (CALIBRATION if CALIBRATION in parts else "val")
+    if which == CALIBRATION and CALIBRATION not in parts:
+        raise TrainConfigError("conformal.split = 'calibration': the data split has no calibration units "
+                               "(set data.split.calibration_fraction, e.g. 0.2, with data.split.by=unit; "
+                               "or conformal.split=val)")
+    if which == "val":
+        log.warning("conformal: calibrated on the validation units (no data.split.calibration_fraction): they "
+                    "also chose the early stopping, the detector calibration and the threshold, so coverage "
+                    "on new units is approximate")
+    part = parts[which]
+    rec, proba, area_hat = _per_recording(part, family.predict(part.inputs), area_ranges)
+    y = _grade_index(rec, part)
+    area = rec.pitted_area_fraction.to_numpy(float)
+    cp = ConformalPredictor.fit(proba, y, area_hat, area, coverage=conf.coverage, split=which,
+                                n_units=int(rec.unit_id.nunique()) if "unit_id" in rec else None)
+    snr = lambda r: r.snr_db.to_numpy(float) if "snr_db" in r else None  # noqa: E731
+    cal = evaluate_conformal(cp, proba, y, area_hat, area, snr(rec))
+    trec, tproba, tarea_hat = _per_recording(parts["test"], test_pred, area_ranges)
+    test = evaluate_conformal(cp, tproba, _grade_index(trec, parts["test"]), tarea_hat,
+                              trec.pitted_area_fraction.to_numpy(float), snr(trec))
+    summary = ConformalSummary(
+        coverage=float(conf.coverage), split=which, n_units=cp.n_units, n_recordings=cp.n_recordings,
+        calibration_set_coverage=cal.metrics["set_coverage"],
+        calibration_area_coverage=cal.metrics.get("area_coverage"),
+        test_set_coverage=test.metrics.get("set_coverage"), test_area_coverage=test.metrics.get("area_coverage"),
+        date=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()))
+    return _Conformal(cp, summary, cal, test)
+
+
+def _grade_index(rec: pd.DataFrame, part: Split) -> np.ndarray:
+    """The grade index (into the run's grades, -1: none) of each recording of ``rec``."""
+    first = pd.Series(part.labels.grade, index=part.rows.recording_id.to_numpy())
+    return first.groupby(level=0).first().loc[rec.recording_id].to_numpy().astype(int)
+
+
+def _log_conformal(conformal: _Conformal) -> None:
+    """The coverage-by-SNR table and figure of the test recordings into the active run."""
+    import mlflow
+    from gearml.plots.ml import coverage_figure
+    s = conformal.summary
+    mlflow.log_params({"conformal_coverage": s.coverage, "conformal_split": s.split,
+                       "n_conformal_units": s.n_units if s.n_units is not None else "n/a",
+                       "n_conformal_recordings": s.n_recordings})
+    mlflow.log_figure(coverage_figure(conformal.test.table, s.coverage,
+                                      f"test recordings, calibrated on the {s.split} split "
+                                      f"({s.n_recordings} recordings)"),
+                      "plots/conformal_coverage_by_snr.png")
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "conformal_coverage.csv"
+        pd.concat([conformal.test.table.assign(split="test"),
+                   conformal.calibration.table.assign(split=s.split)]).to_csv(path, index=False)
+        mlflow.log_artifact(str(path), "tables")
 
 
 def _baseline_ids(ds) -> set[str]:
@@ -388,6 +493,14 @@ def _print_summary(res: dict, run_name: str) -> None:
     print(f"  model                 detection {line('test_')} | area MAE {m['test_area_area_mae']:.3f}")
     print(f"                        detection ECE {m['test_detect_ece_raw']:.3f} raw -> "
           f"{m['test_detect_ece']:.3f} calibrated ({res['calibration']})")
+    c = res.get("conformal")
+    if c is not None:
+        print(f"  conformal {c.coverage:.0%} ({c.split}: {c.n_recordings} recordings"
+              + (f", {c.n_units} units" if c.n_units else "") + ") test coverage: grade sets "
+              f"{m.get('test_conformal_set_coverage', float('nan')):.3f} (mean size "
+              f"{m.get('test_conformal_mean_set_size', float('nan')):.2f}), area intervals "
+              f"{m.get('test_conformal_area_coverage', float('nan')):.3f} (mean width "
+              f"{m.get('test_conformal_mean_area_width', float('nan')):.3f})")
     print(f"  majority baseline     detection {line('baseline_majority_')}")
     print(f"  RMS/kurtosis baseline detection balanced acc "
           f"{m['baseline_threshold_detect_balanced_accuracy']:.3f}, AUROC "

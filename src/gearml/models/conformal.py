@@ -1,0 +1,266 @@
+"""Split conformal prediction of the grade and the pitted area, by crepes.
+
+The grader's probabilities and the pitted-area estimate are turned into a **grade set**
+and an **area interval** per recording that hold the true grade / area with a stated
+probability (``conformal.coverage``, 90 % by default) over recordings exchangeable with
+the calibration ones (Vovk, Gammerman & Shafer 2005; Angelopoulos & Bates 2023, "A gentle
+introduction to conformal prediction"). The guarantee is marginal and finite-sample:
+``coverage <= P(covered) <= coverage + 1 / (n + 1)`` for ``n`` calibration recordings.
+
+The library is crepes (Boström 2024, "Conformal prediction in Python with crepes",
+PMLR 230): its :class:`crepes.ConformalClassifier` and :class:`crepes.ConformalRegressor`
+are fitted on *score arrays* -- non-conformity scores and residuals -- not on estimators,
+so the boosting family (scikit-learn estimators) and the CNN family (a torch module
+whose logged grader returns probabilities) are served by the same code, at train time
+and at inference from the logged model alike.
+
+- Grade sets: non-conformity ``1 - p(true grade)`` (crepes' ``hinge``, the "LAC" score of
+  Sadinle, Lei & Wasserman 2019: the smallest sets on average), non-smoothed p-values so
+  that a recording always gets the same set (the smoothed ones draw a random number per
+  recording); a grade is in the set when its p-value is at least ``1 - coverage``.
+- Area intervals: ``estimate +- q`` with ``q`` the conformal quantile of the calibration
+  absolute residuals, clipped to [0, 1] (an area fraction; the clip loses no coverage).
+  The estimate is the one ``gearml.predict`` writes as ``pitted_area_fraction``: the mean
+  of the grade probabilities over each grade's area range (:func:`grade_area_estimate`)
+  -- the logged models are the detector and the grader; the family's own area regressor
+  is a training metric and is not logged.
+
+Everything is per recording: the grade probabilities of a recording's windows averaged,
+as in the per-recording metrics and in predict. :class:`ConformalPredictor` keeps the
+calibration scores themselves (a few thousand numbers at most), written beside the
+logged grader as ``extra_files/conformal.json``, and rebuilds the crepes predictors from
+them where it is loaded.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["CONFORMAL_FILE", "CONFORMAL_SPLITS", "ConformalConfig", "ConformalEvaluation", "ConformalPredictor",
+           "coverage_table", "evaluate_conformal",
+           "grade_area_estimate", "set_labels"]
+
+#: The calibration scores' file among the logged grader's ``extra_files``.
+CONFORMAL_FILE = "conformal.json"
+#: What the calibration units are (ConformalConfig.split): ``auto`` uses the data split's
+#: calibration units when it has them, else the validation units
+CONFORMAL_SPLITS = ("auto", "calibration", "val")
+
+
+@dataclass(frozen=True)
+class ConformalConfig:
+    """The ``conformal`` config group of ``python -m gearml.train`` (``conf/train/config.yaml``).
+
+    ``coverage``: the nominal coverage of the grade sets and area intervals (null: no
+    conformal prediction). ``split``: where they are calibrated -- ``calibration`` (the
+    units of ``data.split.calibration_fraction``, never trained, early-stopped or tested
+    on: exchangeable with the test units), ``val`` (the validation units, which also chose
+    the early-stopping epoch, the sigmoid calibration and the detection threshold: only
+    approximately exchangeable), or ``auto`` (calibration when the split has it, else val).
+    """
+
+    coverage: float | None = 0.9
+    split: str = "auto"
+
+    def __post_init__(self):
+        c = self.coverage
+        if c is not None and (isinstance(c, bool) or not isinstance(c, (int, float)) or not 0.0 < float(c) < 1.0):
+            raise ValueError(f"conformal.coverage = {c!r}: must be a probability in (0, 1) or null")
+        if self.split not in CONFORMAL_SPLITS:
+            raise ValueError(f"conformal.split = {self.split!r}: must be one of {list(CONFORMAL_SPLITS)}")
+
+
+def grade_area_estimate(grade_proba, grade_area_fraction) -> np.ndarray:
+    """The pitted-area estimate of grade probabilities ``(n, n_grades)``: their mean over
+    the grades' area-fraction ranges' mid-points (the ``pitted_area_fraction`` of
+    ``gearml.predict``). ``grade_area_fraction``: one ``[low, high]`` per grade."""
+    mid = np.array([0.5 * (float(lo) + float(hi)) for lo, hi in grade_area_fraction])
+    return np.asarray(grade_proba, dtype=float) @ mid
+
+
+def set_labels(in_set: np.ndarray, names) -> list[str]:
+    """Each row of a boolean ``(n, n_grades)`` set as the ``|``-joined grade names in it
+    (grade order; an empty set is ``""``)."""
+    names = list(names)
+    return ["|".join(n for n, keep in zip(names, row) if keep) for row in np.asarray(in_set, bool)]
+
+
+@dataclass(frozen=True)
+class ConformalPredictor:
+    """Split-conformal grade sets and area intervals at ``coverage``, from the calibration
+    recordings' ``grade_scores`` (``1 - p(true grade)``) and ``area_residuals``
+    (``|true - estimated area|``) -- :meth:`fit` computes them. ``split``, ``n_units`` and
+    ``n_recordings`` say what they were calibrated on (the model card repeats them)."""
+
+    coverage: float
+    grade_scores: tuple[float, ...]
+    area_residuals: tuple[float, ...]
+    split: str = "calibration"
+    n_units: int | None = None
+    n_recordings: int = 0
+
+    def __post_init__(self):
+        if not 0.0 < float(self.coverage) < 1.0:
+            raise ValueError(f"ConformalPredictor.coverage = {self.coverage!r}: must lie in (0, 1)")
+        if not self.grade_scores:
+            raise ValueError("ConformalPredictor.grade_scores = (): needs the scores of at least one "
+                             "calibration recording")
+        for name in ("grade_scores", "area_residuals"):
+            v = np.asarray(getattr(self, name), dtype=float)
+            if v.size and not np.all(np.isfinite(v)):
+                raise ValueError(f"ConformalPredictor.{name}: {int(np.sum(~np.isfinite(v)))} non-finite values")
+
+    @classmethod
+    def fit(cls, grade_proba, grade_true, area_estimate=None, area_true=None, *, coverage: float = 0.9,
+            split: str = "calibration", n_units: int | None = None) -> ConformalPredictor:
+        """Calibrate on recordings: ``grade_proba`` ``(n, n_grades)``, ``grade_true`` their
+        grade indices (``-1``: ungraded, left out), ``area_estimate`` / ``area_true`` their
+        estimated and true pitted-area fractions (None: no area intervals)."""
+        from crepes.extras import hinge
+        p = np.asarray(grade_proba, dtype=float)
+        y = np.asarray(grade_true).astype(int)
+        if p.ndim != 2 or len(p) != len(y):
+            raise ValueError(f"ConformalPredictor.fit: grade_proba of shape {p.shape} and {len(y)} grades")
+        g = y >= 0
+        if not g.any():
+            raise ValueError(f"conformal.split = {split!r}: no graded recording to calibrate the grade sets on")
+        scores = hinge(p[g], np.arange(p.shape[1]), y[g])
+        res: tuple[float, ...] = ()
+        if area_estimate is not None and area_true is not None:
+            r = np.abs(np.asarray(area_true, float) - np.asarray(area_estimate, float))
+            res = tuple(float(v) for v in r[np.isfinite(r)])
+        return cls(coverage=float(coverage), grade_scores=tuple(float(s) for s in scores), area_residuals=res,
+                   split=split, n_units=n_units, n_recordings=int(len(y)))
+
+    # --- prediction (crepes) -----------------------------------------------------------
+
+    def _classifier(self):
+        from crepes import ConformalClassifier
+        return ConformalClassifier().fit(np.asarray(self.grade_scores, dtype=float))
+
+    def grade_sets(self, grade_proba) -> np.ndarray:
+        """Boolean ``(n, n_grades)``: the grades in each recording's set. With too few
+        calibration recordings for the coverage (``n < 1 / (1 - coverage) - 1``) every
+        grade is in every set."""
+        from crepes.extras import hinge
+        p = np.atleast_2d(np.asarray(grade_proba, dtype=float))
+        return self._classifier().predict_set(hinge(p), confidence=self.coverage, smoothing=False).astype(bool)
+
+    def area_intervals(self, area_estimate) -> np.ndarray:
+        """``(n, 2)`` ``[low, high]`` area-fraction intervals around ``area_estimate``,
+        clipped to [0, 1]; ``[0, 1]`` with too few calibration recordings (or none with an
+        area: a NaN interval)."""
+        est = np.atleast_1d(np.asarray(area_estimate, dtype=float))
+        if not self.area_residuals:
+            return np.full((len(est), 2), np.nan)
+        from crepes import ConformalRegressor
+        cr = ConformalRegressor().fit(np.asarray(self.area_residuals, dtype=float))
+        with warnings.catch_warnings():
+            # too few calibration recordings: crepes warns and gives the widest interval,
+            # here [0, 1] after the clip -- said in the docstring, not once per recording
+            warnings.filterwarnings("ignore", message=".*calibration examples is too small")
+            return cr.predict_int(est, confidence=self.coverage, y_min=0.0, y_max=1.0)
+
+    # --- serialisation -----------------------------------------------------------------
+
+    def to_dict(self) -> dict:
+        return json.loads(json.dumps(asdict(self)))
+
+    def write(self, path) -> Path:
+        path = Path(path)
+        path.write_text(json.dumps(self.to_dict()))
+        return path
+
+    @classmethod
+    def from_dict(cls, d: dict, source: str = CONFORMAL_FILE) -> ConformalPredictor:
+        if not isinstance(d, dict):
+            raise ValueError(f"{source}: a conformal predictor is a JSON object, got {type(d).__name__}")
+        known = {"coverage", "grade_scores", "area_residuals", "split", "n_units", "n_recordings"}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ValueError(f"{source}: unknown field {unknown[0]!r}")
+        try:
+            return cls(**{**d, "grade_scores": tuple(d.get("grade_scores", ())),
+                          "area_residuals": tuple(d.get("area_residuals", ()))})
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{source}: {exc}") from None
+
+    @classmethod
+    def read(cls, path) -> ConformalPredictor:
+        path = Path(path)
+        try:
+            d = json.loads(path.read_text())
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{path}: not valid JSON ({exc})") from None
+        return cls.from_dict(d, str(path))
+
+
+def coverage_table(covered_set, set_size, covered_area=None, area_width=None, snr_db=None) -> pd.DataFrame:
+    """Empirical coverage per SNR and overall (row ``snr_db`` = ``"all"``): ``n``,
+    ``set_coverage``, ``mean_set_size``, ``area_coverage``, ``mean_area_width`` (NaN where
+    a quantity is not given). ``snr_db``: each recording's SNR (None or NaN: "clean")."""
+    n = len(np.asarray(covered_set))
+    df = pd.DataFrame({"set": np.asarray(covered_set, float), "size": np.asarray(set_size, float),
+                       "area": np.full(n, np.nan) if covered_area is None else np.asarray(covered_area, float),
+                       "width": np.full(n, np.nan) if area_width is None else np.asarray(area_width, float)})
+    snr = pd.Series(np.full(n, np.nan) if snr_db is None else np.asarray(snr_db, float))
+
+    def summary(part: pd.DataFrame) -> dict:
+        return {"n": len(part), "set_coverage": part.set.mean(), "mean_set_size": part["size"].mean(),
+                "area_coverage": part.area.mean() if part.area.notna().any() else np.nan,
+                "mean_area_width": part.width.mean() if part.width.notna().any() else np.nan}
+
+    rows = [{"snr_db": "all", **summary(df)}]
+    if snr.notna().any():
+        for v, part in df.groupby(snr.fillna(np.inf).to_numpy(), sort=True):
+            rows.append({"snr_db": "clean" if np.isinf(v) else f"{v:g}", **summary(part)})
+    return pd.DataFrame(rows)
+
+
+@dataclass(frozen=True)
+class ConformalEvaluation:
+    """What :func:`evaluate_conformal` measures on labelled recordings: ``metrics``
+    (``set_coverage``, ``mean_set_size``, ``area_coverage``, ``mean_area_width``, and the
+    same per SNR as ``<name>_snr<db>``), the per-SNR ``table`` (:func:`coverage_table`),
+    and per recording ``in_set`` (boolean, n x n_grades) and ``intervals`` (n x 2)."""
+
+    metrics: dict
+    table: pd.DataFrame
+    in_set: np.ndarray
+    intervals: np.ndarray
+
+
+def evaluate_conformal(cp: ConformalPredictor, grade_proba, grade_true, area_estimate=None, area_true=None,
+                       snr_db=None) -> ConformalEvaluation:
+    """Empirical coverage of ``cp``'s sets and intervals on recordings with known grades
+    (``grade_true`` indices, ``-1``: ungraded, not scored for the sets) and, where given,
+    known pitted areas (NaN: not scored for the intervals)."""
+    p = np.asarray(grade_proba, dtype=float)
+    y = np.asarray(grade_true).astype(int)
+    in_set = cp.grade_sets(p)
+    g = y >= 0
+    covered = np.where(g, in_set[np.arange(len(y)), np.maximum(y, 0)], np.nan)
+    size = np.where(g, in_set.sum(1), np.nan)
+    ca = width = None
+    intervals = np.full((len(y), 2), np.nan)
+    if area_estimate is not None and area_true is not None and cp.area_residuals:
+        intervals = cp.area_intervals(area_estimate)
+        a = np.asarray(area_true, dtype=float)
+        ok = np.isfinite(a)
+        ca = np.where(ok, (intervals[:, 0] <= a) & (a <= intervals[:, 1]), np.nan)
+        width = np.where(ok, intervals[:, 1] - intervals[:, 0], np.nan)
+    # the set columns of ungraded recordings are NaN: each quantity over its own recordings
+    table = coverage_table(covered, size, ca, width, snr_db)
+    metrics: dict = {}
+    for _, r in table.iterrows():
+        suffix = "" if r.snr_db == "all" else f"_snr{r.snr_db}"
+        for k in ("set_coverage", "mean_set_size", "area_coverage", "mean_area_width"):
+            if np.isfinite(r[k]):
+                metrics[f"{k}{suffix}"] = float(r[k])
+    return ConformalEvaluation(metrics, table, in_set, intervals)
