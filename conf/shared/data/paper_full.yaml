@@ -7,3 +7,4 @@ split:
   val_fraction: 0.25
   seed: 0
   train_units: null        # (by: unit) keep this many training units: learning curves
+  calibration_fraction: 0.0  # (by: unit) units per SNR held out for conformal calibration (0: the val units)

@@ -23,12 +23,13 @@ from gearml.datasets.config import DataConfig
 from gearml.datasets.store import open_dataset
 from gearml.datasets.feature_cache import feature_table, image_cache
 from gearml.models import metrics as M
+from gearml.models.conformal import evaluate_conformal, grade_area_estimate, set_labels
 from gearml.tracking.loading import load_model
 from gearml.inference.recordings import (FileError, RecordingSettings, channel_specs, predict_file, read_table,
                                          registry_hint, split_runtime)
 from gearml.io.public import PublicLayoutError, build_manifest
 from gearml.io.readers import RecordingReadError, read_recording
-from gearml.plots.ml import confusion_figure, roc_figure
+from gearml.plots.ml import confusion_figure, coverage_figure, roc_figure
 from gearml.tracking.conventions import LoggerConfig, git_commit, setup_mlflow, ui_command, use_tracking_uri
 
 __all__ = ["EvaluateConfig", "EvaluateConfigError", "EvaluateTrainerConfig", "RecordingsConfig", "evaluate"]
@@ -169,6 +170,22 @@ def _manifest_rows(model, d: RecordingsConfig, cwd: Path) -> tuple[pd.DataFrame,
     return pd.DataFrame(rows), np.stack(probas), source, name
 
 
+def _conformal(model, grade_proba: np.ndarray, grade_true: np.ndarray, rec: pd.DataFrame):
+    """The coverage of the grader's conformal sets and intervals on the scored recordings
+    (:func:`gearml.models.conformal.evaluate_conformal`), None when it carries none: the
+    intervals where the recordings' ``pitted_area_fraction`` is known (a generated dataset;
+    a public one labels grades only), per ``snr_db`` where that is a column."""
+    cp = model.conformal
+    if cp is None:
+        return None
+    ranges = model.card.grade_area_fraction
+    area_hat = grade_area_estimate(grade_proba, ranges) if ranges else None
+    area = (pd.to_numeric(rec["pitted_area_fraction"], errors="coerce").to_numpy(float)
+            if "pitted_area_fraction" in rec else None)
+    snr = pd.to_numeric(rec["snr_db"], errors="coerce").to_numpy(float) if "snr_db" in rec else None
+    return evaluate_conformal(cp, grade_proba, grade_true, area_hat, area, snr)
+
+
 def evaluate(raw: dict) -> dict:
     """Score ``raw["model_uri"]`` on the configured data and log it as an MLflow run
     (``raw``: the resolved ``evaluate`` config, with ``_cwd``); returns run id, metrics, n."""
@@ -212,6 +229,7 @@ def evaluate(raw: dict) -> dict:
         metrics = M.detection_metrics(y, agg[:, 1], thr)
         pred = (agg[:, 1] >= thr).astype(int)
         labels = ["healthy", "faulty"]
+        conformal = None      # the grader carries the conformal sets and intervals
     else:
         gi = {g: i for i, g in enumerate(grades)}
         y = pd.to_numeric(rec.grade, errors="coerce").map(gi)
@@ -229,6 +247,9 @@ def evaluate(raw: dict) -> dict:
         pred = agg.argmax(1)
         metrics = M.grading_metrics(y, pred)
         labels = list(model.card.grade_names)
+        conformal = _conformal(model, agg, y, rec)
+        if conformal is not None:
+            metrics.update({f"conformal_{k}": v for k, v in conformal.metrics.items()})
     from sklearn.metrics import confusion_matrix
     cm = confusion_matrix(y, pred, labels=list(range(len(labels))))
     setup_mlflow(uri, cfg.logger.eval_experiment, cfg.data_root, cwd)
@@ -247,11 +268,18 @@ def evaluate(raw: dict) -> dict:
             from sklearn.metrics import roc_curve
             fpr, tpr, _ = roc_curve(y, agg[:, 1])
             mlflow.log_figure(roc_figure({"model": (fpr, tpr, metrics["auroc"])}), "plots/roc_detect.png")
+        if conformal is not None:
+            mlflow.log_figure(coverage_figure(conformal.table, model.conformal.coverage,
+                                              f"{split} recordings of {ds_name}"),
+                              "plots/conformal_coverage_by_snr.png")
         with tempfile.TemporaryDirectory() as tmp:
             p = Path(tmp) / "predictions.parquet"
             out = rec.assign(pred=[labels[i] for i in pred])
             for j in range(agg.shape[1]):
                 out[f"p_{labels[j]}"] = agg[:, j]
+            if conformal is not None:
+                out["grade_set"] = set_labels(conformal.in_set, labels)
+                out["pitted_area_low"], out["pitted_area_high"] = conformal.intervals[:, 0], conformal.intervals[:, 1]
             out.to_parquet(p, index=False)
             mlflow.log_artifact(str(p), "tables")
         run_id = run.info.run_id

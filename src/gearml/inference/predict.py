@@ -40,6 +40,7 @@ import pandas as pd
 from gearml.common.atomic import atomic_write_parquet
 from gearml.common.config import from_dict
 from gearml.datasets.executors import ExecutorConfig as SharedExecutorConfig, run_tasks
+from gearml.inference.conformal import conformal_columns
 from gearml.inference.recordings import (WARNINGS, FileError, RecordingSettings, channel_specs,
                                          predict_file, read_table, registry_hint, split_runtime)
 from gearml.io.readers import RecordingReadError, collect_paths, detect_format, iter_recordings
@@ -206,6 +207,7 @@ def _file_row(path: str, rec, model, grader, run: PredictRun) -> dict:
         res = predict_file(rec, model, grader, run.cfg, _manifest_entry(run, path), run.plot_dir,
                            baseline=run.baseline)
         res.pop("_proba")
+        res.update(conformal_columns(res, grader))   # grade_set, pitted_area_low/high
         row.update(status="ok", error_reason="", error="", **res)
     except FileError as exc:
         row.update(status="error", error_reason=exc.reason, error=f"{path}: {exc}")

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from gearml.models.card import CARD_FILE, ModelCard, ModelCardError
+from gearml.models.conformal import CONFORMAL_FILE, ConformalPredictor
 from gearml.tracking.conventions import use_tracking_uri
 
 __all__ = ["LoadedModel", "load_model"]
@@ -25,6 +26,8 @@ class LoadedModel:
     card: ModelCard            # extra_files/feature_config.json: family, task, features, grades, ...
     version: str | None
     run_id: str | None
+    # the grader's conformal grade sets and area intervals (extra_files/conformal.json); None: none
+    conformal: ConformalPredictor | None = None
 
     @property
     def task(self) -> str:
@@ -74,6 +77,12 @@ def load_model(model_uri: str, tracking_uri: str | None = None) -> LoadedModel:
         card = ModelCard.read(card_path)
     except ModelCardError as exc:        # names the card's file, field and value
         raise ModelCardError(f"model_uri = {model_uri!r}: {exc}") from None
+    conformal = None
+    if (local / "extra_files" / CONFORMAL_FILE).is_file():
+        try:
+            conformal = ConformalPredictor.read(local / "extra_files" / CONFORMAL_FILE)
+        except ValueError as exc:
+            raise ModelCardError(f"model_uri = {model_uri!r}: {exc}") from None
     pyfunc = mlflow.pyfunc.load_model(str(local))
     version = run_id = None
     if model_uri.startswith("models:/"):
@@ -89,4 +98,4 @@ def load_model(model_uri: str, tracking_uri: str | None = None) -> LoadedModel:
         version, run_id = str(mv.version), mv.run_id
     elif model_uri.startswith("runs:/"):
         run_id = model_uri[len("runs:/"):].split("/", 1)[0]
-    return LoadedModel(model_uri, pyfunc, card, version, run_id)
+    return LoadedModel(model_uri, pyfunc, card, version, run_id, conformal)

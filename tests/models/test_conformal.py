@@ -1,0 +1,104 @@
+"""gearml.models.conformal: crepes split-conformal grade sets and area intervals reach their
+nominal coverage on exchangeable data, degrade to the widest sets with too few calibration
+recordings, and survive a JSON round trip."""
+
+import numpy as np
+import pytest
+
+from gearml.models.conformal import (ConformalConfig, ConformalPredictor, coverage_table, evaluate_conformal,
+                                     grade_area_estimate, set_labels)
+
+RANGES = ((0.0, 0.0), (0.03, 0.08), (0.10, 0.16), (0.18, 0.26), (0.28, 0.38))
+
+
+def _draws(rng, n, sharp=2.0):
+    """Recordings from one distribution: grade probabilities of a (deliberately imperfect)
+    model, the true grade drawn from a tempered version of them, and a noisy area estimate."""
+    logits = rng.normal(size=(n, 5)) * sharp
+    p = np.exp(logits)
+    p /= p.sum(1, keepdims=True)
+    q = np.exp(0.6 * logits)                     # the truth is less certain than the model claims
+    q /= q.sum(1, keepdims=True)
+    y = np.array([rng.choice(5, p=qi) for qi in q])
+    area = np.array([rng.uniform(*RANGES[g]) for g in y])
+    est = grade_area_estimate(p, RANGES)
+    return p, y, est, area
+
+
+@pytest.mark.parametrize("coverage", [0.9, 0.8])
+def test_coverage_on_exchangeable_data_is_nominal(coverage):
+    """1000 calibration and 2000 test recordings of the same distribution: the empirical
+    coverage of sets and intervals lies within 0.03 of nominal (the binomial standard error
+    at n = 2000 is 0.007), although the model's probabilities are over-confident."""
+    rng = np.random.default_rng(7)
+    cp = ConformalPredictor.fit(*_draws(rng, 1000), coverage=coverage)
+    p, y, est, area = _draws(rng, 2000)
+    ev = evaluate_conformal(cp, p, y, est, area, snr_db=rng.choice([0.0, 20.0], 2000))
+    assert ev.metrics["set_coverage"] == pytest.approx(coverage, abs=0.03)
+    assert ev.metrics["area_coverage"] == pytest.approx(coverage, abs=0.03)
+    # the over-confident model's argmax alone covers far less: the sets do the work
+    assert np.mean(p.argmax(1) == y) < coverage - 0.1
+    assert 1.0 < ev.metrics["mean_set_size"] < 5.0
+    for snr in ("0", "20"):
+        assert ev.metrics[f"set_coverage_snr{snr}"] == pytest.approx(coverage, abs=0.05)
+    lo, hi = ev.intervals[:, 0], ev.intervals[:, 1]
+    assert (lo >= 0).all() and (hi <= 1).all() and (lo <= est + 1e-12).all() and (est <= hi + 1e-12).all()
+
+
+def test_higher_coverage_gives_larger_sets_and_wider_intervals():
+    rng = np.random.default_rng(1)
+    cal = _draws(rng, 500)
+    p, y, est, area = _draws(rng, 500)
+    sizes, widths = [], []
+    for c in (0.5, 0.8, 0.95):
+        ev = evaluate_conformal(ConformalPredictor.fit(*cal, coverage=c), p, y, est, area)
+        sizes.append(ev.metrics["mean_set_size"])
+        widths.append(ev.metrics["mean_area_width"])
+    assert sizes == sorted(sizes) and widths == sorted(widths) and sizes[0] < sizes[-1]
+
+
+def test_too_few_calibration_recordings_give_every_grade_and_the_whole_range():
+    rng = np.random.default_rng(2)
+    p, y, est, area = _draws(rng, 5)
+    cp = ConformalPredictor.fit(p, y, est, area, coverage=0.9)      # 5 < 1 / 0.1 - 1
+    assert cp.grade_sets(p).all()
+    np.testing.assert_array_equal(cp.area_intervals(est), np.tile([0.0, 1.0], (5, 1)))
+
+
+def test_ungraded_recordings_are_left_out_of_calibration_and_scoring():
+    rng = np.random.default_rng(3)
+    p, y, est, area = _draws(rng, 200)
+    y2 = y.copy()
+    y2[:50] = -1
+    cp = ConformalPredictor.fit(p, y2, est, area)
+    assert len(cp.grade_scores) == 150 and cp.n_recordings == 200
+    ev = evaluate_conformal(cp, p, y2, est, area)
+    assert ev.table.n.iloc[0] == 200 and np.isfinite(ev.metrics["set_coverage"])
+    with pytest.raises(ValueError, match="no graded recording"):
+        ConformalPredictor.fit(p, np.full(200, -1))
+
+
+def test_round_trip_and_errors_name_the_field(tmp_path):
+    rng = np.random.default_rng(4)
+    cp = ConformalPredictor.fit(*_draws(rng, 50), coverage=0.9, split="calibration", n_units=5)
+    back = ConformalPredictor.read(cp.write(tmp_path / "conformal.json"))
+    assert back == cp
+    p = _draws(rng, 10)[0]
+    np.testing.assert_array_equal(back.grade_sets(p), cp.grade_sets(p))
+    with pytest.raises(ValueError, match="unknown field 'quantile'"):
+        ConformalPredictor.from_dict({**cp.to_dict(), "quantile": 0.3})
+    with pytest.raises(ValueError, match="coverage = 1.5"):
+        ConformalPredictor.from_dict({**cp.to_dict(), "coverage": 1.5})
+    with pytest.raises(ValueError, match=r"conformal.coverage = 0: must be a probability"):
+        ConformalConfig(coverage=0)
+    with pytest.raises(ValueError, match=r"conformal.split = 'test'"):
+        ConformalConfig(split="test")
+    assert ConformalConfig(coverage=None).coverage is None
+
+
+def test_labels_and_table():
+    assert set_labels(np.array([[True, False, True], [False, False, False]]), ["a", "b", "c"]) == ["a|c", ""]
+    t = coverage_table([1, 0, 1, 1], [1, 2, 3, 2], snr_db=[0.0, 0.0, np.nan, 10.0])
+    assert list(t.snr_db) == ["all", "0", "10", "clean"]
+    assert t.set_coverage.tolist() == [0.75, 0.5, 1.0, 1.0] and t.n.tolist() == [4, 2, 1, 1]
+    assert np.isnan(t.area_coverage).all()
