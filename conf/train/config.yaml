@@ -17,6 +17,7 @@ seed: 0
 conformal:
   coverage: 0.9
   split: auto               # auto | calibration | val
+  area_normalized: true     # area interval scaled by the grade-mixture spread (false: one width for all)
 data_root: data
 
 hydra:

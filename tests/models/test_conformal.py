@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from gearml.models.conformal import (ConformalConfig, ConformalPredictor, coverage_table, evaluate_conformal,
-                                     grade_area_estimate, set_labels)
+                                     grade_area_estimate, grade_area_spread, set_labels)
 
 RANGES = ((0.0, 0.0), (0.03, 0.08), (0.10, 0.16), (0.18, 0.26), (0.28, 0.38))
 
@@ -25,15 +25,19 @@ def _draws(rng, n, sharp=2.0):
     return p, y, est, area
 
 
-@pytest.mark.parametrize("coverage", [0.9, 0.8])
-def test_coverage_on_exchangeable_data_is_nominal(coverage):
+@pytest.mark.parametrize("coverage,normalized", [(0.9, True), (0.9, False), (0.8, True)])
+def test_coverage_on_exchangeable_data_is_nominal(coverage, normalized):
     """1000 calibration and 2000 test recordings of the same distribution: the empirical
     coverage of sets and intervals lies within 0.03 of nominal (the binomial standard error
     at n = 2000 is 0.007), although the model's probabilities are over-confident."""
     rng = np.random.default_rng(7)
-    cp = ConformalPredictor.fit(*_draws(rng, 1000), coverage=coverage)
+    cal = _draws(rng, 1000)
+    spread = grade_area_spread(cal[0], RANGES) if normalized else None
+    cp = ConformalPredictor.fit(*cal, spread, coverage=coverage)
+    assert cp.area_normalized == normalized
     p, y, est, area = _draws(rng, 2000)
-    ev = evaluate_conformal(cp, p, y, est, area, snr_db=rng.choice([0.0, 20.0], 2000))
+    ev = evaluate_conformal(cp, p, y, est, area, snr_db=rng.choice([0.0, 20.0], 2000),
+                            area_spread=grade_area_spread(p, RANGES))
     assert ev.metrics["set_coverage"] == pytest.approx(coverage, abs=0.03)
     assert ev.metrics["area_coverage"] == pytest.approx(coverage, abs=0.03)
     # the over-confident model's argmax alone covers far less: the sets do the work
@@ -43,6 +47,20 @@ def test_coverage_on_exchangeable_data_is_nominal(coverage):
         assert ev.metrics[f"set_coverage_snr{snr}"] == pytest.approx(coverage, abs=0.05)
     lo, hi = ev.intervals[:, 0], ev.intervals[:, 1]
     assert (lo >= 0).all() and (hi <= 1).all() and (lo <= est + 1e-12).all() and (est <= hi + 1e-12).all()
+
+
+def test_normalized_intervals_widen_with_the_grade_spread():
+    rng = np.random.default_rng(5)
+    p, y, est, area = _draws(rng, 500)
+    cp = ConformalPredictor.fit(p, y, est, area, grade_area_spread(p, RANGES))
+    sure, unsure = np.eye(5)[[3]], np.full((1, 5), 0.2)
+    w = [np.diff(cp.area_intervals(grade_area_estimate(q, RANGES), grade_area_spread(q, RANGES)))[0, 0]
+         for q in (sure, unsure)]
+    assert 0 < w[0] < w[1]
+    with pytest.raises(ValueError, match="need area_spread"):
+        cp.area_intervals([0.1])
+    # the spread of a mixture: within-range plus between-grade variance
+    assert grade_area_spread(sure, RANGES)[0] == pytest.approx(0.08 / np.sqrt(12))
 
 
 def test_higher_coverage_gives_larger_sets_and_wider_intervals():
@@ -80,7 +98,8 @@ def test_ungraded_recordings_are_left_out_of_calibration_and_scoring():
 
 def test_round_trip_and_errors_name_the_field(tmp_path):
     rng = np.random.default_rng(4)
-    cp = ConformalPredictor.fit(*_draws(rng, 50), coverage=0.9, split="calibration", n_units=5)
+    d = _draws(rng, 50)
+    cp = ConformalPredictor.fit(*d, grade_area_spread(d[0], RANGES), coverage=0.9, split="calibration", n_units=5)
     back = ConformalPredictor.read(cp.write(tmp_path / "conformal.json"))
     assert back == cp
     p = _draws(rng, 10)[0]

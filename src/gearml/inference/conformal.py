@@ -8,7 +8,8 @@ Kept apart from the row's other columns so that predict calls it in one place:
   of ``coverage`` of recordings exchangeable with the calibration ones. ``grade_set_size``:
   how many.
 - ``pitted_area_low`` / ``pitted_area_high``: the conformal interval of the pitted-area
-  fraction (fraction of the tooth flank area, 0-1) around ``pitted_area_fraction``.
+  fraction (fraction of the tooth flank area, 0-1) around ``pitted_area_fraction``, scaled
+  by ``pitted_area_fraction_std`` (normalized intervals, the default).
 - ``conformal_coverage``: the nominal coverage of both.
 """
 
@@ -37,6 +38,7 @@ def conformal_columns(row: dict, grader) -> dict:
            "pitted_area_low": float("nan"), "pitted_area_high": float("nan"),
            "conformal_coverage": float(cp.coverage)}
     if row.get("pitted_area_fraction") is not None:
-        lo, hi = cp.area_intervals([float(row["pitted_area_fraction"])])[0]
+        spread = [float(row["pitted_area_fraction_std"])] if cp.area_normalized else None
+        lo, hi = cp.area_intervals([float(row["pitted_area_fraction"])], spread)[0]
         out.update(pitted_area_low=float(lo), pitted_area_high=float(hi))
     return out

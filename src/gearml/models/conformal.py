@@ -18,12 +18,21 @@ and at inference from the logged model alike.
   Sadinle, Lei & Wasserman 2019: the smallest sets on average), non-smoothed p-values so
   that a recording always gets the same set (the smoothed ones draw a random number per
   recording); a grade is in the set when its p-value is at least ``1 - coverage``.
-- Area intervals: ``estimate +- q`` with ``q`` the conformal quantile of the calibration
-  absolute residuals, clipped to [0, 1] (an area fraction; the clip loses no coverage).
-  The estimate is the one ``gearml.predict`` writes as ``pitted_area_fraction``: the mean
-  of the grade probabilities over each grade's area range (:func:`grade_area_estimate`)
-  -- the logged models are the detector and the grader; the family's own area regressor
-  is a training metric and is not logged.
+- Area intervals: normalized split conformal (crepes' ``sigmas``, Papadopoulos et al.
+  2008): ``estimate +- q (spread + floor)`` with ``q`` the conformal quantile of the
+  calibration residuals ``|true - estimate| / (spread + floor)``, clipped to [0, 1] (an area
+  fraction; the clip loses no coverage). The estimate and the spread are the ones
+  ``gearml.predict`` writes as ``pitted_area_fraction`` and ``pitted_area_fraction_std``:
+  the mean and standard deviation of the grades' area ranges under the grade
+  probabilities (:func:`grade_area_estimate`, :func:`grade_area_spread`) -- the logged
+  models are the detector and the grader; the family's own area regressor is a training
+  metric and is not logged. The spread makes the interval adapt: narrow where the grader
+  is sure, wide where it hesitates between grades. On the fleet design it moved the
+  coverage per SNR from 0.70 / 0.92 / 0.98 / 1.00 (0 / 10 / 20 / 30 dB; one width for all)
+  to 0.85 / 0.90 / 0.89 / 0.90 at the same overall coverage and a 12 % narrower mean
+  interval (README, "Calibrated uncertainty"). ``floor`` (:data:`AREA_SIGMA_FLOOR`) keeps a
+  sure "healthy" (spread 0) from a zero-width interval. ``conformal.area_normalized=false``
+  gives the plain ``estimate +- q`` of absolute residuals.
 
 Everything is per recording: the grade probabilities of a recording's windows averaged,
 as in the per-recording metrics and in predict. :class:`ConformalPredictor` keeps the
@@ -44,10 +53,14 @@ import pandas as pd
 
 __all__ = ["CONFORMAL_FILE", "CONFORMAL_SPLITS", "ConformalConfig", "ConformalEvaluation", "ConformalPredictor",
            "coverage_table", "evaluate_conformal",
-           "grade_area_estimate", "set_labels"]
+           "AREA_SIGMA_FLOOR", "grade_area_estimate", "grade_area_spread", "set_labels"]
 
 #: The calibration scores' file among the logged grader's ``extra_files``.
 CONFORMAL_FILE = "conformal.json"
+#: Added to the grade-mixture spread before it scales an area residual: a tenth of the
+#: narrowest grade's area range (slight: 0.03-0.08), so a confident "healthy" (spread 0)
+#: still gets an interval of a few tenths of a percent rather than none
+AREA_SIGMA_FLOOR = 0.005
 #: What the calibration units are (ConformalConfig.split): ``auto`` uses the data split's
 #: calibration units when it has them, else the validation units
 CONFORMAL_SPLITS = ("auto", "calibration", "val")
@@ -67,6 +80,7 @@ class ConformalConfig:
 
     coverage: float | None = 0.9
     split: str = "auto"
+    area_normalized: bool = True      # area intervals scaled by the grade-mixture spread
 
     def __post_init__(self):
         c = self.coverage
@@ -84,6 +98,17 @@ def grade_area_estimate(grade_proba, grade_area_fraction) -> np.ndarray:
     return np.asarray(grade_proba, dtype=float) @ mid
 
 
+def grade_area_spread(grade_proba, grade_area_fraction) -> np.ndarray:
+    """The standard deviation of the pitted area under grade probabilities ``(n, n_grades)``,
+    each grade's area uniform over its range (``pitted_area_fraction_std`` of predict):
+    within-range variance plus between-grade variance."""
+    p = np.asarray(grade_proba, dtype=float)
+    lo_hi = np.asarray(grade_area_fraction, dtype=float)
+    mid, width = lo_hi.mean(1), lo_hi[:, 1] - lo_hi[:, 0]
+    mean = p @ mid
+    return np.sqrt(np.maximum(p @ (width ** 2 / 12 + mid ** 2) - mean ** 2, 0.0))
+
+
 def set_labels(in_set: np.ndarray, names) -> list[str]:
     """Each row of a boolean ``(n, n_grades)`` set as the ``|``-joined grade names in it
     (grade order; an empty set is ``""``)."""
@@ -94,9 +119,11 @@ def set_labels(in_set: np.ndarray, names) -> list[str]:
 @dataclass(frozen=True)
 class ConformalPredictor:
     """Split-conformal grade sets and area intervals at ``coverage``, from the calibration
-    recordings' ``grade_scores`` (``1 - p(true grade)``) and ``area_residuals``
-    (``|true - estimated area|``) -- :meth:`fit` computes them. ``split``, ``n_units`` and
-    ``n_recordings`` say what they were calibrated on (the model card repeats them)."""
+    recordings' ``grade_scores`` (``1 - p(true grade)``), ``area_residuals``
+    (``|true - estimated area|``) and, for normalized intervals, ``area_sigmas`` (each
+    one's spread + ``area_sigma_floor``; empty: absolute intervals) -- :meth:`fit` computes
+    them. ``split``, ``n_units`` and ``n_recordings`` say what they were calibrated on (the
+    model card repeats them)."""
 
     coverage: float
     grade_scores: tuple[float, ...]
@@ -104,6 +131,12 @@ class ConformalPredictor:
     split: str = "calibration"
     n_units: int | None = None
     n_recordings: int = 0
+    area_sigmas: tuple[float, ...] = ()
+    area_sigma_floor: float | None = None
+
+    @property
+    def area_normalized(self) -> bool:
+        return bool(self.area_sigmas)
 
     def __post_init__(self):
         if not 0.0 < float(self.coverage) < 1.0:
@@ -111,17 +144,25 @@ class ConformalPredictor:
         if not self.grade_scores:
             raise ValueError("ConformalPredictor.grade_scores = (): needs the scores of at least one "
                              "calibration recording")
-        for name in ("grade_scores", "area_residuals"):
+        if self.area_sigmas and len(self.area_sigmas) != len(self.area_residuals):
+            raise ValueError(f"ConformalPredictor.area_sigmas: {len(self.area_sigmas)} for "
+                             f"{len(self.area_residuals)} area residuals")
+        if self.area_sigmas and (self.area_sigma_floor is None or not self.area_sigma_floor > 0):
+            raise ValueError(f"ConformalPredictor.area_sigma_floor = {self.area_sigma_floor!r}: normalized "
+                             "intervals need a positive floor")
+        for name in ("grade_scores", "area_residuals", "area_sigmas"):
             v = np.asarray(getattr(self, name), dtype=float)
             if v.size and not np.all(np.isfinite(v)):
                 raise ValueError(f"ConformalPredictor.{name}: {int(np.sum(~np.isfinite(v)))} non-finite values")
 
     @classmethod
-    def fit(cls, grade_proba, grade_true, area_estimate=None, area_true=None, *, coverage: float = 0.9,
-            split: str = "calibration", n_units: int | None = None) -> ConformalPredictor:
+    def fit(cls, grade_proba, grade_true, area_estimate=None, area_true=None, area_spread=None, *,
+            coverage: float = 0.9, split: str = "calibration", n_units: int | None = None,
+            area_sigma_floor: float = AREA_SIGMA_FLOOR) -> ConformalPredictor:
         """Calibrate on recordings: ``grade_proba`` ``(n, n_grades)``, ``grade_true`` their
         grade indices (``-1``: ungraded, left out), ``area_estimate`` / ``area_true`` their
-        estimated and true pitted-area fractions (None: no area intervals)."""
+        estimated and true pitted-area fractions (None: no area intervals), ``area_spread``
+        the estimate's spread (:func:`grade_area_spread`; None: absolute intervals)."""
         from crepes.extras import hinge
         p = np.asarray(grade_proba, dtype=float)
         y = np.asarray(grade_true).astype(int)
@@ -132,11 +173,16 @@ class ConformalPredictor:
             raise ValueError(f"conformal.split = {split!r}: no graded recording to calibrate the grade sets on")
         scores = hinge(p[g], np.arange(p.shape[1]), y[g])
         res: tuple[float, ...] = ()
+        sig: tuple[float, ...] = ()
         if area_estimate is not None and area_true is not None:
             r = np.abs(np.asarray(area_true, float) - np.asarray(area_estimate, float))
-            res = tuple(float(v) for v in r[np.isfinite(r)])
+            ok = np.isfinite(r)
+            res = tuple(float(v) for v in r[ok])
+            if area_spread is not None:
+                sig = tuple(float(v) + float(area_sigma_floor) for v in np.asarray(area_spread, float)[ok])
         return cls(coverage=float(coverage), grade_scores=tuple(float(s) for s in scores), area_residuals=res,
-                   split=split, n_units=n_units, n_recordings=int(len(y)))
+                   split=split, n_units=n_units, n_recordings=int(len(y)), area_sigmas=sig,
+                   area_sigma_floor=float(area_sigma_floor) if sig else None)
 
     # --- prediction (crepes) -----------------------------------------------------------
 
@@ -152,20 +198,30 @@ class ConformalPredictor:
         p = np.atleast_2d(np.asarray(grade_proba, dtype=float))
         return self._classifier().predict_set(hinge(p), confidence=self.coverage, smoothing=False).astype(bool)
 
-    def area_intervals(self, area_estimate) -> np.ndarray:
-        """``(n, 2)`` ``[low, high]`` area-fraction intervals around ``area_estimate``,
+    def area_intervals(self, area_estimate, area_spread=None) -> np.ndarray:
+        """``(n, 2)`` ``[low, high]`` area-fraction intervals around ``area_estimate``
+        (normalized intervals: scaled by ``area_spread`` + the floor, which they need),
         clipped to [0, 1]; ``[0, 1]`` with too few calibration recordings (or none with an
         area: a NaN interval)."""
         est = np.atleast_1d(np.asarray(area_estimate, dtype=float))
         if not self.area_residuals:
             return np.full((len(est), 2), np.nan)
         from crepes import ConformalRegressor
-        cr = ConformalRegressor().fit(np.asarray(self.area_residuals, dtype=float))
+        kw = {}
+        if self.area_normalized:
+            if area_spread is None:
+                raise ValueError("ConformalPredictor.area_intervals: normalized intervals need area_spread "
+                                 "(pitted_area_fraction_std)")
+            kw = {"sigmas": np.atleast_1d(np.asarray(area_spread, dtype=float)) + self.area_sigma_floor}
+            cr = ConformalRegressor().fit(np.asarray(self.area_residuals, dtype=float),
+                                          sigmas=np.asarray(self.area_sigmas, dtype=float))
+        else:
+            cr = ConformalRegressor().fit(np.asarray(self.area_residuals, dtype=float))
         with warnings.catch_warnings():
             # too few calibration recordings: crepes warns and gives the widest interval,
             # here [0, 1] after the clip -- said in the docstring, not once per recording
             warnings.filterwarnings("ignore", message=".*calibration examples is too small")
-            return cr.predict_int(est, confidence=self.coverage, y_min=0.0, y_max=1.0)
+            return cr.predict_int(est, confidence=self.coverage, y_min=0.0, y_max=1.0, **kw)
 
     # --- serialisation -----------------------------------------------------------------
 
@@ -181,13 +237,15 @@ class ConformalPredictor:
     def from_dict(cls, d: dict, source: str = CONFORMAL_FILE) -> ConformalPredictor:
         if not isinstance(d, dict):
             raise ValueError(f"{source}: a conformal predictor is a JSON object, got {type(d).__name__}")
-        known = {"coverage", "grade_scores", "area_residuals", "split", "n_units", "n_recordings"}
+        known = {"coverage", "grade_scores", "area_residuals", "split", "n_units", "n_recordings",
+                 "area_sigmas", "area_sigma_floor"}
         unknown = sorted(set(d) - known)
         if unknown:
             raise ValueError(f"{source}: unknown field {unknown[0]!r}")
         try:
             return cls(**{**d, "grade_scores": tuple(d.get("grade_scores", ())),
-                          "area_residuals": tuple(d.get("area_residuals", ()))})
+                          "area_residuals": tuple(d.get("area_residuals", ())),
+                          "area_sigmas": tuple(d.get("area_sigmas", ()))})
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{source}: {exc}") from None
 
@@ -237,7 +295,7 @@ class ConformalEvaluation:
 
 
 def evaluate_conformal(cp: ConformalPredictor, grade_proba, grade_true, area_estimate=None, area_true=None,
-                       snr_db=None) -> ConformalEvaluation:
+                       snr_db=None, area_spread=None) -> ConformalEvaluation:
     """Empirical coverage of ``cp``'s sets and intervals on recordings with known grades
     (``grade_true`` indices, ``-1``: ungraded, not scored for the sets) and, where given,
     known pitted areas (NaN: not scored for the intervals)."""
@@ -250,7 +308,7 @@ def evaluate_conformal(cp: ConformalPredictor, grade_proba, grade_true, area_est
     ca = width = None
     intervals = np.full((len(y), 2), np.nan)
     if area_estimate is not None and area_true is not None and cp.area_residuals:
-        intervals = cp.area_intervals(area_estimate)
+        intervals = cp.area_intervals(area_estimate, area_spread)
         a = np.asarray(area_true, dtype=float)
         ok = np.isfinite(a)
         ca = np.where(ok, (intervals[:, 0] <= a) & (a <= intervals[:, 1]), np.nan)

@@ -38,7 +38,7 @@ from gearml.datasets.feature_cache import baseline_table, feature_table, image_c
 from gearml.features.config import FeatureConfig
 from gearml.models.card import CALIBRATIONS, CARD_FILE, TASKS, ConformalSummary, ModelCard, operating_ranges
 from gearml.models.conformal import (CONFORMAL_FILE, ConformalConfig, ConformalPredictor, evaluate_conformal,
-                                     grade_area_estimate)
+                                     grade_area_estimate, grade_area_spread)
 from gearml.models import metrics as M
 from gearml.models.evaluation import (baseline_metrics, choose_threshold, evaluate_predictions, flat_metrics,
                                       task_labels)
@@ -357,10 +357,10 @@ class _Conformal:
 
 def _per_recording(part: Split, pred, area_ranges):
     """A split's recordings: their label rows and, from ``pred`` (its windows'
-    Predictions), the mean grade probabilities and the grade-mixture area estimate."""
+    Predictions), the mean grade probabilities and the grade-mixture area estimate and spread."""
     ids, agg = M.aggregate_by_recording(part.rows.recording_id.to_numpy(), pred.grade_proba)
     rec = part.rows.drop_duplicates("recording_id").set_index("recording_id").loc[ids].reset_index()
-    return rec, agg, grade_area_estimate(agg, area_ranges)
+    return rec, agg, grade_area_estimate(agg, area_ranges), grade_area_spread(agg, area_ranges)
 
 
 def _fit_conformal(conf: ConformalConfig, family: ModelFamily, parts: dict, test_pred, area_ranges):
@@ -380,16 +380,17 @@ def _fit_conformal(conf: ConformalConfig, family: ModelFamily, parts: dict, test
                     "also chose the early stopping, the detector calibration and the threshold, so coverage "
                     "on new units is approximate")
     part = parts[which]
-    rec, proba, area_hat = _per_recording(part, family.predict(part.inputs), area_ranges)
+    rec, proba, area_hat, spread = _per_recording(part, family.predict(part.inputs), area_ranges)
     y = _grade_index(rec, part)
     area = rec.pitted_area_fraction.to_numpy(float)
-    cp = ConformalPredictor.fit(proba, y, area_hat, area, coverage=conf.coverage, split=which,
+    cp = ConformalPredictor.fit(proba, y, area_hat, area, spread if conf.area_normalized else None,
+                                coverage=conf.coverage, split=which,
                                 n_units=int(rec.unit_id.nunique()) if "unit_id" in rec else None)
     snr = lambda r: r.snr_db.to_numpy(float) if "snr_db" in r else None  # noqa: E731
-    cal = evaluate_conformal(cp, proba, y, area_hat, area, snr(rec))
-    trec, tproba, tarea_hat = _per_recording(parts["test"], test_pred, area_ranges)
+    cal = evaluate_conformal(cp, proba, y, area_hat, area, snr(rec), spread)
+    trec, tproba, tarea_hat, tspread = _per_recording(parts["test"], test_pred, area_ranges)
     test = evaluate_conformal(cp, tproba, _grade_index(trec, parts["test"]), tarea_hat,
-                              trec.pitted_area_fraction.to_numpy(float), snr(trec))
+                              trec.pitted_area_fraction.to_numpy(float), snr(trec), tspread)
     summary = ConformalSummary(
         coverage=float(conf.coverage), split=which, n_units=cp.n_units, n_recordings=cp.n_recordings,
         calibration_set_coverage=cal.metrics["set_coverage"],
