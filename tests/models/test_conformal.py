@@ -121,3 +121,12 @@ def test_labels_and_table():
     assert list(t.snr_db) == ["all", "0", "10", "clean"]
     assert t.set_coverage.tolist() == [0.75, 0.5, 1.0, 1.0] and t.n.tolist() == [4, 2, 1, 1]
     assert np.isnan(t.area_coverage).all()
+
+
+def test_coverage_figure_draws_the_nominal_line_and_band():
+    from gearml.plots.ml import coverage_figure
+    t = coverage_table([1, 0, 1, 1], [1, 2, 3, 2], [1, 1, 0, 1], [0.1, 0.2, 0.1, 0.3], snr_db=[0.0, 0.0, 10.0, 10.0])
+    ax = coverage_figure(t, 0.9, "test").axes[0]
+    assert [tick.get_text().split("\n")[0] for tick in ax.get_xticklabels()] == ["all", "0 dB", "10 dB"]
+    assert any(abs(line.get_ydata()[0] - 0.9) < 1e-12 for line in ax.get_lines())
+    assert len(ax.patches) >= 6         # two bars per column (and the band)

@@ -91,9 +91,10 @@ def coverage_figure(table: pd.DataFrame, coverage: float, title: str, band: floa
     ax = fig.add_subplot()
     x = np.arange(len(t))
     w = 0.38
-    ax.axhspan(coverage - band, coverage + band, color="C2", alpha=0.15,
+    # over the bars (translucent), so the band shows where a bar ends inside it
+    ax.axhspan(coverage - band, coverage + band, color="C2", alpha=0.25, zorder=3,
                label=f"goal {coverage - band:.2f}-{coverage + band:.2f}")
-    ax.axhline(coverage, color="k", ls=":", lw=0.9, label=f"nominal {coverage:.2f}")
+    ax.axhline(coverage, color="k", ls=":", lw=0.9, zorder=4, label=f"nominal {coverage:.2f}")
     for off, col, extra, fmt, color, name in (
             (-w / 2, "set_coverage", "mean_set_size", "{:.2f} gr.", "C0", "grade set (label: mean size, grades)"),
             (w / 2, "area_coverage", "mean_area_width", "w {:.3f}", "C1",
@@ -107,11 +108,11 @@ def coverage_figure(table: pd.DataFrame, coverage: float, title: str, band: floa
                 ax.text(xi, min(v, 1.0) + 0.01, fmt.format(e), ha="center", va="bottom", fontsize=6, rotation=90)
     ax.set_xticks(x, [("all" if s == "all" else f"{s} dB" if s != "clean" else "clean") + f"\n(n={int(n)})"
                       for s, n in zip(t.snr_db, t.n)])
-    ax.set_ylim(min(0.5, float(np.nanmin(t[["set_coverage", "area_coverage"]].to_numpy(float))) - 0.05), 1.12)
+    ax.set_ylim(min(0.5, float(np.nanmin(t[["set_coverage", "area_coverage"]].to_numpy(float))) - 0.05), 1.3)
     ax.set_xlabel("SNR of the recordings (dB)")
     ax.set_ylabel("empirical coverage (fraction of recordings)")
     ax.set_title(f"conformal coverage, {title}", fontsize=9)
-    ax.legend(fontsize=6, loc="lower right")
+    ax.legend(fontsize=6, loc="upper center", ncol=2)
     fig.tight_layout()
     return fig
 
