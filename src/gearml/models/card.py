@@ -90,6 +90,7 @@ class ConformalSummary:
     test_set_coverage: float | None
     test_area_coverage: float | None
     date: str
+    # how the sets and intervals are made (gearml.models.conformal)
     method: str = "crepes split conformal: grade sets (hinge score), area intervals (absolute residual)"
 
     def __post_init__(self):

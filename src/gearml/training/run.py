@@ -37,8 +37,8 @@ from gearml.datasets.splits import CALIBRATION, check_no_leak
 from gearml.datasets.feature_cache import baseline_table, feature_table, image_cache
 from gearml.features.config import FeatureConfig
 from gearml.models.card import CALIBRATIONS, CARD_FILE, TASKS, ConformalSummary, ModelCard, operating_ranges
-from gearml.models.conformal import (CONFORMAL_FILE, ConformalConfig, ConformalPredictor, evaluate_conformal,
-                                     grade_area_estimate, grade_area_spread)
+from gearml.models.conformal import (CONFORMAL_FILE, ConformalConfig, ConformalEvaluation, ConformalPredictor,
+                                     evaluate_conformal, grade_area_estimate, grade_area_spread)
 from gearml.models import metrics as M
 from gearml.models.evaluation import (baseline_metrics, choose_threshold, evaluate_predictions, flat_metrics,
                                       task_labels)
@@ -351,8 +351,8 @@ class _Conformal:
 
     predictor: ConformalPredictor
     summary: ConformalSummary
-    calibration: Any     # ConformalEvaluation of the calibration recordings
-    test: Any            # ConformalEvaluation of the test recordings
+    calibration: ConformalEvaluation     # on the calibration (or validation) recordings
+    test: ConformalEvaluation            # on the test recordings
 
 
 def _per_recording(part: Split, pred, area_ranges):
@@ -363,7 +363,8 @@ def _per_recording(part: Split, pred, area_ranges):
     return rec, agg, grade_area_estimate(agg, area_ranges), grade_area_spread(agg, area_ranges)
 
 
-def _fit_conformal(conf: ConformalConfig, family: ModelFamily, parts: dict, test_pred, area_ranges):
+def _fit_conformal(conf: ConformalConfig, family: ModelFamily, parts: dict, test_pred,
+                   area_ranges) -> _Conformal | None:
     """Fit the conformal grade sets and area intervals (``conf``) on the calibration units
     -- or the validation units (``conformal.split``) -- after the model and its detector
     calibration, and measure their coverage there and on the test recordings; None with
@@ -396,7 +397,10 @@ def _fit_conformal(conf: ConformalConfig, family: ModelFamily, parts: dict, test
         calibration_set_coverage=cal.metrics["set_coverage"],
         calibration_area_coverage=cal.metrics.get("area_coverage"),
         test_set_coverage=test.metrics.get("set_coverage"), test_area_coverage=test.metrics.get("area_coverage"),
-        date=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()))
+        date=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        method="crepes split conformal: grade sets (hinge score), area intervals ("
+               + (f"residual / (grade spread + {cp.area_sigma_floor:g})" if cp.area_normalized
+                  else "absolute residual") + ")")
     return _Conformal(cp, summary, cal, test)
 
 
