@@ -11,6 +11,13 @@ defaults:
   - optional experiment: null
 
 seed: 0
+# conformal grade sets and pitted-area intervals (gearml.models.conformal, by crepes), fitted
+# after the model on the calibration units: coverage null = none; split auto = the units of
+# data.split.calibration_fraction when there are some, else the validation units
+conformal:
+  coverage: 0.9
+  split: auto               # auto | calibration | val
+  area_normalized: true     # area interval scaled by the grade-mixture spread (false: one width for all)
 data_root: data
 
 hydra:
