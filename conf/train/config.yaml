@@ -18,6 +18,8 @@ conformal:
   coverage: 0.9
   split: auto               # auto | calibration | val
   area_normalized: true     # area interval scaled by the grade-mixture spread (false: one width for all)
+  noise_bins: 4             # Mondrian bins over tsa_noise_db (the TSA's SNR estimate, equal calibration
+                            # counts): coverage per noise level, not only over the mix; 1: none
 data_root: data
 
 hydra:

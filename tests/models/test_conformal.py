@@ -130,3 +130,42 @@ def test_coverage_figure_draws_the_nominal_line_and_band():
     assert [tick.get_text().split("\n")[0] for tick in ax.get_xticklabels()] == ["all", "0 dB", "10 dB"]
     assert any(abs(line.get_ydata()[0] - 0.9) < 1e-12 for line in ax.get_lines())
     assert len(ax.patches) >= 6         # two bars per column (and the band)
+
+
+def _two_levels(rng, n):
+    """Half the recordings at a quiet noise level (the model informative), half at a loud one
+    (its probabilities as confident but unrelated to the truth), with their noise
+    estimates (dB)."""
+    quiet = _draws(rng, n // 2)
+    p, _, est, _ = _draws(rng, n - n // 2)
+    y = rng.integers(0, 5, n - n // 2)                   # the loud truth ignores the model
+    loud = (p, y, est, np.array([rng.uniform(*RANGES[g]) for g in y]))
+    parts = [np.concatenate([a, b]) for a, b in zip(quiet, loud)]
+    noise = np.concatenate([rng.normal(-30, 1, n // 2), rng.normal(-5, 1, n - n // 2)])
+    return (*parts, noise)
+
+
+def test_mondrian_bins_over_the_noise_estimate_give_the_coverage_at_each_level():
+    """Two noise levels where one marginal threshold over-covers the quiet recordings and
+    under-covers the loud ones; calibrated per bin of the noise estimate (2 bins), each
+    level's coverage is nominal within 0.03 (1,500 test recordings each)."""
+    rng = np.random.default_rng(11)
+    p, y, est, area, noise = _two_levels(rng, 3000)
+    tp, ty, test_est, tarea, tnoise = _two_levels(rng, 3000)
+    level = np.where(tnoise < -17.5, 0.0, 30.0)          # labels the two levels for the table
+    marginal = evaluate_conformal(ConformalPredictor.fit(p, y, est, area, coverage=0.9), tp, ty, test_est, tarea,
+                                  snr_db=level)
+    gap = abs(marginal.metrics["set_coverage_snr0"] - marginal.metrics["set_coverage_snr30"])
+    assert gap > 0.06, marginal.metrics
+    cp = ConformalPredictor.fit(p, y, est, area, coverage=0.9, noise_db=noise, noise_bins=2)
+    assert cp.mondrian and len(cp.noise_edges_db) == 1 and -25 < cp.noise_edges_db[0] < -10
+    ev = evaluate_conformal(cp, tp, ty, test_est, tarea, snr_db=level, noise_db=tnoise)
+    for lv in ("0", "30"):
+        assert ev.metrics[f"set_coverage_snr{lv}"] == pytest.approx(0.9, abs=0.03)
+        assert ev.metrics[f"area_coverage_snr{lv}"] == pytest.approx(0.9, abs=0.03)
+    with pytest.raises(ValueError, match="tsa_noise_db"):
+        cp.grade_sets(tp[:2])
+    again = ConformalPredictor.from_dict(cp.to_dict())
+    assert (again.grade_sets(tp[:50], tnoise[:50]) == cp.grade_sets(tp[:50], tnoise[:50])).all()
+    pooled = cp.without_bins()
+    assert not pooled.mondrian and pooled.grade_scores == cp.grade_scores

@@ -23,7 +23,8 @@ from gearml.datasets.config import DataConfig
 from gearml.datasets.store import open_dataset
 from gearml.datasets.feature_cache import feature_table, image_cache
 from gearml.models import metrics as M
-from gearml.models.conformal import evaluate_conformal, grade_area_estimate, grade_area_spread, set_labels
+from gearml.models.conformal import (NOISE_COLUMN, evaluate_conformal, grade_area_estimate, grade_area_spread,
+                                     set_labels)
 from gearml.tracking.loading import load_model
 from gearml.inference.recordings import (FileError, RecordingSettings, channel_specs, predict_file, read_table,
                                          registry_hint, split_runtime)
@@ -184,7 +185,13 @@ def _conformal(model, grade_proba: np.ndarray, grade_true: np.ndarray, rec: pd.D
     area = (pd.to_numeric(rec["pitted_area_fraction"], errors="coerce").to_numpy(float)
             if "pitted_area_fraction" in rec else None)
     snr = pd.to_numeric(rec["snr_db"], errors="coerce").to_numpy(float) if "snr_db" in rec else None
-    return evaluate_conformal(cp, grade_proba, grade_true, area_hat, area, snr, spread)
+    noise = (pd.to_numeric(rec[NOISE_COLUMN], errors="coerce").to_numpy(float)
+             if NOISE_COLUMN in rec else None)
+    if cp.mondrian and (noise is None or not np.all(np.isfinite(noise))):
+        print(f"conformal: no {NOISE_COLUMN} for every recording: coverage of the marginal sets "
+              "(all noise bins pooled)")
+        cp, noise = cp.without_bins(), None
+    return evaluate_conformal(cp, grade_proba, grade_true, area_hat, area, snr, spread, noise)
 
 
 def evaluate(raw: dict) -> dict:

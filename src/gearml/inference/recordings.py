@@ -31,6 +31,7 @@ from gearml.features.mesh_lines import MESH_LINE_MIN_DB, mesh_line_contrast
 from gearml.features.tach import rpm_from_tach
 from gearml.inference.localization import tooth_columns
 from gearml.io.readers import RecordingReadError
+from gearml.models.conformal import NOISE_COLUMN
 from gearml.io.streaming import resampled
 from gearml.physics.geometry import gear_pair_preset
 from gearml.plots.features import plot_spectrograms, plot_tooth_localization
@@ -293,6 +294,7 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
     (a ``monitoring: baseline`` model needs it: FileError ``needs_baseline`` without)."""
     card = model.card
     tsas, shafts = None, (None, None)   # (pinion, wheel) TSAs and baselines, where computed
+    noise_info = {}
     if card.monitoring == "baseline" and baseline is None:
         raise FileError("needs_baseline", "the model compares each recording with its machine's "
                                           "healthy baseline (card monitoring: baseline): give baseline=FOLDER_OR_TABLE")
@@ -336,6 +338,8 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
                     inputs[k] = v
             proba = model.predict_proba(inputs)
             pg_all = grader.predict_proba(inputs) if grader is not None else None
+            if NOISE_COLUMN in inputs:   # the TSA's SNR estimate: the conformal noise bin
+                noise_info = {NOISE_COLUMN: float(np.nanmean(inputs[NOISE_COLUMN].to_numpy(float)))}
         else:
             # block by block: neither the signal nor all its images need to be in memory
             parts, gparts = [], []
@@ -379,7 +383,7 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
            "n_windows": int(len(p)), "window_s": feats.get("window_s") or len(acc) / fs,
            "fs_hz": fs_file, "model_fs_hz": fs, "fs_source": fs_src, "resampled": resampled,
            "speed_rpm": rpm_used, "speed_source": speed_src, "torque_nm": torque,
-           "mesh_line_db": mesh_db, **base_info,
+           "mesh_line_db": mesh_db, **base_info, **noise_info,
            "warnings": ";".join(warned),
            "warning_details": "; ".join(f"{k}: {v}" for k, v in warned.items())}
     teeth = (gear_pair_preset(card.gear_pair).pinion.teeth, gear_pair_preset(card.gear_pair).wheel.teeth)

@@ -45,18 +45,21 @@ from __future__ import annotations
 
 import json
 import warnings
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-__all__ = ["CONFORMAL_FILE", "CONFORMAL_SPLITS", "ConformalConfig", "ConformalEvaluation", "ConformalPredictor",
+__all__ = ["CONFORMAL_FILE", "CONFORMAL_SPLITS", "NOISE_COLUMN", "ConformalConfig", "ConformalEvaluation", "ConformalPredictor",
            "coverage_table", "evaluate_conformal",
            "AREA_SIGMA_FLOOR", "grade_area_estimate", "grade_area_spread", "set_labels"]
 
 #: The calibration scores' file among the logged grader's ``extra_files``.
 CONFORMAL_FILE = "conformal.json"
+#: the feature the Mondrian bins are taken over: the noise left in the pinion TSA relative to
+#: its power, dB (gearml.features.tsa.tooth_sector_statistics ``noise_db``), an SNR estimate
+NOISE_COLUMN = "tsa_noise_db"
 #: Added to the grade-mixture spread before it scales an area residual: a tenth of the
 #: narrowest grade's area range (slight: 0.03-0.08), so a confident "healthy" (spread 0)
 #: still gets an interval of a few tenths of a percent rather than none
@@ -81,6 +84,9 @@ class ConformalConfig:
     coverage: float | None = 0.9
     split: str = "auto"
     area_normalized: bool = True      # area intervals scaled by the grade-mixture spread
+    # Mondrian bins over the TSA's own noise estimate (feature tsa_noise_db, known at
+    # inference): coverage holds within each noise level, not only over their mix; 1: none
+    noise_bins: int = 4
 
     def __post_init__(self):
         c = self.coverage
@@ -88,6 +94,9 @@ class ConformalConfig:
             raise ValueError(f"conformal.coverage = {c!r}: must be a probability in (0, 1) or null")
         if self.split not in CONFORMAL_SPLITS:
             raise ValueError(f"conformal.split = {self.split!r}: must be one of {list(CONFORMAL_SPLITS)}")
+        b = self.noise_bins
+        if isinstance(b, bool) or not isinstance(b, int) or b < 1:
+            raise ValueError(f"conformal.noise_bins = {b!r}: must be an integer >= 1 (1: no bins)")
 
 
 def grade_area_estimate(grade_proba, grade_area_fraction) -> np.ndarray:
@@ -133,6 +142,11 @@ class ConformalPredictor:
     n_recordings: int = 0
     area_sigmas: tuple[float, ...] = ()
     area_sigma_floor: float | None = None
+    #: Mondrian bins: interior edges (dB) of the noise-estimate bins, and the bin of each
+    #: calibration grade score / area residual (empty: one bin, marginal coverage)
+    noise_edges_db: tuple[float, ...] = ()
+    grade_bins: tuple[int, ...] = ()
+    area_bins: tuple[int, ...] = ()
 
     @property
     def area_normalized(self) -> bool:
@@ -150,7 +164,12 @@ class ConformalPredictor:
         if self.area_sigmas and (self.area_sigma_floor is None or not self.area_sigma_floor > 0):
             raise ValueError(f"ConformalPredictor.area_sigma_floor = {self.area_sigma_floor!r}: normalized "
                              "intervals need a positive floor")
-        for name in ("grade_scores", "area_residuals", "area_sigmas"):
+        if self.noise_edges_db and (len(self.grade_bins) != len(self.grade_scores)
+                                    or len(self.area_bins) != len(self.area_residuals)):
+            raise ValueError("ConformalPredictor: with noise_edges_db every grade score and area residual "
+                             f"needs its bin ({len(self.grade_bins)} bins for {len(self.grade_scores)} scores, "
+                             f"{len(self.area_bins)} for {len(self.area_residuals)} residuals)")
+        for name in ("grade_scores", "area_residuals", "area_sigmas", "noise_edges_db"):
             v = np.asarray(getattr(self, name), dtype=float)
             if v.size and not np.all(np.isfinite(v)):
                 raise ValueError(f"ConformalPredictor.{name}: {int(np.sum(~np.isfinite(v)))} non-finite values")
@@ -158,11 +177,17 @@ class ConformalPredictor:
     @classmethod
     def fit(cls, grade_proba, grade_true, area_estimate=None, area_true=None, area_spread=None, *,
             coverage: float = 0.9, split: str = "calibration", n_units: int | None = None,
-            area_sigma_floor: float = AREA_SIGMA_FLOOR) -> ConformalPredictor:
+            area_sigma_floor: float = AREA_SIGMA_FLOOR, noise_db=None, noise_bins: int = 1) -> ConformalPredictor:
         """Calibrate on recordings: ``grade_proba`` ``(n, n_grades)``, ``grade_true`` their
         grade indices (``-1``: ungraded, left out), ``area_estimate`` / ``area_true`` their
         estimated and true pitted-area fractions (None: no area intervals), ``area_spread``
-        the estimate's spread (:func:`grade_area_spread`; None: absolute intervals)."""
+        the estimate's spread (:func:`grade_area_spread`; None: absolute intervals).
+
+        ``noise_db`` (each recording's noise estimate, the ``tsa_noise_db`` feature) with
+        ``noise_bins`` > 1: Mondrian conformal (Vovk et al. 2005, ch. 4; crepes ``bins``)
+        over ``noise_bins`` bins of equal calibration counts, so the coverage holds at each
+        noise level (the marginal guarantee held over the SNR mix only: 0.85 at 0 dB, 0.92
+        at 30 dB on the fleet design)."""
         from crepes.extras import hinge
         p = np.asarray(grade_proba, dtype=float)
         y = np.asarray(grade_true).astype(int)
@@ -180,43 +205,85 @@ class ConformalPredictor:
             res = tuple(float(v) for v in r[ok])
             if area_spread is not None:
                 sig = tuple(float(v) + float(area_sigma_floor) for v in np.asarray(area_spread, float)[ok])
+        edges: tuple[float, ...] = ()
+        gb: tuple[int, ...] = ()
+        ab: tuple[int, ...] = ()
+        if noise_db is not None and int(noise_bins) > 1:
+            nd = np.asarray(noise_db, dtype=float)
+            if nd.shape != y.shape or not np.all(np.isfinite(nd)):
+                raise ValueError(f"ConformalPredictor.fit: noise_db must be {len(y)} finite values (one per recording)")
+            edges = tuple(float(v) for v in np.unique(np.quantile(nd, np.arange(1, int(noise_bins)) / int(noise_bins))))
+            bins = np.digitize(nd, edges)
+            gb = tuple(int(v) for v in bins[g])
+            if res:
+                r_ok = np.isfinite(np.abs(np.asarray(area_true, float) - np.asarray(area_estimate, float)))
+                ab = tuple(int(v) for v in bins[r_ok])
         return cls(coverage=float(coverage), grade_scores=tuple(float(s) for s in scores), area_residuals=res,
                    split=split, n_units=n_units, n_recordings=int(len(y)), area_sigmas=sig,
-                   area_sigma_floor=float(area_sigma_floor) if sig else None)
+                   area_sigma_floor=float(area_sigma_floor) if sig else None,
+                   noise_edges_db=edges, grade_bins=gb, area_bins=ab)
 
     # --- prediction (crepes) -----------------------------------------------------------
 
+    @property
+    def mondrian(self) -> bool:
+        """Calibrated per noise-estimate bin (predictions then need ``noise_db``)."""
+        return bool(self.noise_edges_db)
+
+    def without_bins(self) -> ConformalPredictor:
+        """The same calibration scores as one bin: marginal coverage over the calibration
+        mix (for recordings without a noise estimate)."""
+        return replace(self, noise_edges_db=(), grade_bins=(), area_bins=())
+
+    def _bins(self, noise_db, n: int) -> np.ndarray | None:
+        """The noise bin of ``n`` recordings (None without Mondrian bins)."""
+        if not self.mondrian:
+            return None
+        if noise_db is None:
+            raise ValueError("ConformalPredictor: calibrated per noise level (noise_edges_db); the "
+                             "recordings' noise estimate (tsa_noise_db) is needed")
+        nd = np.atleast_1d(np.asarray(noise_db, dtype=float))
+        if nd.shape != (n,) or not np.all(np.isfinite(nd)):
+            raise ValueError(f"ConformalPredictor: noise_db must be {n} finite values, got {nd.tolist()[:4]}")
+        return np.digitize(nd, self.noise_edges_db)
+
     def _classifier(self):
         from crepes import ConformalClassifier
-        return ConformalClassifier().fit(np.asarray(self.grade_scores, dtype=float))
+        bins = np.asarray(self.grade_bins, dtype=int) if self.mondrian else None
+        return ConformalClassifier().fit(np.asarray(self.grade_scores, dtype=float), bins=bins)
 
-    def grade_sets(self, grade_proba) -> np.ndarray:
-        """Boolean ``(n, n_grades)``: the grades in each recording's set. With too few
-        calibration recordings for the coverage (``n < 1 / (1 - coverage) - 1``) every
-        grade is in every set."""
+    def grade_sets(self, grade_proba, noise_db=None) -> np.ndarray:
+        """Boolean ``(n, n_grades)``: the grades in each recording's set (``noise_db``: the
+        recordings' noise estimates, needed when calibrated per noise level). With too few
+        calibration recordings for the coverage (``n < 1 / (1 - coverage) - 1``, in the
+        recording's bin) every grade is in every set."""
         from crepes.extras import hinge
         p = np.atleast_2d(np.asarray(grade_proba, dtype=float))
-        return self._classifier().predict_set(hinge(p), confidence=self.coverage, smoothing=False).astype(bool)
+        bins = self._bins(noise_db, len(p))
+        return self._classifier().predict_set(hinge(p), confidence=self.coverage, smoothing=False,
+                                              bins=bins).astype(bool)
 
-    def area_intervals(self, area_estimate, area_spread=None) -> np.ndarray:
+    def area_intervals(self, area_estimate, area_spread=None, noise_db=None) -> np.ndarray:
         """``(n, 2)`` ``[low, high]`` area-fraction intervals around ``area_estimate``
-        (normalized intervals: scaled by ``area_spread`` + the floor, which they need),
-        clipped to [0, 1]; ``[0, 1]`` with too few calibration recordings (or none with an
-        area: a NaN interval)."""
+        (normalized intervals: scaled by ``area_spread`` + the floor, which they need;
+        ``noise_db`` as for :meth:`grade_sets`), clipped to [0, 1]; ``[0, 1]`` with too few
+        calibration recordings (or none with an area: a NaN interval)."""
         est = np.atleast_1d(np.asarray(area_estimate, dtype=float))
         if not self.area_residuals:
             return np.full((len(est), 2), np.nan)
         from crepes import ConformalRegressor
-        kw = {}
+        bins = self._bins(noise_db, len(est))
+        cal_bins = np.asarray(self.area_bins, dtype=int) if self.mondrian else None
+        kw = {} if bins is None else {"bins": bins}
         if self.area_normalized:
             if area_spread is None:
                 raise ValueError("ConformalPredictor.area_intervals: normalized intervals need area_spread "
                                  "(pitted_area_fraction_std)")
-            kw = {"sigmas": np.atleast_1d(np.asarray(area_spread, dtype=float)) + self.area_sigma_floor}
+            kw["sigmas"] = np.atleast_1d(np.asarray(area_spread, dtype=float)) + self.area_sigma_floor
             cr = ConformalRegressor().fit(np.asarray(self.area_residuals, dtype=float),
-                                          sigmas=np.asarray(self.area_sigmas, dtype=float))
+                                          sigmas=np.asarray(self.area_sigmas, dtype=float), bins=cal_bins)
         else:
-            cr = ConformalRegressor().fit(np.asarray(self.area_residuals, dtype=float))
+            cr = ConformalRegressor().fit(np.asarray(self.area_residuals, dtype=float), bins=cal_bins)
         with warnings.catch_warnings():
             # too few calibration recordings: crepes warns and gives the widest interval,
             # here [0, 1] after the clip -- said in the docstring, not once per recording
@@ -238,14 +305,16 @@ class ConformalPredictor:
         if not isinstance(d, dict):
             raise ValueError(f"{source}: a conformal predictor is a JSON object, got {type(d).__name__}")
         known = {"coverage", "grade_scores", "area_residuals", "split", "n_units", "n_recordings",
-                 "area_sigmas", "area_sigma_floor"}
+                 "area_sigmas", "area_sigma_floor", "noise_edges_db", "grade_bins", "area_bins"}
         unknown = sorted(set(d) - known)
         if unknown:
             raise ValueError(f"{source}: unknown field {unknown[0]!r}")
         try:
             return cls(**{**d, "grade_scores": tuple(d.get("grade_scores", ())),
                           "area_residuals": tuple(d.get("area_residuals", ())),
-                          "area_sigmas": tuple(d.get("area_sigmas", ()))})
+                          "area_sigmas": tuple(d.get("area_sigmas", ())),
+                          "noise_edges_db": tuple(d.get("noise_edges_db", ())),
+                          "grade_bins": tuple(d.get("grade_bins", ())), "area_bins": tuple(d.get("area_bins", ()))})
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{source}: {exc}") from None
 
@@ -295,20 +364,21 @@ class ConformalEvaluation:
 
 
 def evaluate_conformal(cp: ConformalPredictor, grade_proba, grade_true, area_estimate=None, area_true=None,
-                       snr_db=None, area_spread=None) -> ConformalEvaluation:
+                       snr_db=None, area_spread=None, noise_db=None) -> ConformalEvaluation:
     """Empirical coverage of ``cp``'s sets and intervals on recordings with known grades
     (``grade_true`` indices, ``-1``: ungraded, not scored for the sets) and, where given,
-    known pitted areas (NaN: not scored for the intervals)."""
+    known pitted areas (NaN: not scored for the intervals); ``noise_db``: the recordings'
+    noise estimates (needed for a predictor calibrated per noise level)."""
     p = np.asarray(grade_proba, dtype=float)
     y = np.asarray(grade_true).astype(int)
-    in_set = cp.grade_sets(p)
+    in_set = cp.grade_sets(p, noise_db)
     g = y >= 0
     covered = np.where(g, in_set[np.arange(len(y)), np.maximum(y, 0)], np.nan)
     size = np.where(g, in_set.sum(1), np.nan)
     ca = width = None
     intervals = np.full((len(y), 2), np.nan)
     if area_estimate is not None and area_true is not None and cp.area_residuals:
-        intervals = cp.area_intervals(area_estimate, area_spread)
+        intervals = cp.area_intervals(area_estimate, area_spread, noise_db)
         a = np.asarray(area_true, dtype=float)
         ok = np.isfinite(a)
         ca = np.where(ok, (intervals[:, 0] <= a) & (a <= intervals[:, 1]), np.nan)

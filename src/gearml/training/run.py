@@ -37,8 +37,8 @@ from gearml.datasets.splits import CALIBRATION, check_no_leak
 from gearml.datasets.feature_cache import baseline_table, feature_table, image_cache
 from gearml.features.config import FeatureConfig
 from gearml.models.card import CALIBRATIONS, CARD_FILE, TASKS, ConformalSummary, ModelCard, operating_ranges
-from gearml.models.conformal import (CONFORMAL_FILE, ConformalConfig, ConformalEvaluation, ConformalPredictor,
-                                     evaluate_conformal, grade_area_estimate, grade_area_spread)
+from gearml.models.conformal import (CONFORMAL_FILE, NOISE_COLUMN, ConformalConfig, ConformalEvaluation,
+                                     ConformalPredictor, evaluate_conformal, grade_area_estimate, grade_area_spread)
 from gearml.models import metrics as M
 from gearml.models.evaluation import (baseline_metrics, choose_threshold, evaluate_predictions, flat_metrics,
                                       task_labels)
@@ -384,14 +384,17 @@ def _fit_conformal(conf: ConformalConfig, family: ModelFamily, parts: dict, test
     rec, proba, area_hat, spread = _per_recording(part, family.predict(part.inputs), area_ranges)
     y = _grade_index(rec, part)
     area = rec.pitted_area_fraction.to_numpy(float)
+    noise = _noise_db(part, rec)
     cp = ConformalPredictor.fit(proba, y, area_hat, area, spread if conf.area_normalized else None,
                                 coverage=conf.coverage, split=which,
-                                n_units=int(rec.unit_id.nunique()) if "unit_id" in rec else None)
+                                n_units=int(rec.unit_id.nunique()) if "unit_id" in rec else None,
+                                noise_db=noise, noise_bins=conf.noise_bins)
     snr = lambda r: r.snr_db.to_numpy(float) if "snr_db" in r else None  # noqa: E731
-    cal = evaluate_conformal(cp, proba, y, area_hat, area, snr(rec), spread)
+    cal = evaluate_conformal(cp, proba, y, area_hat, area, snr(rec), spread, noise)
     trec, tproba, tarea_hat, tspread = _per_recording(parts["test"], test_pred, area_ranges)
     test = evaluate_conformal(cp, tproba, _grade_index(trec, parts["test"]), tarea_hat,
-                              trec.pitted_area_fraction.to_numpy(float), snr(trec), tspread)
+                              trec.pitted_area_fraction.to_numpy(float), snr(trec), tspread,
+                              _noise_db(parts["test"], trec))
     summary = ConformalSummary(
         coverage=float(conf.coverage), split=which, n_units=cp.n_units, n_recordings=cp.n_recordings,
         calibration_set_coverage=cal.metrics["set_coverage"],
@@ -400,8 +403,21 @@ def _fit_conformal(conf: ConformalConfig, family: ModelFamily, parts: dict, test
         date=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         method="crepes split conformal: grade sets (hinge score), area intervals ("
                + (f"residual / (grade spread + {cp.area_sigma_floor:g})" if cp.area_normalized
-                  else "absolute residual") + ")")
+                  else "absolute residual") + ")"
+               + (f"; Mondrian over {len(cp.noise_edges_db) + 1} bins of {NOISE_COLUMN} (edges "
+                  + ", ".join(f"{e:.1f}" for e in cp.noise_edges_db) + " dB)" if cp.mondrian else ""))
     return _Conformal(cp, summary, cal, test)
+
+
+def _noise_db(part: Split, rec: pd.DataFrame) -> np.ndarray | None:
+    """Each recording's (of ``rec``) noise estimate, the mean of its windows' ``tsa_noise_db``
+    feature; None when the family's inputs have no such column (images)."""
+    inputs = part.inputs
+    if not isinstance(inputs, pd.DataFrame) or NOISE_COLUMN not in inputs:
+        return None
+    per = pd.Series(inputs[NOISE_COLUMN].to_numpy(float), index=part.rows.recording_id.to_numpy())
+    values = per.groupby(level=0).mean().loc[rec.recording_id].to_numpy()
+    return values if np.all(np.isfinite(values)) else None
 
 
 def _grade_index(rec: pd.DataFrame, part: Split) -> np.ndarray:
