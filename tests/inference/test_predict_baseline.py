@@ -166,6 +166,7 @@ def test_flagged_files_name_the_pitted_tooth_and_files_without_a_tach_name_none(
         assert r.faulty_tooth_runner_up != t and r.faulty_tooth_score > r.faulty_tooth_runner_up_score + 5
         assert len(r.tooth_scores.split(";")) == 19
         assert (tmp_path / "m_plots" / f"{r['name']}_tooth.png").is_file()
+    assert (tmp_path / "m_plots" / "faulty_teeth.png").is_file()
     calm = out[~out.faulty]
     assert (calm.faulty_tooth_reason == "not_faulty").all() and calm.faulty_tooth.isna().all()
 

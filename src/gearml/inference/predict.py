@@ -41,6 +41,7 @@ from gearml.common.atomic import atomic_write_parquet
 from gearml.common.config import from_dict
 from gearml.datasets.executors import ExecutorConfig as SharedExecutorConfig, run_tasks
 from gearml.inference.conformal import conformal_columns
+from gearml.plots.features import plot_tooth_scores_batch
 from gearml.inference.recordings import (WARNINGS, FileError, RecordingSettings, channel_specs,
                                          predict_file, read_table, registry_hint, split_runtime)
 from gearml.io.readers import RecordingReadError, collect_paths, detect_format, iter_recordings
@@ -351,6 +352,10 @@ def predict(raw: dict) -> int:
     order = {f: i for i, f in enumerate(files)}
     table = table.sort_values("file", key=lambda c: c.map(lambda f: order.get(f, len(order)))).reset_index(drop=True)
     atomic_write_parquet(out_path, table)
+    if cfg.plots:
+        teeth_png = plot_tooth_scores_batch(table, out_path.with_name(out_path.stem + "_plots") / "faulty_teeth.png")
+        if teeth_png is not None:
+            print(f"faulty-tooth scores of the flagged files: {teeth_png}")
     n_ok = int((table.status == "ok").sum())
     failed = table[table.status == "error"]
     faulty = int(table["faulty"].fillna(False).astype(bool).sum()) if "faulty" in table else 0

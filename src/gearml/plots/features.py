@@ -41,6 +41,7 @@ __all__ = [
     "plot_rpm_frequency_waterfall",
     "plot_spectrograms",
     "plot_tooth_localization",
+    "plot_tooth_scores_batch",
     "plot_tsa",
 ]
 
@@ -543,5 +544,41 @@ def plot_tooth_localization(
     what = (f"tooth k engages {pitch:.2f}°·k after the mark; its window: [k + ½, k + 1½) mesh periods; "
             f"score: window energy of the whitened {method.get(location.method, location.method)}")
     fig.suptitle(f"{title}\n{what}" if title else what, fontsize="small")
+    fig.tight_layout()
+    return save_png(fig, p)
+
+
+def plot_tooth_scores_batch(table, path, *, max_files: int = 40, dpi: int = 100) -> Path | None:
+    """One figure for a prediction batch: every flagged file's per-tooth scores (a row per
+    file, the ``tooth_scores`` column of ``gearml.predict``, highest P(faulty) first, at most
+    ``max_files``) as a colour map with a colour bar (z-score), the named tooth boxed; a
+    machine's files side by side show whether they name the same tooth. None when no row
+    names a tooth."""
+    from matplotlib.patches import Rectangle
+
+    p = png_path(path)
+    if "tooth_scores" not in table:
+        return None
+    rows = table[table.tooth_scores.fillna("").astype(str) != ""]
+    if rows.empty:
+        return None
+    rows = rows.sort_values("p_faulty", ascending=False).head(int(max_files))
+    z = np.array([[float(v) for v in s.split(";")] for s in rows.tooth_scores])
+    teeth = z.shape[1]
+    fig = new_figure((max(6.0, 0.35 * teeth + 3.0), 1.2 + 0.28 * len(rows)), dpi)
+    ax = fig.subplots()
+    hi = float(np.nanpercentile(z, 99)) if np.isfinite(z).any() else 1.0
+    im = ax.imshow(np.clip(z, 0.0, None), aspect="auto", cmap="magma", vmin=0.0, vmax=max(hi, 1.0),
+                   interpolation="nearest")
+    for i, t in enumerate(rows.faulty_tooth.astype(int)):
+        ax.add_patch(Rectangle((t - 0.5, i - 0.5), 1, 1, fill=False, edgecolor="cyan", lw=1.5))
+    ax.set_xticks(np.arange(teeth))
+    ax.set_yticks(np.arange(len(rows)), [Path(f).name for f in rows.file], fontsize="x-small")
+    ax.tick_params(axis="x", labelsize="x-small")
+    ax.set_xlabel("Pinion tooth (k: the k-th to engage after the tach mark); boxed: named tooth", fontsize="small")
+    colour_bar(fig, im, ax, "Tooth score (z, clipped at 0)")
+    ax.set_title(f"Faulty-tooth scores of the {len(rows)} flagged files"
+                 + (f" (highest P(faulty) of {int(table.faulty.fillna(False).sum())})" if len(rows) == max_files else ""),
+                 fontsize="small")
     fig.tight_layout()
     return save_png(fig, p)
