@@ -1,6 +1,7 @@
 """Simulated levels, band and resonance against the two real rigs (issue #14).
 
     .venv/bin/python benchmarks/levels_vs_rigs.py [--sq-folder ../shared/data/spectraquest-gfd] [--no-sq]
+        [--errors-grades 5 8]
 
 1. Seed rig: healthy seed_19_48, 11.9 N m, 100/300/500 rpm, 2 s, noiseless, for three
    sensors (the current rig_10khz-like default: one 3.5 kHz base-excited mode; no housing:
@@ -39,6 +40,9 @@ def main() -> None:
     ap.add_argument("--sq-folder", default=str(REPO.parent / "shared" / "data" / "spectraquest-gfd"))
     ap.add_argument("--n-sim", type=int, default=24)
     ap.add_argument("--no-sq", action="store_true", help="skip the SpectraQuest comparison (quick)")
+    ap.add_argument("--errors-grades", type=int, nargs="*", default=[],
+                    help="also the seed_rig rows with ISO 1328 deviations of these grades (both gears, "
+                         "seeds 0 and 1, corner contact on)")
     args = ap.parse_args()
     t0 = time.perf_counter()
     pair = gear_pair_preset("seed_19_48")
@@ -62,6 +66,20 @@ def main() -> None:
         real = L.real_line_fractions(args.sq_folder)
         pct = L.percentile_table(real, sims)
     L.print_comparison(demo, pct, sims)
+    if args.errors_grades:
+        from gearml.physics.deviations import draw_pair_deviations
+        print("\nseed_rig with gear errors (corner contact on, 11.9 N m): peak / seed figure @ dominant Hz")
+        for grade in args.errors_grades:
+            for seed in (0, 1):
+                recs = L.seed_demo_recordings(sensors["seed_rig"], contact_extension="loaded", seed=seed,
+                                              deviations=draw_pair_deviations(pair, grade, seed))
+                cells = []
+                for rec in recs:
+                    x = rec.signals["acceleration_m_s2"]
+                    s = float(rec.metadata["speed_rpm"])
+                    cells.append(f"{s:.0f} rpm {float(np.max(np.abs(x))) / L.SEED_RIG['peaks_m_s2'][s]:.2f}"
+                                 f" @ {L.dominant_frequency_hz(x, rec.fs_hz):.0f} Hz")
+                print(f"  ISO grade {grade}, seed {seed}: " + " | ".join(cells))
     sr = demo[(demo["sensor"] == "seed_rig") & (demo["contact_extension"] == "loaded")]
     ratio = sr["peak_over_seed"].to_numpy()
     dom = sr["dominant_hz"].to_numpy()

@@ -152,13 +152,15 @@ def _bare_sensor():
 def seed_demo_recordings(sensor, *, speeds_rpm: Sequence[float] = (100.0, 300.0, 500.0),
                          torque_nm: float = 11.9, duration_s: float = 2.0,
                          contact_fraction: float = 0.0, dynamics="physical", faults=(),
-                         seed: int = 0, contact_extension: str = "none"):
+                         seed: int = 0, contact_extension: str = "none", deviations=None):
     """Healthy (or ``faults``) ``seed_19_48`` recordings as in ``python -m gearml.demo``; a
     sensor with a force path is bound to the dynamics used; ``sensor=None``: no housing
     (``ÿ1`` anti-aliased and decimated only). ``contact_fraction`` spreads the TVMS steps
     (:func:`extended_contact_stiffness`); ``contact_extension`` is passed to the simulation
     (``"loaded"``: the physical corner contact of :func:`gearml.physics.stiffness.mesh_stiffness`
-    at each recording's torque, as ``generate dynamics.contact_extension=loaded``)."""
+    at each recording's torque, as ``generate dynamics.contact_extension=loaded``);
+    ``deviations``: the ``(pinion, wheel)`` :class:`~gearml.physics.deviations.GearDeviations`
+    of both gears (None: perfect gears)."""
     from gearml.physics.dynamics import dynamic_preset
     from gearml.physics.geometry import gear_pair_preset
     from gearml.physics.speed import SpeedProfile
@@ -177,8 +179,8 @@ def seed_demo_recordings(sensor, *, speeds_rpm: Sequence[float] = (100.0, 300.0,
         k = extended_contact_stiffness(mesh_stiffness(pair, list(faults)), pair, contact_fraction)
     items = [SimulationInput(pair=pair, speed=SpeedProfile.constant(float(s), duration_s),
                              torque_nm=torque_nm, faults=tuple(faults), sensor=sensor,
-                             dynamics=params, seed=seed, stiffness=k,
-                             contact_extension=contact_extension) for s in speeds_rpm]
+                             dynamics=params, seed=seed, stiffness=None if deviations is not None else k,
+                             contact_extension=contact_extension, deviations=deviations) for s in speeds_rpm]
     return simulate_batch(items, duration_s)
 
 
