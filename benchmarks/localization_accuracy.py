@@ -1,7 +1,7 @@
 """Faulty-tooth localization on the held-out units of a dataset (issue #17).
 
     .venv/bin/python benchmarks/localization_accuracy.py [--experiment fleet] [--split test]
-        [--max-units N] [--no-oracle] [-- extra train overrides]
+        [--max-units N] [--no-oracle] [--detection] [-- extra train overrides]
 
 Composes ``python -m gearml.train experiment=<experiment>`` (its dataset and its split by
 unit), takes the units of ``--split``, names the pitted tooth of every pitting recording of
@@ -12,7 +12,10 @@ from the recording's noiseless twins: what the data allow), prints top-1 accurac
 and grade, writes the per-recording table to
 ``data/localization/<dataset>_<split>.parquet`` and ends with one ``RESULT`` line (top-1 of
 the baseline-relative method for moderate-and-worse pits at >= 10 dB and slight pits at
-20 dB: the issue's goals).
+20 dB: the issue's goals). ``--detection`` instead scores the localizer as a detector: AUROC
+per SNR of the highest tooth score over every monitored recording of the split, beside the
+plain-sector statistic ``rel_band_sector_z_max``
+(:func:`gearml.validation.localization.detection_scores`).
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ def main() -> None:
     ap.add_argument("--split", default="test", choices=("train", "val", "test"))
     ap.add_argument("--max-units", type=int, default=None, help="the first N units of the split (quick look)")
     ap.add_argument("--no-oracle", action="store_true", help="skip the signature-knowing reference (no simulation)")
+    ap.add_argument("--detection", action="store_true", help="AUROC per SNR of the highest tooth score")
     ap.add_argument("extra", nargs="*", help="further train overrides (after --)")
     args = ap.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -50,6 +54,9 @@ def main() -> None:
     units = sorted(ds.manifest.unit_id[split.to_numpy() == args.split].unique())
     if args.max_units:
         units = units[:args.max_units]
+    if args.detection:
+        _detection(ds, units, cfg.features.get("tsa_angle", "speed"), t0)
+        return
     table = localization_table(ds, units, tsa_angle=cfg.features.get("tsa_angle", "speed"), progress=True,
                                dynamics=None if args.no_oracle else ds.card["config"]["dynamics"])
     acc = accuracy_table(table)
@@ -70,6 +77,22 @@ def main() -> None:
           f"oracle_moderate_plus_ge10db={top1(hi, 'tooth_oracle'):.3f} "
           f"oracle_slight_20db={top1(slight, 'tooth_oracle'):.3f} "
           f"n={len(table)} wall_s={time.perf_counter() - t0:.0f}")
+
+
+def _detection(ds, units, tsa_angle: str, t0: float) -> None:
+    from sklearn.metrics import roc_auc_score
+
+    from gearml.validation.localization import detection_scores
+    d = detection_scores(ds, units, tsa_angle, progress=True)
+    y = (d.grade > 0).to_numpy()
+    out = {}
+    for col in ("tooth_z_max", "rel_band_sector_z_max"):
+        for snr, g in d.groupby(d.snr_db.fillna(np.inf)):
+            yy = (g.grade > 0).to_numpy()
+            if 0 < yy.sum() < len(yy):
+                out[f"{col}_auroc_snr{snr:g}"] = roc_auc_score(yy, g[col].fillna(-np.inf))
+    print(f"{len(d)} monitored recordings ({int(y.sum())} pitted)")
+    print("RESULT " + " ".join(f"{k}={v:.3f}" for k, v in out.items()) + f" wall_s={time.perf_counter() - t0:.0f}")
 
 
 if __name__ == "__main__":

@@ -35,7 +35,8 @@ from gearml.features.tsa import tsa_signals
 from gearml.physics.geometry import gear_pair_preset
 from gearml.validation.detectability import noiseless_twins, spec_from_manifest_row
 
-__all__ = ["SQ_GEARS", "accuracy_table", "channel_agreement", "localization_table", "residual_sector_tooth",
+__all__ = ["SQ_GEARS", "accuracy_table", "channel_agreement", "detection_scores", "localization_table",
+           "residual_sector_tooth",
            "spectraquest_localization"]
 
 
@@ -213,3 +214,33 @@ def channel_agreement(table: pd.DataFrame) -> pd.DataFrame:
                     "gear": gear, "mode_tooth": mode, "channels_agreeing": agree, "channels": len(g),
                     "teeth_named": ",".join(str(int(v)) for v in g.tooth), "mean_score": float(g.score.mean())})
     return pd.DataFrame(out)
+
+
+def detection_scores(ds, units=None, tsa_angle: str = "speed", progress: bool = False) -> pd.DataFrame:
+    """The localizer as a detector: for every monitored (not baseline) recording of
+    ``units`` (all if None), the highest tooth score (``tooth_z_max``, baseline-relative)
+    beside the plain-sector statistic of the baseline features (``rel_band_sector_z_max``),
+    with grade and SNR; for AUROC per SNR (is the phased, transfer-weighted tooth window a
+    better detection statistic than the plain sectors?)."""
+    m = ds.manifest
+    pair = gear_pair_preset(str(m.gear_pair.iloc[0]))
+    teeth = (pair.pinion.teeth, pair.wheel.teeth)
+    if units is not None:
+        m = m[m.unit_id.isin(set(units))]
+    from tqdm.auto import tqdm
+    rows = []
+    for unit, mu in tqdm(m.groupby("unit_id", sort=True), desc="detect", unit="unit", disable=not progress):
+        bases = {}
+        for point, mp in mu[mu.baseline.astype(bool)].groupby(list(OPERATING_POINT)):
+            got = [t for t in (_tsas(ds, i, teeth, tsa_angle)[0] for i in mp.index) if t is not None]
+            bases[point if isinstance(point, tuple) else (point,)] = tsa_baseline(got) if got else None
+        for i, r in mu[~mu.baseline.astype(bool)].iterrows():
+            t = _tsas(ds, i, teeth, tsa_angle)[0]
+            base = bases.get(tuple(r[k] for k in OPERATING_POINT))
+            if t is None or base is None:
+                continue
+            loc = locate_tooth(t, teeth[0], base)
+            rows.append({"unit_id": unit, "recording_id": r.recording_id, "grade": int(r.grade),
+                         "snr_db": r.snr_db, "tooth_z_max": max(loc.scores) if loc else np.nan,
+                         "rel_band_sector_z_max": baseline_statistics(t, base, teeth[0])["rel_band_sector_z_max"]})
+    return pd.DataFrame(rows)
