@@ -1,12 +1,17 @@
 """Dataset generation: the embedded demo dataset end to end, and peak memory vs size.
 
-    .venv/bin/python benchmarks/bench_generate.py
+    .venv/bin/python benchmarks/bench_generate.py            # the demo (1) and memory (2)
+    .venv/bin/python benchmarks/bench_generate.py --fleet    # the full-size design (3)
 
 1. Wall time of ``python -m gearml.generate`` on the demo default (5 grades x 3 speeds x
    3 torques x 4 seeds = 180 recordings of 2 s at 10 kHz; target <= 60 s on 2 cores),
    all cores against one process (the obvious alternative) in the same run.
 2. Peak RSS of a single-process run for N and 4N recordings: shards are written one by
    one, so it must not grow with N.
+3. ``--fleet``: wall time of ``python -m gearml.generate experiment=fleet`` (800 units,
+   19,200 recordings of 2 s; issue #15's target <= 30 min on 2 cores), all cores, plots off,
+   into a temporary folder (4.6 GB of disk while it runs), against the same design's
+   one-process rate measured on its first 480 recordings in the same run.
 Each run is a fresh subprocess into a temporary folder (includes start-up and numba cache
 loading, excludes nothing).
 """
@@ -35,7 +40,25 @@ def _run(args: list[str]) -> tuple[float, float]:
     return wall, usage.ru_maxrss / 1024.0
 
 
+def _fleet() -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        _run([f"data_root={tmp}/warm", "experiment=ci"])
+        t_one, _ = _run([f"data_root={tmp}/one", "experiment=fleet", "units.n_units=20", "executor.n_jobs=1",
+                         "plots=false"])
+        t_all, rss = _run([f"data_root={tmp}/all", "experiment=fleet", "executor.n_jobs=-1", "plots=false"])
+    n, n_one = 19200, 20 * 24
+    print(f"fleet ({n} x 2 s @ 10 kHz): all cores {t_all / 60:.1f} min ({n / t_all:.1f} rec/s, target <= 30 min); "
+          f"one process on {n_one} recordings {n_one / t_one:.1f} rec/s; speed-up {(n / t_all) / (n_one / t_one):.2f}x; "
+          f"peak RSS of the main process {rss:.0f} MiB")
+    print(f"RESULT fleet_wall_min={t_all / 60:.1f} fleet_rec_per_s={n / t_all:.1f} "
+          f"one_process_rec_per_s={n_one / t_one:.1f} parallel_speedup={(n / t_all) / (n_one / t_one):.2f} "
+          f"load_after={os.getloadavg()[0]:.1f}")
+
+
 def main() -> None:
+    if "--fleet" in sys.argv[1:]:
+        _fleet()
+        return
     with tempfile.TemporaryDirectory() as tmp:
         # warm the numba cache so neither timed run pays compilation
         _run([f"data_root={tmp}/warm", "experiment=ci"])
