@@ -33,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--experiment", default="fleet")
-    ap.add_argument("--split", default="test", choices=("train", "val", "test"))
+    ap.add_argument("--split", default="test", choices=("train", "val", "test", "all"))
     ap.add_argument("--max-units", type=int, default=None, help="the first N units of the split (quick look)")
     ap.add_argument("--no-oracle", action="store_true", help="skip the signature-knowing reference (no simulation)")
     ap.add_argument("--detection", action="store_true", help="AUROC per SNR of the highest tooth score")
@@ -51,7 +51,8 @@ def main() -> None:
     cfg = TrainConfig.from_dict(public)
     ds = open_dataset(cfg.data.path(ROOT))
     split = cfg.data.split.assign(ds.manifest)
-    units = sorted(ds.manifest.unit_id[split.to_numpy() == args.split].unique())
+    pick = np.ones(len(split), bool) if args.split == "all" else split.to_numpy() == args.split
+    units = sorted(ds.manifest.unit_id[pick].unique())
     if args.max_units:
         units = units[:args.max_units]
     if args.detection:
@@ -67,6 +68,12 @@ def main() -> None:
     path = out / f"{Path(cfg.data.dataset).name}_{args.split}.parquet"
     table.to_parquet(path)
     print(f"per-recording table: {path}")
+    big = table[table.grade >= 2].event_mesh_periods.dropna()
+    nxt = ((table.tooth_rel_sector - table.faulty_tooth) % table.teeth).isin((0, 1)).mean()
+    print(f"energy peak of the baseline difference, moderate and worse: median {big.median():.2f}, "
+          f"quartiles {big.quantile(0.25):.2f} / {big.quantile(0.75):.2f} mesh periods after the pitted "
+          f"tooth's engagement; the plain sector (rel_sector_argmax) names tooth k or k+1 in "
+          f"{nxt:.3f} of the pitted recordings")
 
     def top1(mask, col="tooth_baseline") -> float:
         g = table[mask]

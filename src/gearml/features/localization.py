@@ -16,9 +16,10 @@ Convention (the one the simulator, the manifests and ``gearml.predict`` share)
   the tooth's stiffness from where the contact passes it (the pitch point is 0.87 mesh
   periods after engagement on ``seed_19_48``; the pits the designs draw sit 0.6-1.3) until
   the tooth leaves (contact ratio 1.65), and the change is largest where the tooth carries
-  the load alone (0.65-1.0); measured on the 320 pitted recordings of ``demo_units``, the
-  energy of the whitened baseline difference peaks 0.95 ± 0.15 mesh periods after the pitted
-  tooth's engagement (moderate and worse pits). A window starting at the engagement (the
+  the load alone (0.65-1.0); measured on the 240 moderate-and-worse pitted recordings of
+  ``demo_units``, the energy of the whitened baseline difference peaks a median 0.97 mesh
+  periods after the pitted tooth's engagement (quartiles 0.79 / 1.08;
+  ``benchmarks/localization_accuracy.py --experiment demo_units --split all``). A window starting at the engagement (the
   plain ``floor(θ Z / 360°)`` sector) splits that energy between tooth k and k+1.
 
 Scores

@@ -57,6 +57,21 @@ def _tsas(ds, i: int, teeth, tsa_angle: str):
     return recording_tsas(acc, ds.fs_hz, teeth, tach_v=tach, rpm=rpm, tsa_angle=tsa_angle)
 
 
+def _event_phase(wd, teeth: int, tooth: int) -> float:
+    """Where the whitened baseline difference's energy (transfer-weighted, smoothed over a
+    quarter mesh period) peaks over the whole revolution, in mesh periods after ``tooth``'s
+    engagement (in [-Z/2, Z/2)): what placed the tooth windows."""
+    k = wd.white.size + 1
+    n = 2 * k
+    spec = np.zeros(k + 1, complex)
+    spec[1:k] = wd.transfer_gain * wd.white
+    e = np.fft.irfft(spec, n=n) ** 2
+    w = max(1, n // (4 * teeth))
+    smooth = np.convolve(np.concatenate([e[-w:], e, e[:w]]), np.ones(w) / w, mode="same")[w:w + n]
+    rel = (int(np.argmax(smooth)) * teeth / n - tooth) % teeth
+    return float(rel - teeth if rel >= teeth / 2 else rel)
+
+
 def _oracle_teeth(ds, pitted: pd.DataFrame, whitened: dict, dynamics: dict, tsa_angle: str, teeth,
                   progress: bool) -> dict:
     """recording_id -> the tooth the signature-knowing matched filter names (module docstring)."""
@@ -126,8 +141,9 @@ def localization_table(ds, units=None, tsa_angle: str = "speed", progress: bool 
                            score_baseline=loc.score, runner_up_score_baseline=loc.runner_up_score,
                            angle_deg_baseline=loc.angle_deg,
                            tooth_rel_sector=int(baseline_statistics(t, base, z)["rel_sector_argmax"]))
+                wd = whitened_difference(t, base, z)
+                row["event_mesh_periods"] = _event_phase(wd, z, int(r.faulty_tooth))
                 if dynamics is not None:
-                    wd = whitened_difference(t, base, z)
                     whitened[r.recording_id] = (wd.white, wd.noise)
             rows.append(row)
     table = pd.DataFrame(rows)
