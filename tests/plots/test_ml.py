@@ -50,6 +50,23 @@ def test_condition_heatmap_figure(tmp_path):
     _written(fig, tmp_path, "conditions")
 
 
+def test_condition_heatmap_bins_drawn_operating_points(tmp_path):
+    """2,000 gearboxes each at its own duty point (the full-size design): 8 x 8 binned cells,
+    not 2,000 x 2,000, with the recording-weighted accuracy of each bin."""
+    rng = np.random.default_rng(0)
+    t = pd.DataFrame({"speed_rpm": rng.uniform(200, 600, 2000), "torque_nm": rng.uniform(5, 15, 2000),
+                      "accuracy": rng.choice([0.0, 1.0], 2000), "n": 1})
+    fig = ml.condition_heatmap_figure(t, "accuracy")
+    ax = fig.axes[0]
+    assert ax.images[0].get_array().shape == (ml.CONDITION_BINS, ml.CONDITION_BINS)
+    assert _labels(fig)[0] == ("speed (rpm), binned", "torque (N m), binned")
+    assert ax.get_xticklabels()[0].get_text().startswith("2") and "-" in ax.get_xticklabels()[0].get_text()
+    shown = sum(int(x.get_text().split("n=")[1].rstrip(")")) for x in ax.texts)
+    assert shown == 2000                                        # every recording in one cell
+    assert fig.get_size_inches()[0] < 15
+    _written(fig, tmp_path, "binned")
+
+
 def _colour_bar_label(fig, ax):
     """The label of the colour bar of the image on ``ax`` (None without one)."""
     cb = ax.images[0].colorbar

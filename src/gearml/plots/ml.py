@@ -117,10 +117,47 @@ def coverage_figure(table: pd.DataFrame, coverage: float, title: str, band: floa
     return fig
 
 
+#: more distinct speeds or torques than this and the condition heat map bins them
+CONDITION_MAX_LEVELS = 10
+#: bins per axis of a binned condition heat map
+CONDITION_BINS = 8
+
+
+def _binned_conditions(table: pd.DataFrame) -> pd.DataFrame:
+    """``table`` with an axis of more than :data:`CONDITION_MAX_LEVELS` distinct values
+    (drawn operating points: each gearbox its own duty point) put into
+    :data:`CONDITION_BINS` equal-width bins labelled by their range, the accuracy
+    recording-weighted within a cell: one cell per distinct value made the full-size
+    design's figure tens of thousands of cells (15 GB to render)."""
+    t = table.copy()
+    for col in ("speed_rpm", "torque_nm"):
+        v = t[col].to_numpy(float)
+        if len(np.unique(v)) <= CONDITION_MAX_LEVELS:
+            continue
+        edges = np.linspace(np.nanmin(v), np.nanmax(v), CONDITION_BINS + 1)
+        idx = np.clip(np.digitize(v, edges[1:-1]), 0, CONDITION_BINS - 1)
+        labels = np.array([f"{edges[i]:.3g}-{edges[i + 1]:.3g}" for i in range(CONDITION_BINS)])
+        order = {lab: i for i, lab in enumerate(labels)}
+        t[col] = pd.Categorical(labels[idx], categories=sorted(order, key=order.get), ordered=True)
+    n = t["n"].to_numpy(float)
+    t = t.assign(_hits=np.nan_to_num(t["accuracy"].to_numpy(float)) * n, _n=n)
+    g = t.groupby(["torque_nm", "speed_rpm"], observed=True)[["_hits", "_n"]].sum().reset_index()
+    return g.assign(accuracy=np.where(g._n > 0, g._hits / g._n.where(g._n > 0, 1.0), np.nan), n=g._n)
+
+
+def _level_label(v) -> str:
+    return f"{v:g}" if isinstance(v, (int, float, np.floating, np.integer)) else str(v)
+
+
 def condition_heatmap_figure(table: pd.DataFrame, title: str) -> Figure:
     """Accuracy per operating condition: ``table`` has columns speed_rpm, torque_nm, accuracy
     (fraction correct, 0-1) and n (recordings); the colour scale is the whole 0-1 range, so
-    that colours compare between runs."""
+    that colours compare between runs. Drawn operating points (more than
+    :data:`CONDITION_MAX_LEVELS` distinct values on an axis) are binned
+    (:data:`CONDITION_BINS` ranges)."""
+    binned = any(table[c].nunique() > CONDITION_MAX_LEVELS for c in ("speed_rpm", "torque_nm"))
+    if binned:
+        table = _binned_conditions(table)
     grid = table.pivot(index="torque_nm", columns="speed_rpm", values="accuracy").sort_index()
     counts = table.pivot(index="torque_nm", columns="speed_rpm", values="n").reindex_like(grid)
     fig = _fig(max(4.5, 2.5 + 1.0 * grid.shape[1]), 1.6 + 0.7 * grid.shape[0])
@@ -130,10 +167,11 @@ def condition_heatmap_figure(table: pd.DataFrame, title: str) -> Figure:
     for (i, j), v in np.ndenumerate(grid.values):
         if np.isfinite(v):
             ax.text(j, i, f"{v:.2f}\n(n={int(counts.values[i, j])})", ha="center", va="center", fontsize=7)
-    ax.set_xticks(range(grid.shape[1]), [f"{c:g}" for c in grid.columns])
-    ax.set_yticks(range(grid.shape[0]), [f"{r:g}" for r in grid.index])
-    ax.set_xlabel("speed (rpm)")
-    ax.set_ylabel("torque (N m)")
+    ax.set_xticks(range(grid.shape[1]), [_level_label(c) for c in grid.columns],
+                  rotation=30 if binned else 0, fontsize=7 if binned else None)
+    ax.set_yticks(range(grid.shape[0]), [_level_label(r) for r in grid.index], fontsize=7 if binned else None)
+    ax.set_xlabel("speed (rpm)" + (", binned" if binned else ""))
+    ax.set_ylabel("torque (N m)" + (", binned" if binned else ""))
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
     return fig
