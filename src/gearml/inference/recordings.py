@@ -293,6 +293,8 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
     (None: no plot); ``baseline``: the machine's :class:`~gearml.inference.baseline.MachineBaseline`
     (a ``monitoring: baseline`` model needs it: FileError ``needs_baseline`` without)."""
     card = model.card
+    pair = gear_pair_preset(card.gear_pair)
+    teeth = (pair.pinion.teeth, pair.wheel.teeth)
     tsas, shafts = None, (None, None)   # (pinion, wheel) TSAs and baselines, where computed
     noise_info = {}
     if card.monitoring == "baseline" and baseline is None:
@@ -320,8 +322,6 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
                                       "with windows (features.window_s) or raise large_file_bytes")
     try:
         if model.input_kind == "features":
-            pair = gear_pair_preset(card.gear_pair)
-            teeth = (pair.pinion.teeth, pair.wheel.teeth)
             # one window at a time: a streamed channel is read window by window
             rpm_feat = rpm
             if feats.get("tsa_angle") == "speed" and not streamed and (rpm is None or np.isscalar(rpm)):
@@ -345,7 +345,7 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
             parts, gparts = [], []
             kw = {}
             if feats.get("image", {}).get("kind", "stft") == "tsa_residual":
-                kw = dict(teeth=gear_pair_preset(card.gear_pair).pinion.teeth, tach_v=tach, rpm=rpm)
+                kw = dict(teeth=teeth[0], tach_v=tach, rpm=rpm)
             for block in iter_recording_images(acc, fs, feats, **kw):
                 parts.append(model.predict_proba(block))
                 if grader is not None:
@@ -375,7 +375,7 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
     _range_warnings(warned, card, rpm_used, torque, fs_file, float(card.fs_hz), len(acc) / fs, feats_whole=
                     card.features.get("window_s") is None)
     if mesh_db < MESH_LINE_MIN_DB:
-        warned["no_mesh_lines"] = (f"mesh harmonics ({gear_pair_preset(card.gear_pair).pinion.teeth} x "
+        warned["no_mesh_lines"] = (f"mesh harmonics ({teeth[0]} x "
                                    f"{rpm_used:g} rpm / 60 and multiples, +-3 %) stand {mesh_db:.1f} dB above "
                                    f"the neighbouring spectrum, below {MESH_LINE_MIN_DB:g} dB: no gear mesh "
                                    "of the model's pair at this speed; the verdict is not to be trusted")
@@ -386,7 +386,6 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
            "mesh_line_db": mesh_db, **base_info, **noise_info,
            "warnings": ";".join(warned),
            "warning_details": "; ".join(f"{k}: {v}" for k, v in warned.items())}
-    teeth = (gear_pair_preset(card.gear_pair).pinion.teeth, gear_pair_preset(card.gear_pair).wheel.teeth)
     if out["faulty"] and tach is not None and tsas is None:
         tsas, _ = _recording_tsas(sig, teeth, feats.get("tsa_angle", "speed"), min(len(acc), _LOCALIZE_MAX_SAMPLES))
     located, location = tooth_columns(out["faulty"], tach is not None, tsas[0] if tsas else None, shafts[0],

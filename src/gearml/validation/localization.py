@@ -72,6 +72,16 @@ def _event_phase(wd, teeth: int, tooth: int) -> float:
     return float(rel - teeth if rel >= teeth / 2 else rel)
 
 
+def _unit_baselines(ds, unit_rows: pd.DataFrame, teeth, tsa_angle: str) -> dict:
+    """Operating point -> the pinion TSABaseline of one unit's baseline recordings there
+    (None where none covers 2 revolutions)."""
+    bases = {}
+    for point, mp in unit_rows[unit_rows.baseline.astype(bool)].groupby(list(OPERATING_POINT)):
+        got = [t for t in (_tsas(ds, i, teeth, tsa_angle)[0] for i in mp.index) if t is not None]
+        bases[point if isinstance(point, tuple) else (point,)] = tsa_baseline(got) if got else None
+    return bases
+
+
 def _oracle_teeth(ds, pitted: pd.DataFrame, whitened: dict, dynamics: dict, tsa_angle: str, teeth,
                   progress: bool) -> dict:
     """recording_id -> the tooth the signature-knowing matched filter names (module docstring)."""
@@ -117,10 +127,7 @@ def localization_table(ds, units=None, tsa_angle: str = "speed", progress: bool 
         if pitted.empty:
             continue
         all_pitted.append(pitted)
-        bases = {}
-        for point, mp in mu[mu.baseline.astype(bool)].groupby(list(OPERATING_POINT)):
-            got = [t for t in (_tsas(ds, i, teeth, tsa_angle)[0] for i in mp.index) if t is not None]
-            bases[point if isinstance(point, tuple) else (point,)] = tsa_baseline(got) if got else None
+        bases = _unit_baselines(ds, mu, teeth, tsa_angle)
         for i, r in pitted.iterrows():
             t = _tsas(ds, i, teeth, tsa_angle)[0]
             point = tuple(r[k] for k in OPERATING_POINT)
@@ -246,10 +253,7 @@ def detection_scores(ds, units=None, tsa_angle: str = "speed", progress: bool = 
     from tqdm.auto import tqdm
     rows = []
     for unit, mu in tqdm(m.groupby("unit_id", sort=True), desc="detect", unit="unit", disable=not progress):
-        bases = {}
-        for point, mp in mu[mu.baseline.astype(bool)].groupby(list(OPERATING_POINT)):
-            got = [t for t in (_tsas(ds, i, teeth, tsa_angle)[0] for i in mp.index) if t is not None]
-            bases[point if isinstance(point, tuple) else (point,)] = tsa_baseline(got) if got else None
+        bases = _unit_baselines(ds, mu, teeth, tsa_angle)
         for i, r in mu[~mu.baseline.astype(bool)].iterrows():
             t = _tsas(ds, i, teeth, tsa_angle)[0]
             base = bases.get(tuple(r[k] for k in OPERATING_POINT))
