@@ -273,13 +273,16 @@ def per_sample_rpm(sig, n: int) -> np.ndarray:
     return np.asarray(rpm_from_tach(np.asarray(sig.tach, float), sig.fs_hz).rpm, float)
 
 
-def _recording_tsas(sig: Signals, teeth: tuple[int, int], tsa_angle: str, n: int):
+def _recording_tsas(sig: Signals, teeth: tuple[int, int], tsa_angle: str, n: int, rpm_s=None):
     """``((pinion, wheel) TSAs, mean speed rpm)`` of the first ``n`` samples of a recording,
-    revolutions from its tach (the TSA's origin) where it has one."""
+    revolutions from its tach (the TSA's origin) where it has one; ``rpm_s``: its speed per
+    sample if already known (:func:`per_sample_rpm`), else derived here."""
     a = np.asarray(sig.acc[:n], float)
     tach = None if sig.tach is None else np.asarray(sig.tach[:n], float)
-    rpm = sig.rpm if sig.rpm is None or np.isscalar(sig.rpm) else sig.rpm[:n]
-    rpm_s = per_sample_rpm(replace(sig, acc=a, tach=tach, rpm=rpm), n)
+    if rpm_s is None:
+        rpm = sig.rpm if sig.rpm is None or np.isscalar(sig.rpm) else sig.rpm[:n]
+        rpm_s = per_sample_rpm(replace(sig, acc=a, tach=tach, rpm=rpm), n)
+    rpm_s = np.asarray(rpm_s, float)[:n]
     return recording_tsas(a, sig.fs_hz, teeth, tach_v=tach, rpm=rpm_s, tsa_angle=tsa_angle), float(np.mean(rpm_s))
 
 
@@ -331,7 +334,9 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
             rows = recording_scalar_features(acc, fs, feats, teeth, tach_v=tach, rpm=rpm_feat)
             inputs = pd.DataFrame(rows)
             if baseline is not None:
-                tsas, speed_mean = _recording_tsas(sig, teeth, feats.get("tsa_angle", "speed"), len(acc))
+                # the per-sample speed the features used, when they derived one
+                known = rpm_feat if rpm_feat is not rpm else None
+                tsas, speed_mean = _recording_tsas(sig, teeth, feats.get("tsa_angle", "speed"), len(acc), known)
                 rel, shafts = baseline.columns(rec.path, tsas, teeth, speed_mean, torque)
                 base_info = {"n_baseline": rel.pop("n_baseline"), "baseline_speed_rpm": rel.pop("baseline_speed_rpm")}
                 for k, v in rel.items():
