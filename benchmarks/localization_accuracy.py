@@ -1,20 +1,22 @@
 """Faulty-tooth localization on the held-out units of a dataset (issue #17).
 
     .venv/bin/python benchmarks/localization_accuracy.py [--experiment fleet] [--split test]
-        [--max-units N] [--no-oracle] [--detection] [-- extra train overrides]
+        [--max-units N] [--no-oracle] [--no-subspace] [--detection] [-- extra train overrides]
 
 Composes ``python -m gearml.train experiment=<experiment>`` (its dataset and its split by
 unit), takes the units of ``--split``, names the pitted tooth of every pitting recording of
 them (:func:`gearml.validation.localization.localization_table`: baseline-relative against
 the unit's healthy baseline at the same operating point, cold, and the two simple
 baselines; and, unless ``--no-oracle``, the matched filter that knows each pit's signature
-from the recording's noiseless twins: what the data allow), prints top-1 accuracy per SNR
+from the recording's noiseless twins: what the data allow; and, unless ``--no-subspace``,
+the teeth scored by the learned modulation subspace of ``features.modulation``, fitted on
+the split's *training* units as ``gearml.train`` fits it), prints top-1 accuracy per SNR
 and grade, writes the per-recording table to
 ``data/localization/<dataset>_<split>.parquet`` and ends with one ``RESULT`` line (top-1 of
 the baseline-relative method for moderate-and-worse pits at >= 10 dB and slight pits at
 20 dB: the issue's goals). ``--detection`` instead scores the localizer as a detector: AUROC
 per SNR of the highest tooth score over every monitored recording of the split, beside the
-plain-sector statistic ``rel_band_sector_z_max``
+plain-sector statistic ``rel_band_sector_z_max`` and the learned subspace's ``rel_mod_z_max``
 (:func:`gearml.validation.localization.detection_scores`).
 """
 
@@ -37,6 +39,8 @@ def main() -> None:
     ap.add_argument("--max-units", type=int, default=None, help="the first N units of the split (quick look)")
     ap.add_argument("--no-oracle", action="store_true", help="skip the signature-knowing reference (no simulation)")
     ap.add_argument("--detection", action="store_true", help="AUROC per SNR of the highest tooth score")
+    ap.add_argument("--no-subspace", action="store_true",
+                    help="skip the learned modulation subspace (fitted on the split's training units)")
     ap.add_argument("extra", nargs="*", help="further train overrides (after --)")
     args = ap.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -55,11 +59,13 @@ def main() -> None:
     units = sorted(ds.manifest.unit_id[pick].unique())
     if args.max_units:
         units = units[:args.max_units]
+    subspace = None if args.no_subspace else _subspace(ds, cfg, split)
     if args.detection:
-        _detection(ds, units, cfg.features.get("tsa_angle", "speed"), t0)
+        _detection(ds, units, cfg.features.get("tsa_angle", "speed"), t0, subspace)
         return
     table = localization_table(ds, units, tsa_angle=cfg.features.get("tsa_angle", "speed"), progress=True,
-                               dynamics=None if args.no_oracle else ds.card["config"]["dynamics"])
+                               dynamics=None if args.no_oracle else ds.card["config"]["dynamics"],
+                               subspace=subspace)
     acc = accuracy_table(table)
     print(f"{Path(cfg.data.dataset).name}, {args.split} units: {len(units)}, pitted recordings: {len(table)}")
     print(acc.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
@@ -83,17 +89,33 @@ def main() -> None:
     print(f"RESULT top1_moderate_plus_ge10db={top1(hi):.3f} top1_slight_20db={top1(slight):.3f} "
           f"oracle_moderate_plus_ge10db={top1(hi, 'tooth_oracle'):.3f} "
           f"oracle_slight_20db={top1(slight, 'tooth_oracle'):.3f} "
+          f"subspace_moderate_plus_ge10db={top1(hi, 'tooth_subspace'):.3f} "
+          f"subspace_slight_20db={top1(slight, 'tooth_subspace'):.3f} "
           f"n={len(table)} wall_s={time.perf_counter() - t0:.0f}")
 
 
-def _detection(ds, units, tsa_angle: str, t0: float) -> None:
+def _subspace(ds, cfg, split):
+    """The learned modulation subspace, fitted as ``train features.modulation=true`` fits it:
+    on the training units of this split (never the units scored here unless --split train/all)."""
+    from gearml.datasets.feature_cache import modulation_coefficient_table
+    from gearml.training.modulation import fit_recordings, fit_subspace
+    ids = fit_recordings(ds.manifest, dict(zip(ds.manifest.recording_id, split)), cfg.seed)
+    sub = fit_subspace(modulation_coefficient_table(ds, ids, cfg.features, progress=True))
+    print(f"modulation subspace: {sub.n_fitted} training recordings, variance fractions "
+          + " / ".join(f"{v:.3f}" for v in sub.variance_fraction))
+    return sub
+
+
+def _detection(ds, units, tsa_angle: str, t0: float, subspace=None) -> None:
     from sklearn.metrics import roc_auc_score
 
     from gearml.validation.localization import detection_scores
-    d = detection_scores(ds, units, tsa_angle, progress=True)
+    d = detection_scores(ds, units, tsa_angle, progress=True, subspace=subspace)
     y = (d.grade > 0).to_numpy()
     out = {}
-    for col in ("tooth_z_max", "rel_band_sector_z_max"):
+    for col in ("tooth_z_max", "rel_band_sector_z_max", "rel_mod_z_max"):
+        if col not in d:
+            continue
         for snr, g in d.groupby(d.snr_db.fillna(np.inf)):
             yy = (g.grade > 0).to_numpy()
             if 0 < yy.sum() < len(yy):

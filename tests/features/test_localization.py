@@ -6,9 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from gearml.features.baseline import recording_tsas, tsa_baseline
+from gearml.features.baseline import recording_tsas, tsa_baseline, whitened_difference
 from gearml.features.localization import (TOOTH_WINDOW_START_MESH_PERIODS, locate_tooth, tooth_energy_z,
                                           tooth_of_angle, tooth_windows)
+from gearml.features.modulation import ModulationSubspace, modulation_basis, modulation_coefficients
 from gearml.features.tsa import TSAResult
 from gearml.physics.faults import Pit, PittedTooth
 from gearml.physics.geometry import gear_pair_preset
@@ -117,3 +118,19 @@ def test_pit_on_tooth_k_is_reported_as_tooth_k_at_any_start_angle_and_speed():
             assert (rel.tooth, cold.tooth) == (tooth, tooth), (rpm, tooth, ang)
             assert tooth_of_angle(rel.angle_deg, teeth[0]) == tooth
             assert rel.score > 5.0 + rel.runner_up_score
+    # the learned modulation subspace, fitted on the 300 rpm pits at their tooth, names the
+    # pitted tooth at 500 rpm too (a speed it never saw: the templates are the unit's own
+    # mesh waveform there)
+    fit_base = tsa_baseline([t for k, t in tsas.items() if k[0] == "base" and k[1] == 300.0])
+    coefs = []
+    for (kind, r, tooth, ang), t in tsas.items():
+        if kind == "pit" and r == 300.0:
+            wd = whitened_difference(t, fit_base, teeth[0])
+            basis = modulation_basis(fit_base.spectrum, wd.noise, teeth[0], [tooth])[0]
+            coefs.append(modulation_coefficients(wd.white, basis))
+    sub = ModulationSubspace.fit(coefs, dims=2)
+    base = tsa_baseline([t for k, t in tsas.items() if k[0] == "base" and k[1] == 500.0])
+    for (kind, r, tooth, ang), t in tsas.items():
+        if kind == "pit" and r == 500.0:
+            loc = locate_tooth(t, teeth[0], base, subspace=sub)
+            assert loc.method == "subspace" and loc.tooth == tooth and loc.score > 5.0 + loc.runner_up_score

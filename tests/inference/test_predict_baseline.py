@@ -18,8 +18,9 @@ from predict_setup import _cfg
 
 @pytest.fixture(scope="module")
 def units_model(ci_units_root, tmp_path_factory):
-    """A baseline-relative boosting model trained on a copy of the session's ci_units
-    (4 gearboxes: 2 baseline, 1 healthy, 1 severe state at 300 rpm), and each unit's
+    """A baseline-relative boosting model (with the learned modulation statistic) trained on a
+    copy of the session's ci_units (4 gearboxes: 2 baseline, 1 healthy, 1 severe state at
+    300 rpm), and each unit's
     recordings written as NPZ files (accel, tach, speed channels): ``<root>/files/<unit>/
     {baseline,monitored}/<recording_id>.npz``."""
     from gearml._app import compose_config
@@ -28,8 +29,8 @@ def units_model(ci_units_root, tmp_path_factory):
     shutil.copytree(ci_units_root, root, dirs_exist_ok=True)
     cfg = compose_config("train", ["data=demo_units", "data.dataset=${data_root}/datasets/ci_units",
                                    f"data_root={root}", f"logger.tracking_uri=sqlite:///{root}/mlflow.db",
-                                   "features.baseline=true", "features.tsa_angle=speed",
-                                   "model.n_estimators=20", "trainer.progress=false"])
+                                   "features.baseline=true", "features.modulation=true",
+                                   "features.tsa_angle=speed", "model.n_estimators=20", "trainer.progress=false"])
     cfg["_cwd"] = str(root)
     res = train(cfg)
     ds = open_dataset(root / "datasets" / "ci_units")
@@ -65,6 +66,21 @@ def test_files_of_a_held_out_unit_score_as_in_training(units_model, tmp_path):
     both = out.merge(test_pred[["recording_id", "p_faulty"]], on="recording_id", suffixes=("", "_train"))
     assert len(both) == len(out) == 2
     np.testing.assert_allclose(both.p_faulty, both.p_faulty_train, rtol=1e-6, atol=1e-9)
+
+
+def test_the_learned_modulation_statistic_is_an_input_rebuilt_from_the_card(units_model):
+    """features.modulation: the subspace fitted on the training units' severe recordings only
+    (2 units here), carried in the card, and its rel_mod_z_max one of the detector's inputs."""
+    from gearml.models.card import ModelCard
+    root, res, ds, _ = units_model
+    det = mlflow.pyfunc.load_model(f"models:/gearml-detector/{res['registered']['gearml-detector']}")
+    cols = [c.name for c in det.metadata.get_input_schema().inputs]
+    assert "rel_mod_z_max" in cols and "rel_mod_tooth" not in cols
+    card = ModelCard.read(Path(mlflow.artifacts.download_artifacts(
+        f"models:/gearml-detector/{res['registered']['gearml-detector']}")) / "extra_files" / "feature_config.json")
+    run = mlflow.MlflowClient(res["tracking_uri"]).get_run(res["run_id"])
+    assert card.modulation is not None and card.modulation["n_fitted"] == int(run.data.params["modulation.n_fitted"])
+    assert card.modulation["n_fitted"] == 2
 
 
 def test_a_baseline_table_and_a_baseline_file_scored_against_the_others(units_model, tmp_path):
@@ -161,7 +177,8 @@ def test_flagged_files_name_the_pitted_tooth_and_files_without_a_tach_name_none(
     assert len(flagged) >= 1, out[["name", "p_faulty", "faulty"]]
     for _, r in flagged.iterrows():
         t = truth[r["name"]]
-        assert (r.faulty_tooth, r.faulty_tooth_method, r.faulty_tooth_reason) == (t, "baseline", "")
+        # the model carries a learned modulation subspace: the teeth are scored with it
+        assert (r.faulty_tooth, r.faulty_tooth_method, r.faulty_tooth_reason) == (t, "subspace", "")
         assert tooth_of_angle(r.faulty_tooth_angle_deg, 19) == t
         assert r.faulty_tooth_runner_up != t and r.faulty_tooth_score > r.faulty_tooth_runner_up_score + 5
         assert len(r.tooth_scores.split(";")) == 19

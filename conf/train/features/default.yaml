@@ -17,3 +17,6 @@ image:                 # CNN input: Kaiser(256, beta 5) STFT -> fixed-size dB im
 # true: add each recording's statistics against its own unit's healthy baseline (units
 # designs, boosting): the model then serves the baseline-relative task
 baseline: false
+# true (needs baseline: true): add the learned matched-subspace statistic of the tooth's mesh
+# modulation (gearml.features.modulation), fitted on the training units' pitted recordings
+modulation: false

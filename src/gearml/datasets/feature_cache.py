@@ -7,6 +7,9 @@
   statistics (:func:`gearml.features.baseline.baseline_statistics`) of its pinion and wheel
   TSAs against the mean TSA of its own unit's baseline recordings at the same operating
   point; a baseline recording is compared with the unit's other baseline recordings there.
+* :func:`modulation_table` (units designs): one row per monitored recording of the learned
+  matched-subspace statistic (:mod:`gearml.features.modulation`) against the same baseline,
+  for a subspace fitted on training units' :func:`modulation_coefficient_table`.
 * :func:`image_cache`: float32 ``(n_windows, 1, n_freq, n_time)`` spectrogram images in
   one ``.npy`` (memory-mapped on read) with an index table, for the CNN.
 
@@ -35,14 +38,18 @@ from gearml.common.atomic import atomic_save_npy, atomic_write_json, atomic_writ
 from gearml.common.config import to_dict
 from gearml.datasets.executors import ExecutorConfig, run_tasks
 from gearml.datasets.store import Dataset
-from gearml.features.baseline import BASELINE_COLUMNS, baseline_columns, recording_tsas, tsa_baseline
+from gearml.features.baseline import (BASELINE_COLUMNS, baseline_columns, recording_tsas, tsa_baseline,
+                                      whitened_difference)
 from gearml.features.config import FeatureConfig
+from gearml.features.modulation import (MODULATION_KEYS, ModulationSubspace, modulation_basis,
+                                        modulation_coefficients, modulation_statistics)
 from gearml.features.scalar import scalar_features
 from gearml.features.spectral import spectrogram_image
 from gearml.features.tsa import reference_marks, time_synchronous_average, tsa_residual_image
 from gearml.physics.geometry import gear_pair_preset
 
-__all__ = ["BASELINE_COLUMNS", "OPERATING_POINT", "baseline_table", "DEFAULT_FEATURES", "FeatureConfig", "cache_key", "feature_key", "feature_table", "image_cache", "recording_images",
+__all__ = ["BASELINE_COLUMNS", "OPERATING_POINT", "baseline_table", "modulation_coefficient_table",
+           "modulation_table", "DEFAULT_FEATURES", "FeatureConfig", "cache_key", "feature_key", "feature_table", "image_cache", "recording_images",
            "recording_scalar_features", "iter_recording_images", "window_bounds"]
 
 #: The default ``features`` mapping (:class:`FeatureConfig`'s defaults).
@@ -227,28 +234,65 @@ def _recording_tsas(sig, channels: list[str], fs: float, feats: FeatureConfig, t
     return recording_tsas(acc, fs, teeth, tach_v=tach, rpm=rpm, tsa_angle=feats.tsa_angle)
 
 
+def _unit_compared(root: str, rows: list[dict], feats: FeatureConfig, teeth: tuple[int, int],
+                   channels: list[str], fs: float, score_ids=None):
+    """For each recording of one unit (``rows``; only those in ``score_ids`` if given): ``(row,
+    tsas, shafts, n_base)`` -- its (pinion, wheel) TSAs, the (pinion, wheel)
+    :class:`~gearml.features.baseline.TSABaseline` of the unit's *other* baseline recordings
+    at its operating point (None for a shaft none covers) and how many there are. TSAs are
+    computed once each, and only for the recordings used."""
+    shards: dict[str, np.ndarray] = {}
+    tsas: dict[str, tuple] = {}
+
+    def tsa_of(r):
+        if r["recording_id"] not in tsas:
+            arr = shards.setdefault(r["shard"], np.load(Path(root) / r["shard"], mmap_mode="r"))
+            tsas[r["recording_id"]] = _recording_tsas(arr[r["shard_row"]], channels, fs, feats, teeth)
+        return tsas[r["recording_id"]]
+
+    means: dict[tuple, object] = {}     # one baseline per (shaft, recordings): the states share it
+    for r in rows:
+        if score_ids is not None and r["recording_id"] not in score_ids:
+            continue
+        point = tuple(r[k] for k in OPERATING_POINT)
+        base = tuple(b for b in rows if b["baseline"] and b["recording_id"] != r["recording_id"]
+                     and tuple(b[k] for k in OPERATING_POINT) == point)
+        ids = tuple(b["recording_id"] for b in base)
+        shafts = []
+        for shaft in range(2):
+            theirs = [t for t in (tsa_of(b)[shaft] for b in base) if t is not None]
+            if theirs and (shaft, ids) not in means:
+                means[shaft, ids] = tsa_baseline(theirs)
+            shafts.append(means[shaft, ids] if theirs else None)
+        yield r, tsa_of(r), shafts, len(base)
+
+
 def _unit_baseline_rows(root: str, rows: list[dict], feats: FeatureConfig, teeth: tuple[int, int],
                         channels: list[str], fs: float) -> list[dict]:
     """Baseline-relative statistics of every recording of one unit (``rows``)."""
-    shards: dict[str, np.ndarray] = {}
-    tsas = {}
-    for r in rows:
-        arr = shards.setdefault(r["shard"], np.load(Path(root) / r["shard"], mmap_mode="r"))
-        tsas[r["recording_id"]] = _recording_tsas(arr[r["shard_row"]], channels, fs, feats, teeth)
+    return [{"recording_id": r["recording_id"], "n_baseline": n, **baseline_columns(tsas, shafts, teeth)}
+            for r, tsas, shafts, n in _unit_compared(root, rows, feats, teeth, channels, fs)]
+
+
+def _unit_modulation_rows(root: str, rows: list[dict], feats: FeatureConfig, teeth: tuple[int, int],
+                          channels: list[str], fs: float, subspace: dict | None, ids) -> list[dict]:
+    """With ``subspace`` None: the modulation coefficients of the recordings ``ids`` of one unit at
+    their labelled tooth (``c0`` .. ``c15``), for fitting; else the matched-subspace statistics
+    (:data:`MODULATION_KEYS`) of its monitored recordings."""
+    sub = None if subspace is None else ModulationSubspace.from_dict(subspace)
     out = []
-    means: dict[tuple, object] = {}     # one baseline per (shaft, recordings): the states share it
-    for r in rows:
-        point = tuple(r[k] for k in OPERATING_POINT)
-        base = tuple(b["recording_id"] for b in rows if b["baseline"] and b["recording_id"] != r["recording_id"]
-                     and tuple(b[k] for k in OPERATING_POINT) == point)
-        shafts = []
-        for shaft in range(2):
-            theirs = [t for t in (tsas[b][shaft] for b in base) if t is not None]
-            if theirs and (shaft, base) not in means:
-                means[shaft, base] = tsa_baseline(theirs)
-            shafts.append(means[shaft, base] if theirs else None)
-        values = baseline_columns(tsas[r["recording_id"]], shafts, teeth)
-        out.append({"recording_id": r["recording_id"], "n_baseline": len(base), **values})
+    for r, tsas, shafts, _ in _unit_compared(root, rows, feats, teeth, channels, fs, ids):
+        row = {"recording_id": r["recording_id"]}
+        if tsas[0] is not None and shafts[0] is not None:
+            wd = whitened_difference(tsas[0], shafts[0], teeth[0])
+            if sub is None:
+                basis = modulation_basis(shafts[0].spectrum, wd.noise, teeth[0], [int(r["faulty_tooth"])])[0]
+                row.update({f"c{i}": float(v) for i, v in enumerate(modulation_coefficients(wd.white, basis))})
+            else:
+                row.update(modulation_statistics(wd.white, shafts[0].spectrum, wd.noise, teeth[0], sub))
+        elif sub is not None:
+            row.update({"rel_mod_z_max": float("nan"), "rel_mod_tooth": -1.0})
+        out.append(row)
     return out
 
 
@@ -334,6 +378,70 @@ def baseline_table(dataset: Dataset, cfg: FeatureConfig | dict | None = None, n_
     table = pd.DataFrame([r for part in parts for r in part])
     atomic_write_parquet(path, table)
     atomic_write_json(path.with_name("feature_config.json"), {"kind": "baseline", "config": settings})
+    return table
+
+
+def _units_manifest(dataset: Dataset, what: str) -> pd.DataFrame:
+    man = dataset.manifest
+    for col in ("unit_id", "baseline"):
+        if col not in man.columns:
+            raise ValueError(f"dataset {dataset.root}: manifest has no column {col!r}: {what} "
+                             "need a units design (generate design=units)")
+    return man
+
+
+def _unit_jobs(dataset: Dataset, man: pd.DataFrame, feats: FeatureConfig, *extra) -> list[tuple]:
+    cols = ["recording_id", "shard", "shard_row", "baseline", "faulty_tooth", *OPERATING_POINT]
+    teeth, channels, fs = _teeth(dataset), list(dataset.channels), dataset.fs_hz
+    return [(str(dataset.root), g[cols].to_dict("records"), feats, teeth, channels, fs, *extra)
+            for _, g in man.groupby("unit_id", sort=True)]
+
+
+def modulation_coefficient_table(dataset: Dataset, recording_ids, cfg: FeatureConfig | dict | None = None,
+                                 n_jobs: int | None = -1, progress: bool = True,
+                                 executor: ExecutorConfig | None = None) -> pd.DataFrame:
+    """The modulation coefficients (:func:`gearml.features.modulation.modulation_coefficients`,
+    columns ``c0`` .. ``c15``) of the pitted recordings ``recording_ids`` of a units design at
+    their labelled ``faulty_tooth``, each against its unit's baseline at its operating point:
+    what :meth:`~gearml.features.modulation.ModulationSubspace.fit` learns from (not cached:
+    the caller picks the training recordings)."""
+    man = _units_manifest(dataset, "modulation coefficients")
+    ids = set(recording_ids)
+    sel = man[man.recording_id.isin(ids)]
+    if sel.empty:
+        return pd.DataFrame(columns=["recording_id"])
+    bad = sel[sel.faulty_tooth.astype(int) < 0]
+    if not bad.empty:
+        raise ValueError(f"dataset {dataset.root}: recording {bad.recording_id.iloc[0]!r} has faulty_tooth "
+                         f"{int(bad.faulty_tooth.iloc[0])}: modulation coefficients need a pitted tooth")
+    feats, _ = _resolve(cfg)
+    units = man[man.unit_id.isin(set(sel.unit_id))]
+    jobs = _unit_jobs(dataset, units, feats, None, ids)
+    parts = _map_shards(_unit_modulation_rows, jobs, _executor(n_jobs, executor), "modulation coefficients",
+                        progress)
+    return pd.DataFrame([r for part in parts for r in part])
+
+
+def modulation_table(dataset: Dataset, subspace: ModulationSubspace, cfg: FeatureConfig | dict | None = None,
+                     n_jobs: int | None = -1, progress: bool = True,
+                     executor: ExecutorConfig | None = None) -> pd.DataFrame:
+    """The learned matched-subspace statistics (:data:`MODULATION_KEYS`) of every monitored
+    recording of a units design against its own unit's baseline at its operating point, as
+    :func:`baseline_table` compares (cached, keyed also by the ``subspace``)."""
+    man = _units_manifest(dataset, "modulation statistics")
+    feats, settings = _resolve(cfg)
+    key = feature_key(dataset, {"tsa_angle": settings["tsa_angle"], "subspace": subspace.to_dict()}, "modulation")
+    path = dataset.root / "features" / key / "modulation.parquet"
+    if path.is_file():
+        return pd.read_parquet(path)
+    ids = set(man.recording_id[~man.baseline.astype(bool)])
+    jobs = _unit_jobs(dataset, man, feats, subspace.to_dict(), ids)
+    parts = _map_shards(_unit_modulation_rows, jobs, _executor(n_jobs, executor), "modulation statistics",
+                        progress)
+    table = pd.DataFrame([r for part in parts for r in part], columns=["recording_id", *MODULATION_KEYS])
+    atomic_write_parquet(path, table)
+    atomic_write_json(path.with_name("feature_config.json"),
+                      {"kind": "modulation", "config": settings, "subspace": subspace.to_dict()})
     return table
 
 

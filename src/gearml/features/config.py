@@ -55,6 +55,10 @@ class FeatureConfig:
     # healthy baseline (gearml.features.baseline; units designs, boosting); the model then
     # serves the baseline-relative task (ModelCard.monitoring)
     baseline: bool = False
+    # true (with baseline): add the learned matched-subspace statistic of the tooth's mesh
+    # modulation (gearml.features.modulation: rel_mod_z_max), its subspace fitted on the
+    # training units' pitted recordings and carried in the model card
+    modulation: bool = False
 
     @classmethod
     def from_dict(cls, data, owner: str = "features") -> FeatureConfig:

@@ -46,6 +46,7 @@ import numpy as np
 
 from gearml.common.checks import positive_int, require
 from gearml.features.baseline import TSABaseline, whitened_difference
+from gearml.features.modulation import ModulationSubspace, modulation_tooth_z
 from gearml.features.tsa import TSAResult, whitened_residual
 
 __all__ = ["TOOTH_WINDOW_START_MESH_PERIODS", "ToothLocation", "locate_tooth", "tooth_energy_z",
@@ -63,7 +64,9 @@ class ToothLocation:
     angle_deg: float           #: pinion angle of the event (energy centroid in its window), from the mark
     runner_up: int             #: the tooth with the second-highest score
     scores: tuple[float, ...]  #: (Z,) energy z-score of every tooth's window, tooth 0 first
-    method: str                #: "baseline" (TSA minus the unit's baseline) or "residual" (cold)
+    #: "baseline" (TSA minus the unit's baseline), "subspace" (the same, scored by the learned
+    #: modulation subspace) or "residual" (cold)
+    method: str
 
     @property
     def score(self) -> float:
@@ -129,11 +132,20 @@ def _centroid_deg(energy: np.ndarray, tooth: int, teeth: int, start: float) -> f
 
 
 def locate_tooth(result: TSAResult, teeth: int, baseline: TSABaseline | None = None,
-                 start_mesh_periods: float = TOOTH_WINDOW_START_MESH_PERIODS) -> ToothLocation | None:
+                 start_mesh_periods: float = TOOTH_WINDOW_START_MESH_PERIODS,
+                 subspace: ModulationSubspace | None = None) -> ToothLocation | None:
     """The pinion tooth that a fault sits on, in the module's convention, from the pinion TSA
     ``result`` (revolutions starting at the tach mark) and, if given, the unit's healthy
     ``baseline`` at this operating point; None when the noise cannot be estimated (fewer
-    than 2 revolutions). ``teeth``: the pinion's tooth count."""
+    than 2 revolutions). ``teeth``: the pinion's tooth count.
+
+    With a ``baseline`` and a learned ``subspace`` (a model trained with
+    ``features.modulation``) the scores are the matched-subspace z-scores of
+    :func:`gearml.features.modulation.modulation_tooth_z` instead of the window energies
+    (method ``subspace``; the event angle is still the energy centroid in the named
+    tooth's window). On the ``fleet`` test units it names the right tooth more often: top-1
+    0.89 vs 0.84 for moderate and worse pits at >= 10 dB, 0.44 vs 0.28 for slight pits at
+    20 dB (``benchmarks/localization_accuracy.py``)."""
     z = positive_int("", "teeth", teeth, 2)
     if result.n_averages < 2:
         return None
@@ -143,7 +155,7 @@ def locate_tooth(result: TSAResult, teeth: int, baseline: TSABaseline | None = N
         n = 2 * k                                   # no kept order is the grid's Nyquist order
         white, power, gain = (np.zeros(k + 1, complex), np.zeros(k + 1), np.zeros(k + 1))
         white[1:k], power[1:k], gain[1:k] = wd.white, 1.0, wd.transfer_gain
-        method = "baseline"
+        method = "baseline" if subspace is None else "subspace"
     else:
         wr = whitened_residual(result, z)
         if wr is None:
@@ -153,6 +165,8 @@ def locate_tooth(result: TSAResult, teeth: int, baseline: TSABaseline | None = N
         power = (np.abs(white) > 0).astype(float)
         method = "residual"
     scores, energy = tooth_energy_z(white, power, gain, n, z, start_mesh_periods)
+    if method == "subspace":
+        scores = modulation_tooth_z(wd.white, baseline.spectrum, wd.noise, z, subspace)
     if not np.all(np.isfinite(scores)):
         return None
     order = np.argsort(-scores, kind="stable")

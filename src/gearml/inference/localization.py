@@ -32,13 +32,15 @@ def _empty(reason: str) -> dict:
     return out
 
 
-def tooth_columns(called_faulty: bool, has_tach: bool, pinion_tsa, pinion_baseline, teeth: int):
+def tooth_columns(called_faulty: bool, has_tach: bool, pinion_tsa, pinion_baseline, teeth: int,
+                  subspace=None):
     """``(columns, location)``: the :data:`TOOTH_COLUMNS` of one recording and the
     :class:`~gearml.features.localization.ToothLocation` (None when no tooth is named).
 
     ``pinion_tsa``: the recording's pinion TSA referenced to the tach (None: fewer than 2
     revolutions); ``pinion_baseline``: the machine's pinion :class:`TSABaseline` at this
-    operating point, or None (cold). ``tooth_scores``: every tooth's z-score, tooth 0
+    operating point, or None (cold); ``subspace``: the model card's learned modulation
+    subspace, if any (scores the teeth with it against the baseline). ``tooth_scores``: every tooth's z-score, tooth 0
     first, ``;``-separated."""
     if not called_faulty:
         return _empty("not_faulty"), None
@@ -46,7 +48,7 @@ def tooth_columns(called_faulty: bool, has_tach: bool, pinion_tsa, pinion_baseli
         return _empty("no_tach"), None
     if pinion_tsa is None:
         return _empty("too_short"), None
-    loc = locate_tooth(pinion_tsa, teeth, pinion_baseline)
+    loc = locate_tooth(pinion_tsa, teeth, pinion_baseline, subspace=subspace if pinion_baseline is not None else None)
     if loc is None:
         return _empty("no_estimate"), None
     return {"faulty_tooth": loc.tooth, "faulty_tooth_angle_deg": loc.angle_deg,

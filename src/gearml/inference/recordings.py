@@ -27,6 +27,7 @@ import pandas as pd
 from gearml.common.config import without_runtime
 from gearml.datasets.feature_cache import iter_recording_images, recording_scalar_features
 from gearml.features.baseline import recording_tsas
+from gearml.features.modulation import ModulationSubspace
 from gearml.features.mesh_lines import MESH_LINE_MIN_DB, mesh_line_contrast
 from gearml.features.tach import rpm_from_tach
 from gearml.inference.localization import tooth_columns
@@ -300,6 +301,7 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
     teeth = (pair.pinion.teeth, pair.wheel.teeth)
     tsas, shafts = None, (None, None)   # (pinion, wheel) TSAs and baselines, where computed
     noise_info = {}
+    modulation = ModulationSubspace.from_dict(card.modulation) if card.modulation is not None else None
     if card.monitoring == "baseline" and baseline is None:
         raise FileError("needs_baseline", "the model compares each recording with its machine's "
                                           "healthy baseline (card monitoring: baseline): give baseline=FOLDER_OR_TABLE")
@@ -337,7 +339,7 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
                 # the per-sample speed the features used, when they derived one
                 known = rpm_feat if rpm_feat is not rpm else None
                 tsas, speed_mean = _recording_tsas(sig, teeth, feats.get("tsa_angle", "speed"), len(acc), known)
-                rel, shafts = baseline.columns(rec.path, tsas, teeth, speed_mean, torque)
+                rel, shafts = baseline.columns(rec.path, tsas, teeth, speed_mean, torque, modulation)
                 base_info = {"n_baseline": rel.pop("n_baseline"), "baseline_speed_rpm": rel.pop("baseline_speed_rpm")}
                 for k, v in rel.items():
                     inputs[k] = v
@@ -394,7 +396,7 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
     if out["faulty"] and tach is not None and tsas is None:
         tsas, _ = _recording_tsas(sig, teeth, feats.get("tsa_angle", "speed"), min(len(acc), _LOCALIZE_MAX_SAMPLES))
     located, location = tooth_columns(out["faulty"], tach is not None, tsas[0] if tsas else None, shafts[0],
-                                      teeth[0])
+                                      teeth[0], modulation)
     out.update(located)
     if plot_dir and location is not None:
         Path(plot_dir).mkdir(parents=True, exist_ok=True)

@@ -29,6 +29,11 @@ coverage measured on it and on the test split, and the date) is optional in ever
 version too: a card without it reads as ``None`` (no sets or intervals). The calibration
 scores themselves are ``extra_files/conformal.json`` beside the grader.
 
+``modulation`` (the learned directions of :class:`gearml.features.modulation.ModulationSubspace`,
+as its ``to_dict``) is optional in every version: a model trained with
+``features.modulation`` needs them to compute its ``rel_mod_z_max`` input; a card without
+it reads as ``None``.
+
 A newer version than :data:`SCHEMA_VERSION`, an unknown field, or a missing or invalid
 value is a :class:`ModelCardError` naming the file, the field and the value.
 """
@@ -39,6 +44,8 @@ import json
 import math
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
+
+from gearml.features.modulation import ModulationSubspace
 
 __all__ = ["CALIBRATIONS", "CARD_FILE", "MONITORING", "RANGE_KEYS", "SCHEMA_VERSION", "TASKS",
            "ConformalSummary", "ModelCard", "ModelCardError", "operating_ranges"]
@@ -61,7 +68,7 @@ CALIBRATIONS = ("none", "sigmoid", "isotonic")
 #: ModelCard.training_ranges keys: [low, high] of the training recordings' operating points
 RANGE_KEYS = ("speed_rpm", "torque_nm", "fs_hz", "duration_s")
 #: fields a card of any version may lack, and the value it then has
-_OPTIONAL = {"training_ranges": None, "conformal": None}
+_OPTIONAL = {"training_ranges": None, "conformal": None, "modulation": None}
 
 
 class ModelCardError(ValueError):
@@ -148,6 +155,8 @@ class ModelCard:
     training_ranges: dict[str, tuple[float, float]] | None = None
     # the conformal grade sets and area intervals the grader carries; None: none
     conformal: ConformalSummary | None = None
+    # the learned modulation subspace of a features.modulation model (ModulationSubspace.to_dict)
+    modulation: dict | None = None
 
     def __post_init__(self):
         _validate(self, "model card")
@@ -307,6 +316,13 @@ def _validate(card: ModelCard, source: str) -> None:
         bad("detect_threshold", "must be a probability in [0, 1]")
     if card.conformal is not None and not isinstance(card.conformal, ConformalSummary):
         bad("conformal", "must be null or a mapping of the ConformalSummary fields")
+    if card.modulation is not None:
+        try:
+            ModulationSubspace.from_dict(card.modulation)
+        except (KeyError, TypeError, ValueError) as exc:
+            bad("modulation", f"must be null or a ModulationSubspace mapping ({exc})")
+    if bool(card.features.get("modulation")) != (card.modulation is not None):
+        bad("modulation", "must be given exactly when features.modulation is true")
     tr = card.training_ranges
     if tr is not None and (not isinstance(tr, dict) or not set(tr) <= set(RANGE_KEYS) or not all(
             isinstance(r, tuple) and len(r) == 2 and all(_number(x) and math.isfinite(x) for x in r)

@@ -23,7 +23,8 @@ __all__ = ["NON_FEATURE_COLUMNS", "ONSET_FALSE_ALARM_RATE", "baseline_metrics", 
            "evaluate_predictions", "feature_columns", "flat_metrics", "task_labels"]
 
 # a sector index (which tooth) is a location, not evidence of a fault
-NON_FEATURE_COLUMNS = set(LABEL_COLUMNS) | {"window", "split", "rel_sector_argmax", "rel_wheel_sector_argmax"}
+NON_FEATURE_COLUMNS = set(LABEL_COLUMNS) | {"window", "split", "rel_sector_argmax", "rel_wheel_sector_argmax",
+                                               "rel_mod_tooth"}
 
 
 def feature_columns(table: pd.DataFrame) -> list[str]:

@@ -540,9 +540,11 @@ def plot_tooth_localization(
     bx.set_xlabel("Pinion tooth (k: the k-th to engage after the mark)", fontsize="small")
     bx.set_ylabel("Score (z)", fontsize="small")
     bx.grid(True, axis="y", lw=0.3, alpha=0.5)
-    method = {"baseline": "TSA minus the machine's baseline", "residual": "TSA residual (no baseline)"}
+    method = {"baseline": "window energy of the whitened TSA minus the machine's baseline",
+              "subspace": "learned modulation-subspace energy of the whitened TSA minus the machine's baseline",
+              "residual": "window energy of the whitened TSA residual (no baseline)"}
     what = (f"tooth k engages {pitch:.2f}°·k after the mark; its window: [k + ½, k + 1½) mesh periods; "
-            f"score: window energy of the whitened {method.get(location.method, location.method)}")
+            f"score: {method.get(location.method, location.method)}")
     fig.suptitle(f"{title}\n{what}" if title else what, fontsize="small")
     fig.tight_layout()
     return save_png(fig, p)

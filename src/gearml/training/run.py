@@ -34,8 +34,11 @@ from gearml.datasets.config import DataConfig
 from gearml.datasets.executors import ExecutorConfig
 from gearml.datasets.store import open_dataset
 from gearml.datasets.splits import CALIBRATION, check_no_leak
-from gearml.datasets.feature_cache import baseline_table, feature_table, image_cache
+from gearml.datasets.feature_cache import (baseline_table, feature_table, image_cache, modulation_coefficient_table,
+                                           modulation_table)
 from gearml.features.config import FeatureConfig
+from gearml.features.modulation import ModulationSubspace
+from gearml.training.modulation import fit_recordings, fit_subspace
 from gearml.models.card import CALIBRATIONS, CARD_FILE, TASKS, ConformalSummary, ModelCard, operating_ranges
 from gearml.models.conformal import (CONFORMAL_FILE, NOISE_COLUMN, ConformalConfig, ConformalEvaluation,
                                      ConformalPredictor, evaluate_conformal, grade_area_estimate, grade_area_spread)
@@ -161,7 +164,8 @@ def _split(rows: pd.DataFrame, inputs, name: str, grades) -> Split:
 
 
 def _card(cfg: TrainConfig, ds, grades: list[int], grade_names: list[str], threshold: float,
-          monitoring: str, train_manifest, conformal: ConformalSummary | None = None) -> ModelCard:
+          monitoring: str, train_manifest, conformal: ConformalSummary | None = None,
+          modulation: ModulationSubspace | None = None) -> ModelCard:
     """What a user of the logged models needs to rebuild their inputs from recordings."""
     return ModelCard(
         family=cfg.model_family, model=cfg.model_name, features=cfg.features,
@@ -175,7 +179,8 @@ def _card(cfg: TrainConfig, ds, grades: list[int], grade_names: list[str], thres
         dataset_hash=ds.card["content_hash"], task="detect", detect_threshold=threshold,
         monitoring=monitoring, calibration=cfg.calibration,
         # the training split's operating range: predict warns on recordings outside it
-        training_ranges=operating_ranges(train_manifest), conformal=conformal)
+        training_ranges=operating_ranges(train_manifest), conformal=conformal,
+        modulation=modulation.to_dict() if modulation is not None else None)
 
 
 def _grade_area_fraction(ds, grades: list[int]) -> tuple[tuple[float, float], ...]:
@@ -224,7 +229,7 @@ def train(raw: dict) -> dict:
     grades = sorted(int(g) for g in manifest.grade.unique() if g >= 0)
     grade_names = [manifest.loc[manifest.grade == g, "grade_name"].iloc[0] for g in grades]
     feats = FeatureConfig.from_dict(cfg.features)
-    table = _model_table(ds, feats, trainer, cfg.executor)
+    table, subspace = _model_table(ds, feats, trainer, cfg.executor, split_of, cfg.seed)
     if family.input_kind == "images" and feats.baseline:
         raise TrainConfigError("features.baseline = true: baseline-relative inputs are scalar "
                                f"features, for the boosting family (model.family = {family.name!r})")
@@ -253,6 +258,11 @@ def train(raw: dict) -> dict:
                            "n_test_recordings": int((split == "test").sum()),
                            "n_calibration_recordings": int((split == CALIBRATION).sum()),
                            "grades": json.dumps(dict(zip(grades, grade_names)))})
+        if subspace is not None:      # the learned modulation subspace: fitted on training units only
+            mlflow.log_params({"modulation.n_fitted": subspace.n_fitted, "modulation.dims": subspace.dims})
+            mlflow.log_metrics({f"modulation_variance_fraction_{i}": v
+                                for i, v in enumerate(subspace.variance_fraction)})
+            mlflow.log_dict(subspace.to_dict(), "modulation_subspace.json")
         base = baseline_metrics(table[table.split == "train"], test_rows, grades, grade_names)
         thr_feature = base.pop("baseline_threshold_feature")
         baseline_roc = base.pop("baseline_threshold_roc")
@@ -297,7 +307,7 @@ def train(raw: dict) -> dict:
         conformal = _fit_conformal(cfg.conformal, family, parts, pred, _grade_area_fraction(ds, grades))
         with tempfile.TemporaryDirectory() as tmp:
             card = _card(cfg, ds, grades, grade_names, threshold, "baseline" if feats.baseline else "cold",
-                         manifest[split == "train"], conformal.summary if conformal else None)
+                         manifest[split == "train"], conformal.summary if conformal else None, subspace)
             infos = family.log_models(parts["test"].inputs,
                                       _card_files(card, Path(tmp), conformal.predictor if conformal else None))
 
@@ -452,22 +462,37 @@ def _baseline_ids(ds) -> set[str]:
     return set(man.recording_id[man.baseline.astype(bool)]) if "baseline" in man else set()
 
 
-def _model_table(ds, feats: FeatureConfig, trainer: TrainerConfig, executor=None) -> pd.DataFrame:
+def _model_table(ds, feats: FeatureConfig, trainer: TrainerConfig, executor=None, split_of=None,
+                 seed: int = 0) -> tuple[pd.DataFrame, ModulationSubspace | None]:
     """The scalar feature table the models see: one row per window, a units design's
     baseline recordings left out (they are each unit's reference, never scored), and with
-    ``features.baseline`` the recording's baseline-relative statistics as more columns."""
+    ``features.baseline`` the recording's baseline-relative statistics as more columns; with
+    ``features.modulation`` also the learned matched-subspace statistic, its subspace fitted
+    on the training units of ``split_of`` (returned, for the card; None without)."""
     table = feature_table(ds, feats, n_jobs=trainer.n_jobs, progress=trainer.progress, executor=executor)
     base_ids = _baseline_ids(ds)
     if base_ids:
         table = table[~table.recording_id.isin(base_ids)].reset_index(drop=True)
+    if feats.modulation and not feats.baseline:
+        raise TrainConfigError("features.modulation = true needs features.baseline = true (the statistic "
+                               "compares a recording with its unit's baseline)")
+    subspace = None
     if feats.baseline:
         try:
             rel = baseline_table(ds, feats, n_jobs=trainer.n_jobs, progress=trainer.progress,
                                  executor=executor)
+            if feats.modulation:
+                ids = fit_recordings(ds.manifest, split_of, seed)
+                coef = modulation_coefficient_table(ds, ids, feats, n_jobs=trainer.n_jobs,
+                                                    progress=trainer.progress, executor=executor)
+                subspace = fit_subspace(coef)
+                mod = modulation_table(ds, subspace, feats, n_jobs=trainer.n_jobs, progress=trainer.progress,
+                                       executor=executor)
+                rel = rel.merge(mod, on="recording_id", how="left")
         except ValueError as exc:
             raise TrainConfigError(f"features.baseline = true: {exc}") from None
         table = table.merge(rel.drop(columns=["n_baseline"]), on="recording_id", how="left")
-    return table
+    return table, subspace
 
 
 def _raw_calibration(test_rows: pd.DataFrame, pred_raw, grades, grade_names) -> tuple[dict, tuple]:

@@ -31,6 +31,7 @@ from gearml.datasets.feature_cache import OPERATING_POINT
 from gearml.features.baseline import (baseline_statistics, recording_tsas, tsa_baseline, tsa_spectrum,
                                       whitened_difference)
 from gearml.features.localization import locate_tooth
+from gearml.features.modulation import modulation_statistics
 from gearml.features.tsa import tsa_signals
 from gearml.physics.geometry import gear_pair_preset
 from gearml.validation.detectability import noiseless_twins, spec_from_manifest_row
@@ -106,14 +107,16 @@ def _oracle_teeth(ds, pitted: pd.DataFrame, whitened: dict, dynamics: dict, tsa_
 
 
 def localization_table(ds, units=None, tsa_angle: str = "speed", progress: bool = False,
-                       dynamics: dict | None = None) -> pd.DataFrame:
+                       dynamics: dict | None = None, subspace=None) -> pd.DataFrame:
     """One row per pitted (``fault_type == 'pitting'``) recording of ``units`` (all units
     if None) of the units dataset ``ds`` (:func:`gearml.datasets.store.open_dataset`):
     the true tooth, the tooth each method names (``tooth_baseline`` with its runner-up,
     z-score and event angle, ``tooth_cold``, ``tooth_residual_sector``,
     ``tooth_rel_sector``), with unit, grade, SNR and operating point. With ``dynamics``
     (the dataset's ``dynamics`` config: ``ds.card["config"]["dynamics"]``) also
-    ``tooth_oracle``, the signature-knowing matched filter of the module docstring."""
+    ``tooth_oracle``, the signature-knowing matched filter of the module docstring; with a
+    learned ``subspace`` (:class:`gearml.features.modulation.ModulationSubspace`, fitted on
+    other units) also ``tooth_subspace``, the teeth scored by it."""
     m = ds.manifest
     pair = gear_pair_preset(str(m.gear_pair.iloc[0]))
     teeth = (pair.pinion.teeth, pair.wheel.teeth)
@@ -148,6 +151,9 @@ def localization_table(ds, units=None, tsa_angle: str = "speed", progress: bool 
                            score_baseline=loc.score, runner_up_score_baseline=loc.runner_up_score,
                            angle_deg_baseline=loc.angle_deg,
                            tooth_rel_sector=int(baseline_statistics(t, base, z)["rel_sector_argmax"]))
+                if subspace is not None:
+                    sub = locate_tooth(t, z, base, subspace=subspace)
+                    row["tooth_subspace"] = sub.tooth if sub else -1
                 wd = whitened_difference(t, base, z)
                 row["event_mesh_periods"] = _event_phase(wd, z, int(r.faulty_tooth))
                 if dynamics is not None:
@@ -160,7 +166,7 @@ def localization_table(ds, units=None, tsa_angle: str = "speed", progress: bool 
     return table
 
 
-METHODS = ("tooth_oracle", "tooth_baseline", "tooth_cold", "tooth_rel_sector", "tooth_residual_sector")
+METHODS = ("tooth_oracle", "tooth_subspace", "tooth_baseline", "tooth_cold", "tooth_rel_sector", "tooth_residual_sector")
 
 
 def accuracy_table(table: pd.DataFrame, by=("snr_db", "grade_name")) -> pd.DataFrame:
@@ -239,12 +245,14 @@ def channel_agreement(table: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def detection_scores(ds, units=None, tsa_angle: str = "speed", progress: bool = False) -> pd.DataFrame:
+def detection_scores(ds, units=None, tsa_angle: str = "speed", progress: bool = False,
+                     subspace=None) -> pd.DataFrame:
     """The localizer as a detector: for every monitored (not baseline) recording of
     ``units`` (all if None), the highest tooth score (``tooth_z_max``, baseline-relative)
     beside the plain-sector statistic of the baseline features (``rel_band_sector_z_max``),
     with grade and SNR; for AUROC per SNR (is the phased, transfer-weighted tooth window a
-    better detection statistic than the plain sectors?)."""
+    better detection statistic than the plain sectors?); with a learned ``subspace`` also
+    its matched-subspace statistic ``rel_mod_z_max``."""
     m = ds.manifest
     pair = gear_pair_preset(str(m.gear_pair.iloc[0]))
     teeth = (pair.pinion.teeth, pair.wheel.teeth)
@@ -260,7 +268,11 @@ def detection_scores(ds, units=None, tsa_angle: str = "speed", progress: bool = 
             if t is None or base is None:
                 continue
             loc = locate_tooth(t, teeth[0], base)
-            rows.append({"unit_id": unit, "recording_id": r.recording_id, "grade": int(r.grade),
-                         "snr_db": r.snr_db, "tooth_z_max": max(loc.scores) if loc else np.nan,
-                         "rel_band_sector_z_max": baseline_statistics(t, base, teeth[0])["rel_band_sector_z_max"]})
+            row = {"unit_id": unit, "recording_id": r.recording_id, "grade": int(r.grade),
+                   "snr_db": r.snr_db, "tooth_z_max": max(loc.scores) if loc else np.nan,
+                   "rel_band_sector_z_max": baseline_statistics(t, base, teeth[0])["rel_band_sector_z_max"]}
+            if subspace is not None:
+                wd = whitened_difference(t, base, teeth[0])
+                row.update(modulation_statistics(wd.white, base.spectrum, wd.noise, teeth[0], subspace))
+            rows.append(row)
     return pd.DataFrame(rows)

@@ -1,0 +1,220 @@
+r"""A learned matched-subspace detector for a tooth fault: the modulation of the unit's mesh waveform.
+
+Why a subspace, and which one
+-----------------------------
+A local tooth fault modulates the meshing vibration in amplitude and phase while the damaged
+tooth is in contact (McFadden 1987, "Examination of a technique for the early detection of
+failure in gears by signal processing of the time domain average of the meshing vibration",
+*Mech. Syst. Signal Process.* 1(2) 173-183). So the change a pit makes to a unit's TSA is
+close to ``a(u) h(u) + φ(u) h'(u)``: ``h`` the unit's own mesh waveform (the mesh-periodic
+part of its healthy baseline TSA, which carries that unit's transfer path and operating
+point), ``h'`` its derivative, and ``a``, ``φ`` amplitude and phase modulation functions
+confined to the time the tooth is in mesh. Here ``u`` is the pinion angle in mesh periods
+from the tach mark (tooth ``k`` engages at ``u = k``, the convention of
+:mod:`gearml.features.localization`), and ``a``, ``φ`` are spanned by :data:`N_BUMPS`
+Gaussian bumps of width :data:`BUMP_WIDTH_MESH_PERIODS` at :data:`BUMP_CENTRES_MESH_PERIODS`
+after the engagement (the tooth is in contact for the contact ratio, 1.65 mesh periods on
+``seed_19_48``): 2 x 8 = 16 *modulation coefficients* (:func:`modulation_basis`).
+
+Measured on the ``fleet`` design (noiseless signatures of 640 pitted test recordings,
+whitened as the baseline difference): these 16 templates, built from the noisy 3-recording
+baseline, hold a median 0.83 of the signature's energy (real coefficients). But a
+detector spread over 16 dimensions pays for the noise in all 16; the modulation
+coefficients of real pits are far from arbitrary: normalised to unit length, those of 552
+training recordings (>= 20 dB, moderate and worse) put 0.75 of their variance in 2
+directions. Those directions are *learned* (:meth:`ModulationSubspace.fit`: the leading
+right singular vectors of the stacked unit-norm coefficient vectors of training units'
+pitted recordings at their labelled tooth), and the detector is the matched subspace
+detector in them (Scharf & Friedlander 1994, "Matched subspace detectors", *IEEE Trans.
+Signal Process.* 42(8) 2146-2157): for every tooth ``k``, the energy of the whitened
+difference ``w`` projected on the span of that tooth's ``p`` learned templates,
+
+    ``E_k = w^T P_k w``,  ``2 E_k ~ χ²_p`` for a healthy recording,
+
+reported as the z-score ``(2 E_k - p) / sqrt(2 p)`` (:func:`modulation_tooth_z`), the largest
+over the teeth naming the tooth. Everything is in the whitened domain of
+:func:`gearml.features.baseline.whitened_difference` (order ``j`` divided by the healthy
+spread's ``sqrt(N_j)``; real and imaginary parts of each order of unit complex power are
+the real coordinates, each of variance 1/2).
+
+Conventions: ``w`` and ``noise`` are that module's orders 1 .. k-1; the angle grid has
+``n = 2k`` samples a revolution; ``h`` keeps only the baseline spectrum's mesh orders
+``m Z < k`` (the part a tooth modulates; the shaft orders of a 3-recording mean are mostly
+noise, and a template made of the baseline's noise would correlate with the difference).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from gearml.common.checks import positive_int, require
+
+__all__ = ["BUMP_CENTRES_MESH_PERIODS", "BUMP_WIDTH_MESH_PERIODS", "MODULATION_KEYS", "N_BUMPS",
+           "ModulationSubspace", "modulation_basis", "modulation_coefficients", "modulation_statistics",
+           "modulation_tooth_z"]
+
+#: Gaussian bumps spanning the modulation functions a(u), φ(u): their number, centres (mesh
+#: periods after the tooth's engagement) and standard deviation (mesh periods)
+N_BUMPS = 8
+BUMP_CENTRES_MESH_PERIODS = tuple(float(c) for c in np.linspace(0.0, 2.0, N_BUMPS))
+BUMP_WIDTH_MESH_PERIODS = 0.25
+#: keys of :func:`modulation_statistics`
+MODULATION_KEYS = ("rel_mod_z_max", "rel_mod_tooth")
+
+
+def _mesh_waveform(spectrum: np.ndarray, k: int, teeth: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(h, dh/du)`` on ``n = 2k`` angles: the mesh orders ``m Z < k`` of ``spectrum``
+    (rfft-layout / samples a revolution) and the derivative per mesh period."""
+    n = 2 * k
+    H = np.zeros(k + 1, complex)
+    m = min(k, spectrum.size)
+    orders = np.arange(m)
+    keep = (orders % teeth == 0) & (orders > 0)
+    H[:m][keep] = spectrum[:m][keep]
+    o = np.arange(k + 1)
+    h = np.fft.irfft(H, n=n) * n
+    # d/du = d/dθ * (2π / Z): u in mesh periods, θ in radians
+    dh = np.fft.irfft(1j * o * H, n=n) * n * (2.0 * np.pi / teeth)
+    return h, dh
+
+
+def modulation_basis(baseline_spectrum, noise, teeth: int, teeth_to_build=None) -> np.ndarray:
+    """``(len(teeth_to_build), 2 (k-1), 2 N_BUMPS)`` real, whitened templates: for tooth ``t``,
+    column ``2 l`` is ``h(u) b_l(u - t)`` and ``2 l + 1`` is ``h'(u) b_l(u - t)`` (module
+    docstring), taken to orders 1 .. k-1 (``k - 1 = noise.size``), divided by
+    ``sqrt(noise)`` and stacked ``[real; imag]``.
+
+    ``baseline_spectrum``: the unit's baseline mean TSA spectrum
+    (:attr:`gearml.features.baseline.TSABaseline.spectrum`); ``noise``: the healthy spread
+    ``N_j`` of orders 1 .. k-1 (:attr:`gearml.features.baseline.WhitenedDifference.noise`);
+    ``teeth_to_build``: tooth indices (all ``teeth`` if None).
+    """
+    z = positive_int("", "teeth", teeth, 2)
+    noise = np.asarray(noise, float)
+    require(noise.ndim == 1 and noise.size >= 2 and np.all(noise > 0), "", "noise", noise.shape,
+            "must be a 1-D array of positive noise powers (orders 1 .. k-1)")
+    k = noise.size + 1
+    n = 2 * k
+    h, dh = _mesh_waveform(np.asarray(baseline_spectrum, complex), k, z)
+    u = np.arange(n) * z / n
+    which = np.arange(z) if teeth_to_build is None else np.asarray(teeth_to_build, int).reshape(-1)
+    centres = np.asarray(BUMP_CENTRES_MESH_PERIODS)
+    # position after each tooth's engagement, wrapped to [-Z/2, Z/2): bumps never wrap round
+    rel = (u[None, :] - which[:, None] + z / 2.0) % z - z / 2.0                      # (T, n)
+    bumps = np.exp(-0.5 * ((rel[:, None, :] - centres[None, :, None]) / BUMP_WIDTH_MESH_PERIODS) ** 2)
+    waves = np.stack([bumps * h, bumps * dh], axis=2).reshape(which.size, 2 * centres.size, n)
+    spec = np.fft.rfft(waves, axis=-1)[..., 1:k] / n / np.sqrt(noise)               # (T, 2L, k-1)
+    return np.concatenate([spec.real, spec.imag], axis=-1).transpose(0, 2, 1)
+
+
+def _stack(white) -> np.ndarray:
+    w = np.asarray(white, complex)
+    return np.concatenate([w.real, w.imag])
+
+
+def modulation_coefficients(white, basis_of_tooth: np.ndarray) -> np.ndarray:
+    """The least-squares modulation coefficients (``2 N_BUMPS``) of the whitened difference
+    ``white`` (complex, orders 1 .. k-1) in one tooth's templates (``basis_of_tooth``: one
+    slice of :func:`modulation_basis`)."""
+    c, *_ = np.linalg.lstsq(basis_of_tooth, _stack(white), rcond=None)
+    return c
+
+
+@dataclass(frozen=True)
+class ModulationSubspace:
+    """The learned directions of the modulation coefficients (module docstring).
+
+    ``directions``: (p, 2 N_BUMPS) orthonormal rows, in the coefficient order of
+    :func:`modulation_basis` (AM and PM of each bump in turn); ``variance_fraction``: the
+    share of the training vectors' variance each holds; ``n_fitted``: how many unit-norm
+    coefficient vectors they were fitted on (training units' pitted recordings).
+    """
+
+    directions: tuple[tuple[float, ...], ...]
+    variance_fraction: tuple[float, ...]
+    n_fitted: int
+    n_bumps: int = N_BUMPS
+    bump_width_mesh_periods: float = BUMP_WIDTH_MESH_PERIODS
+
+    def __post_init__(self):
+        d = np.asarray(self.directions, float)
+        require(d.ndim == 2 and d.shape[0] >= 1 and d.shape[1] == 2 * self.n_bumps, "ModulationSubspace",
+                "directions", d.shape, f"must be (p >= 1, 2 n_bumps = {2 * self.n_bumps}) rows")
+        require(self.n_bumps == N_BUMPS and self.bump_width_mesh_periods == BUMP_WIDTH_MESH_PERIODS,
+                "ModulationSubspace", "n_bumps", (self.n_bumps, self.bump_width_mesh_periods),
+                f"this gearml builds {N_BUMPS} bumps of width {BUMP_WIDTH_MESH_PERIODS} mesh periods")
+        require(np.allclose(d @ d.T, np.eye(d.shape[0]), atol=1e-6), "ModulationSubspace", "directions",
+                "not orthonormal", "must be orthonormal rows")
+        require(len(self.variance_fraction) == d.shape[0], "ModulationSubspace", "variance_fraction",
+                len(self.variance_fraction), f"must hold one value per direction ({d.shape[0]})")
+        require(int(self.n_fitted) >= d.shape[0], "ModulationSubspace", "n_fitted", self.n_fitted,
+                "must be at least the number of directions")
+
+    @property
+    def dims(self) -> int:
+        return len(self.directions)
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """(2 N_BUMPS, p): the directions as columns."""
+        return np.asarray(self.directions, float).T
+
+    @classmethod
+    def fit(cls, coefficients, dims: int = 2) -> ModulationSubspace:
+        """The ``dims`` leading directions of ``coefficients`` (rows: one recording's
+        :func:`modulation_coefficients` at its labelled tooth), each row scaled to unit
+        length first so that large pits do not outweigh the small ones the detector is for."""
+        c = np.asarray(coefficients, float)
+        dims = positive_int("ModulationSubspace.fit", "dims", dims, 1)
+        require(c.ndim == 2 and c.shape[1] == 2 * N_BUMPS, "ModulationSubspace.fit", "coefficients", c.shape,
+                f"must be (n, {2 * N_BUMPS})")
+        norms = np.linalg.norm(c, axis=1)
+        c = c[norms > 0] / norms[norms > 0, None]
+        require(c.shape[0] >= dims, "ModulationSubspace.fit", "coefficients", c.shape[0],
+                f"must hold at least dims = {dims} non-zero rows")
+        _, sv, vt = np.linalg.svd(c, full_matrices=False)
+        frac = sv ** 2 / np.sum(sv ** 2)
+        return cls(tuple(tuple(float(v) for v in row) for row in vt[:dims]),
+                   tuple(float(f) for f in frac[:dims]), int(c.shape[0]))
+
+    def to_dict(self) -> dict:
+        return {"directions": [list(r) for r in self.directions], "variance_fraction": list(self.variance_fraction),
+                "n_fitted": self.n_fitted, "n_bumps": self.n_bumps,
+                "bump_width_mesh_periods": self.bump_width_mesh_periods}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> ModulationSubspace:
+        return cls(tuple(tuple(float(v) for v in r) for r in d["directions"]),
+                   tuple(float(v) for v in d["variance_fraction"]), int(d["n_fitted"]),
+                   int(d.get("n_bumps", N_BUMPS)), float(d.get("bump_width_mesh_periods", BUMP_WIDTH_MESH_PERIODS)))
+
+
+def modulation_tooth_z(white, baseline_spectrum, noise, teeth: int, subspace: ModulationSubspace) -> np.ndarray:
+    """(Z,) matched-subspace z-scores ``(2 E_k - p) / sqrt(2 p)`` of every pinion tooth
+    (module docstring): about N(0, 1)-like (a standardised χ²_p) for a healthy recording."""
+    basis = modulation_basis(baseline_spectrum, noise, teeth) @ subspace.matrix     # (Z, 2(k-1), p)
+    w = _stack(white)
+    require(w.size == basis.shape[1], "", "white", np.asarray(white).shape,
+            f"must have noise.size = {basis.shape[1] // 2} orders")
+    p = subspace.dims
+    z = np.full(teeth, np.nan)
+    for t in range(teeth):
+        q, r = np.linalg.qr(basis[t])
+        if np.min(np.abs(np.diag(r))) <= 1e-12 * max(1.0, np.max(np.abs(np.diag(r)))):
+            continue                       # a baseline without mesh content: no template
+        e = float(np.sum((q.T @ w) ** 2))
+        z[t] = (2.0 * e - p) / math.sqrt(2.0 * p)
+    return z
+
+
+def modulation_statistics(white, baseline_spectrum, noise, teeth: int, subspace: ModulationSubspace) -> dict:
+    """:data:`MODULATION_KEYS`: the largest tooth z-score of :func:`modulation_tooth_z` and
+    that tooth (NaN and -1 where no tooth has a template)."""
+    z = modulation_tooth_z(white, baseline_spectrum, noise, teeth, subspace)
+    if not np.any(np.isfinite(z)):
+        return {"rel_mod_z_max": float("nan"), "rel_mod_tooth": -1.0}
+    best = int(np.nanargmax(z))
+    return {"rel_mod_z_max": float(z[best]), "rel_mod_tooth": float(best)}

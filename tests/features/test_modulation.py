@@ -1,0 +1,111 @@
+"""The learned matched-subspace detector of a tooth's mesh modulation (gearml.features.modulation)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gearml.features.modulation import (BUMP_CENTRES_MESH_PERIODS, BUMP_WIDTH_MESH_PERIODS, N_BUMPS,
+                                        ModulationSubspace, modulation_basis, modulation_coefficients,
+                                        modulation_statistics, modulation_tooth_z)
+
+Z = 19
+K = 400                       # orders 1 .. K-1 kept; angle grid n = 2K
+
+
+def _mesh_spectrum(rng):
+    """A baseline spectrum with content only at the first mesh harmonics (orders m Z)."""
+    spec = np.zeros(K + 10, complex)
+    for m in range(1, (K - 1) // Z + 1):
+        spec[m * Z] = (1.0 / m) * np.exp(1j * rng.uniform(0, 2 * np.pi))
+    return spec
+
+
+def _am_signature(spec, tooth: int, amplitude: float, centre: float = 0.9, width: float = 0.3):
+    """``a(u) h(u)`` with a Gaussian modulation centred ``centre`` mesh periods after
+    ``tooth``'s engagement: the rfft orders 1 .. K-1 (the module's layout), by direct
+    construction in the angle domain."""
+    n = 2 * K
+    H = np.zeros(K + 1, complex)
+    H[:K] = spec[:K]
+    h = np.fft.irfft(H, n=n) * n
+    u = np.arange(n) * Z / n
+    rel = (u - tooth + Z / 2) % Z - Z / 2
+    a = amplitude * np.exp(-0.5 * ((rel - centre) / width) ** 2)
+    return (np.fft.rfft(a * h) / n)[1:K]
+
+
+def _white_noise(rng, size):
+    """Complex noise of unit power per order (real and imaginary parts of variance 1/2)."""
+    return (rng.standard_normal(size) + 1j * rng.standard_normal(size)) / np.sqrt(2.0)
+
+
+def test_basis_columns_are_the_modulated_mesh_waveform_at_the_tooth():
+    """Column 2l of tooth t is h(u) b_l(u - t) whitened: check it against a direct
+    construction, and that tooth t's templates are tooth 0's turned by t pitches when h is
+    mesh-periodic (order j times exp(-2πi j t / Z)), up to the sampling of the bumps on a
+    grid that is not a whole number of samples a tooth (orders below K/2, 1e-3 of the norm)."""
+    rng = np.random.default_rng(0)
+    spec = _mesh_spectrum(rng)
+    noise = rng.uniform(0.5, 2.0, K - 1)
+    B = modulation_basis(spec, noise, Z)
+    assert B.shape == (Z, 2 * (K - 1), 2 * N_BUMPS)
+    direct = _am_signature(spec, 4, 1.0, BUMP_CENTRES_MESH_PERIODS[3], BUMP_WIDTH_MESH_PERIODS) / np.sqrt(noise)
+    np.testing.assert_allclose(B[4, :, 6], np.concatenate([direct.real, direct.imag]), atol=1e-12)
+    j = np.arange(1, K)
+    c0 = B[0, :K - 1, :] + 1j * B[0, K - 1:, :]
+    c7 = B[7, :K - 1, :] + 1j * B[7, K - 1:, :]
+    low = j < K // 2
+    err = np.linalg.norm((c7 - c0 * np.exp(-2j * np.pi * j * 7 / Z)[:, None])[low], axis=0)
+    assert np.all(err < 1e-3 * np.linalg.norm(c0[low], axis=0))
+
+
+def test_healthy_z_scores_are_a_standardised_chi_square():
+    """Unit-power complex noise: every tooth's 2E is χ²_p, so z = (2E - p)/sqrt(2p) has mean
+    0 and variance 1 (over 400 noise draws)."""
+    rng = np.random.default_rng(1)
+    spec = _mesh_spectrum(rng)
+    noise = np.ones(K - 1)
+    sub = ModulationSubspace.fit(rng.standard_normal((50, 2 * N_BUMPS)), dims=2)
+    z = np.array([modulation_tooth_z(_white_noise(rng, K - 1), spec, noise, Z, sub) for _ in range(400)])
+    assert abs(z.mean()) < 0.06 and abs(z.var() - 1.0) < 0.12
+
+
+def test_an_amplitude_modulation_on_one_tooth_is_found_on_that_tooth():
+    """A pit-like AM of the mesh waveform at tooth 11, in unit noise: the subspace fitted
+    on noise-free coefficient vectors of the same shape at other teeth names tooth 11 with
+    a z-score far above the healthy range, and the full detector on the noise alone does not."""
+    rng = np.random.default_rng(2)
+    spec = _mesh_spectrum(rng)
+    noise = np.ones(K - 1)
+    B = modulation_basis(spec, noise, Z)
+    fit = [modulation_coefficients(_am_signature(spec, t, 1.0, rng.uniform(0.7, 1.1)), B[t]) for t in (0, 3, 5, 8)]
+    sub = ModulationSubspace.fit(fit, dims=2)
+    s = _am_signature(spec, 11, 1.0)
+    scale = 6.0 / np.linalg.norm(s)          # a matched-filter deflection of 6·sqrt(2)
+    st = modulation_statistics(scale * s + _white_noise(rng, K - 1), spec, noise, Z, sub)
+    assert st["rel_mod_tooth"] == 11 and st["rel_mod_z_max"] > 15
+    healthy = modulation_statistics(_white_noise(rng, K - 1), spec, noise, Z, sub)
+    assert healthy["rel_mod_z_max"] < 6
+
+
+def test_fit_recovers_the_direction_of_noisy_coefficient_vectors():
+    """Unit-norm rows scattered about one direction (either sign): the first direction is it."""
+    rng = np.random.default_rng(3)
+    d = rng.standard_normal(2 * N_BUMPS)
+    d /= np.linalg.norm(d)
+    rows = np.sign(rng.standard_normal((200, 1))) * (d + 0.1 * rng.standard_normal((200, 2 * N_BUMPS)))
+    sub = ModulationSubspace.fit(rows * rng.uniform(0.1, 10.0, (200, 1)), dims=2)
+    assert abs(np.dot(sub.matrix[:, 0], d)) > 0.99 and sub.variance_fraction[0] > 0.8
+    assert sub.n_fitted == 200 and ModulationSubspace.from_dict(sub.to_dict()) == sub
+
+
+def test_bad_subspaces_and_inputs_are_refused_with_the_field_named():
+    with pytest.raises(ValueError, match="directions"):
+        ModulationSubspace(((1.0, 0.0),), (1.0,), 5)
+    with pytest.raises(ValueError, match="orthonormal"):
+        ModulationSubspace((tuple([1.0] * 2 * N_BUMPS),), (1.0,), 5)
+    with pytest.raises(ValueError, match="dims"):
+        ModulationSubspace.fit(np.ones((1, 2 * N_BUMPS)), dims=2)
+    with pytest.raises(ValueError, match="noise"):
+        modulation_basis(np.ones(50, complex), np.zeros(30), Z)
