@@ -79,8 +79,9 @@ hydra:
       faulty_tooth_score (z-score of the energy in that tooth's window, the mesh period
       centred one mesh period after its engagement), faulty_tooth_runner_up and its score,
       tooth_scores (every tooth's z, tooth 0 first, ;-separated), faulty_tooth_method
-      (baseline: against baseline=; residual: the TSA alone, which a real gear's own pitch
-      errors can fool) and faulty_tooth_reason when no tooth is named: not_faulty, no_tach
+      (baseline: against baseline=; subspace: the same, scored by the learned modulation
+      subspace a features.modulation model carries; residual: the TSA alone, which a real
+      gear's own pitch errors can fool) and faulty_tooth_reason when no tooth is named: not_faulty, no_tach
       (no tach channel: no angle origin, no guess), too_short (< 2 revolutions). plots=true
       adds <file>_tooth.png: the TSA with the tooth windows and the named tooth. A warned row is
       scored, but the model did not see such a file in training:

@@ -8,3 +8,6 @@ defaults:
 features:
   tsa_angle: speed
   baseline: true
+  # the learned matched-subspace statistic (gearml.features.modulation): +0.03 AUROC at 10
+  # and 20 dB on the fleet's held-out units (README, "A learned matched-subspace detector")
+  modulation: true

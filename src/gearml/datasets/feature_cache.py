@@ -403,8 +403,8 @@ def modulation_coefficient_table(dataset: Dataset, recording_ids, cfg: FeatureCo
     """The modulation coefficients (:func:`gearml.features.modulation.modulation_coefficients`,
     columns ``c0`` .. ``c15``) of the pitted recordings ``recording_ids`` of a units design at
     their labelled ``faulty_tooth``, each against its unit's baseline at its operating point:
-    what :meth:`~gearml.features.modulation.ModulationSubspace.fit` learns from (not cached:
-    the caller picks the training recordings)."""
+    what :meth:`~gearml.features.modulation.ModulationSubspace.fit` learns from (cached,
+    keyed also by the recordings asked for)."""
     man = _units_manifest(dataset, "modulation coefficients")
     ids = set(recording_ids)
     sel = man[man.recording_id.isin(ids)]
@@ -414,12 +414,21 @@ def modulation_coefficient_table(dataset: Dataset, recording_ids, cfg: FeatureCo
     if not bad.empty:
         raise ValueError(f"dataset {dataset.root}: recording {bad.recording_id.iloc[0]!r} has faulty_tooth "
                          f"{int(bad.faulty_tooth.iloc[0])}: modulation coefficients need a pitted tooth")
-    feats, _ = _resolve(cfg)
+    feats, settings = _resolve(cfg)
+    asked = hashlib.sha256("\n".join(sorted(ids)).encode()).hexdigest()[:16]
+    key = feature_key(dataset, {"tsa_angle": settings["tsa_angle"], "recordings": asked}, "modulation_fit")
+    path = dataset.root / "features" / key / "modulation_fit.parquet"
+    if path.is_file():
+        return pd.read_parquet(path)
     units = man[man.unit_id.isin(set(sel.unit_id))]
     jobs = _unit_jobs(dataset, units, feats, None, ids)
     parts = _map_shards(_unit_modulation_rows, jobs, _executor(n_jobs, executor), "modulation coefficients",
                         progress)
-    return pd.DataFrame([r for part in parts for r in part])
+    table = pd.DataFrame([r for part in parts for r in part])
+    atomic_write_parquet(path, table)
+    atomic_write_json(path.with_name("feature_config.json"),
+                      {"kind": "modulation_fit", "config": settings, "recordings": sorted(ids)})
+    return table
 
 
 def modulation_table(dataset: Dataset, subspace: ModulationSubspace, cfg: FeatureConfig | dict | None = None,
