@@ -102,3 +102,22 @@ def test_calibration_is_carried_and_a_card_without_it_is_uncalibrated():
     with pytest.raises(ModelCardError, match=r"field 'calibration' = 'platt': must be one of "
                                              r"\['none', 'sigmoid', 'isotonic'\]"):
         _card(calibration="platt")
+
+
+def test_the_learned_modulation_subspace_is_carried_and_checked(tmp_path):
+    """A features.modulation model's card carries its subspace (round trip); a card without
+    the field reads as None; a subspace without the feature (or the reverse) or a malformed
+    one is refused naming the field."""
+    from gearml.features.modulation import N_BUMPS, ModulationSubspace
+    import numpy as np
+    sub = ModulationSubspace.fit(np.random.default_rng(0).standard_normal((20, 2 * N_BUMPS)), dims=2)
+    card = _card(features={"modulation": True, "baseline": True}, modulation=sub.to_dict())
+    back = ModelCard.read(card.write(tmp_path / "c.json"))
+    assert ModulationSubspace.from_dict(back.modulation) == sub
+    assert _card().modulation is None
+    with pytest.raises(ModelCardError, match="'modulation'.*exactly when features.modulation"):
+        _card(features={"modulation": True, "baseline": True})
+    with pytest.raises(ModelCardError, match="'modulation'.*exactly when features.modulation"):
+        _card(modulation=sub.to_dict())
+    with pytest.raises(ModelCardError, match="'modulation'.*ModulationSubspace"):
+        _card(features={"modulation": True}, modulation={"directions": [[1.0, 0.0]]})

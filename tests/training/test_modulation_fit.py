@@ -44,3 +44,21 @@ def test_fit_subspace_needs_coefficients_and_says_why():
     cols = {f"c{i}": [1.0 if i == 0 else 0.0] for i in range(2 * N_BUMPS)}
     with pytest.raises(ValueError, match="needs at least 2"):
         fit_subspace(pd.DataFrame({"recording_id": ["a"], **cols}))
+
+
+def test_modulation_without_the_baseline_is_a_config_error(ci_units_root, tmp_path):
+    """features.modulation compares a recording with its unit's baseline: alone it is refused
+    with the reason (a TrainConfigError, exit 2 from the command line)."""
+    import shutil
+
+    from gearml._app import compose_config
+    from gearml.training.run import TrainConfigError, train
+    root = tmp_path / "root"
+    shutil.copytree(ci_units_root, root)
+    cfg = compose_config("train", ["data=demo_units", "data.dataset=${data_root}/datasets/ci_units",
+                                   f"data_root={root}", f"logger.tracking_uri=sqlite:///{root}/mlflow.db",
+                                   "features.modulation=true", "features.baseline=false",
+                                   "features.tsa_angle=speed", "trainer.progress=false"])
+    cfg["_cwd"] = str(root)
+    with pytest.raises(TrainConfigError, match="features.modulation = true needs features.baseline = true"):
+        train(cfg)
