@@ -9,7 +9,8 @@ import pytest
 from gearml.features.baseline import recording_tsas, tsa_baseline, whitened_difference
 from gearml.features.localization import (TOOTH_WINDOW_START_MESH_PERIODS, locate_tooth, tooth_energy_z,
                                           tooth_of_angle, tooth_windows)
-from gearml.features.modulation import ModulationSubspace, modulation_basis, modulation_coefficients
+from gearml.features.modulation import (ModulationSubspace, modulation_basis, modulation_coefficients,
+                                        modulation_functions)
 from gearml.features.tsa import TSAResult
 from gearml.physics.faults import Pit, PittedTooth
 from gearml.physics.geometry import gear_pair_preset
@@ -129,6 +130,12 @@ def test_pit_on_tooth_k_is_reported_as_tooth_k_at_any_start_angle_and_speed():
             basis = modulation_basis(fit_base.spectrum, wd.noise, teeth[0], [tooth])[0]
             coefs.append(modulation_coefficients(wd.white, basis))
     sub = ModulationSubspace.fit(coefs, dims=2)
+    # what it learnt is physical: the modulation lies where the pitted tooth is in contact
+    # (0 .. contact ratio mesh periods after its engagement), not elsewhere
+    u = np.linspace(-0.5, 2.5, 601)
+    f = modulation_functions(sub, u)[0]                       # the leading direction
+    inside = (u >= 0.0) & (u <= pair.contact_ratio)
+    assert np.sum(f[:, inside] ** 2) > 0.8 * np.sum(f ** 2)
     base = tsa_baseline([t for k, t in tsas.items() if k[0] == "base" and k[1] == 500.0])
     for (kind, r, tooth, ang), t in tsas.items():
         if kind == "pit" and r == 500.0:

@@ -109,3 +109,19 @@ def test_bad_subspaces_and_inputs_are_refused_with_the_field_named():
         ModulationSubspace.fit(np.ones((1, 2 * N_BUMPS)), dims=2)
     with pytest.raises(ValueError, match="noise"):
         modulation_basis(np.ones(50, complex), np.zeros(30), Z)
+
+
+def test_modulation_functions_are_the_bumps_weighted_by_the_directions():
+    """A direction that is bump 3's AM coefficient alone is that Gaussian in a(u) and zero in
+    φ(u); one that is bump 5's PM coefficient the reverse."""
+    from gearml.features.modulation import modulation_functions
+    d = np.zeros((2, 2 * N_BUMPS))
+    d[0, 2 * 3] = 1.0
+    d[1, 2 * 5 + 1] = 1.0
+    sub = ModulationSubspace(tuple(map(tuple, d)), (0.6, 0.3), 10)
+    u = np.linspace(-0.5, 2.5, 121)
+    f = modulation_functions(sub, u)
+    gauss = lambda c: np.exp(-0.5 * ((u - c) / BUMP_WIDTH_MESH_PERIODS) ** 2)  # noqa: E731
+    np.testing.assert_allclose(f[0, 0], gauss(BUMP_CENTRES_MESH_PERIODS[3]), atol=1e-12)
+    np.testing.assert_allclose(f[1, 1], gauss(BUMP_CENTRES_MESH_PERIODS[5]), atol=1e-12)
+    assert np.all(f[0, 1] == 0) and np.all(f[1, 0] == 0)

@@ -81,6 +81,10 @@ def test_the_learned_modulation_statistic_is_an_input_rebuilt_from_the_card(unit
     run = mlflow.MlflowClient(res["tracking_uri"]).get_run(res["run_id"])
     assert card.modulation is not None and card.modulation["n_fitted"] == int(run.data.params["modulation.n_fitted"])
     assert card.modulation["n_fitted"] == 2
+    client = mlflow.MlflowClient(res["tracking_uri"])
+    logged = {a.path for a in client.list_artifacts(res["run_id"], "plots")} | {
+        a.path for a in client.list_artifacts(res["run_id"])}
+    assert {"plots/modulation_subspace.png", "modulation_subspace.json"} <= logged
 
 
 def test_a_baseline_table_and_a_baseline_file_scored_against_the_others(units_model, tmp_path):

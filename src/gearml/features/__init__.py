@@ -1,6 +1,8 @@
 """Features: STFT and spectrogram images, RPM-frequency / order maps, speed from a tach,
 time-synchronous averaging with gear condition metrics, flat scalar feature dicts, and
-baseline-relative statistics of a TSA against its unit's healthy baseline (``baseline``).
+baseline-relative statistics of a TSA against its unit's healthy baseline (``baseline``),
+the learned matched-subspace detector of a tooth's mesh modulation (``modulation``) and
+faulty-tooth localization (``localization``).
 
 Plain functions on arrays (scipy.signal style), SI units in argument names; speeds in rpm,
 orders in multiples of the reference shaft's rotation frequency.

@@ -53,7 +53,8 @@ import numpy as np
 from gearml.common.checks import positive_int, require
 
 __all__ = ["BUMP_CENTRES_MESH_PERIODS", "BUMP_WIDTH_MESH_PERIODS", "MODULATION_KEYS", "N_BUMPS",
-           "ModulationSubspace", "modulation_basis", "modulation_coefficients", "modulation_statistics",
+           "ModulationSubspace", "modulation_basis", "modulation_coefficients", "modulation_functions",
+           "modulation_statistics",
            "modulation_tooth_z"]
 
 #: Gaussian bumps spanning the modulation functions a(u), φ(u): their number, centres (mesh
@@ -190,6 +191,18 @@ class ModulationSubspace:
         return cls(tuple(tuple(float(v) for v in r) for r in d["directions"]),
                    tuple(float(v) for v in d["variance_fraction"]), int(d["n_fitted"]),
                    int(d.get("n_bumps", N_BUMPS)), float(d.get("bump_width_mesh_periods", BUMP_WIDTH_MESH_PERIODS)))
+
+
+def modulation_functions(subspace: ModulationSubspace, u_mesh_periods) -> np.ndarray:
+    """(p, 2, len(u)): each learned direction as its amplitude modulation ``a(u)`` (row 0,
+    relative to the mesh waveform) and phase modulation ``φ(u)`` (row 1, mesh periods), at
+    ``u`` mesh periods after the tooth's engagement: what the subspace has learned a pit
+    does to the mesh (for its figure)."""
+    u = np.asarray(u_mesh_periods, float)
+    bumps = np.exp(-0.5 * ((u[None, :] - np.asarray(BUMP_CENTRES_MESH_PERIODS)[:, None])
+                           / BUMP_WIDTH_MESH_PERIODS) ** 2)                           # (L, len(u))
+    d = np.asarray(subspace.directions, float).reshape(subspace.dims, N_BUMPS, 2)      # (p, L, AM/PM)
+    return np.einsum("plk,lu->pku", d, bumps)
 
 
 def modulation_tooth_z(white, baseline_spectrum, noise, teeth: int, subspace: ModulationSubspace) -> np.ndarray:

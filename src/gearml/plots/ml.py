@@ -14,7 +14,7 @@ from gearml.plots.canvas import colour_bar, new_figure
 
 __all__ = ["confusion_figure", "roc_figure", "reliability_figure", "coverage_figure", "condition_heatmap_figure",
            "learning_curve_figure",
-           "importance_figure", "examples_figure", "indicator_auroc_figure"]
+           "importance_figure", "examples_figure", "indicator_auroc_figure", "modulation_subspace_figure"]
 
 
 def _fig(w=5.0, h=4.0) -> Figure:
@@ -266,5 +266,33 @@ def indicator_auroc_figure(table: pd.DataFrame) -> Figure:
                   ha="right", fontsize=7)
     ax.set_yticks(range(len(table)), table.indicator, fontsize=6)
     ax.set_title("fault-indicator AUROC (fault raises every indicator)", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def modulation_subspace_figure(subspace, contact_ratio: float | None = None) -> Figure:
+    """The learned modulation subspace (:class:`gearml.features.modulation.ModulationSubspace`):
+    each direction's amplitude and phase modulation against the pinion angle after the
+    tooth's engagement (mesh periods), with its share of the training vectors' variance;
+    the tooth's contact (``contact_ratio`` mesh periods) shaded when given."""
+    from gearml.features.modulation import modulation_functions
+    u = np.linspace(-0.5, 2.5, 301)
+    f = modulation_functions(subspace, u)
+    fig = _fig(7.0, 4.6)
+    axes = fig.subplots(2, 1, sharex=True)
+    for ax, row, what in zip(axes, (0, 1), ("amplitude modulation a(u) (relative)",
+                                            "phase modulation φ(u) (mesh periods)")):
+        for i in range(subspace.dims):
+            ax.plot(u, f[i, row], lw=1.4, label=f"direction {i + 1} ({subspace.variance_fraction[i]:.0%} of variance)")
+        if contact_ratio is not None:
+            ax.axvspan(0.0, contact_ratio, color="0.9", zorder=0,
+                       label=f"tooth in contact (contact ratio {contact_ratio:.2f})")
+        ax.axhline(0.0, color="0.5", lw=0.5)
+        ax.set_ylabel(what, fontsize="small")
+        ax.grid(True, lw=0.3, alpha=0.5)
+    axes[0].legend(fontsize="x-small", loc="upper right")
+    axes[1].set_xlabel("pinion angle after the tooth engages (mesh periods)")
+    axes[0].set_title(f"Learned modulation subspace ({subspace.n_fitted} training recordings; unit-norm directions)",
+                      fontsize="small")
     fig.tight_layout()
     return fig

@@ -37,6 +37,7 @@ from gearml.datasets.splits import CALIBRATION, check_no_leak
 from gearml.datasets.feature_cache import (baseline_table, feature_table, image_cache, modulation_coefficient_table,
                                            modulation_table)
 from gearml.features.config import FeatureConfig
+from gearml.physics.geometry import gear_pair_preset
 from gearml.features.modulation import ModulationSubspace
 from gearml.training.modulation import fit_recordings, fit_subspace
 from gearml.models.card import CALIBRATIONS, CARD_FILE, TASKS, ConformalSummary, ModelCard, operating_ranges
@@ -263,6 +264,8 @@ def train(raw: dict) -> dict:
             mlflow.log_metrics({f"modulation_variance_fraction_{i}": v
                                 for i, v in enumerate(subspace.variance_fraction)})
             mlflow.log_dict(subspace.to_dict(), "modulation_subspace.json")
+            from gearml.plots.ml import modulation_subspace_figure
+            mlflow.log_figure(modulation_subspace_figure(subspace, _contact_ratio(ds)), "plots/modulation_subspace.png")
         base = baseline_metrics(table[table.split == "train"], test_rows, grades, grade_names)
         thr_feature = base.pop("baseline_threshold_feature")
         baseline_roc = base.pop("baseline_threshold_roc")
@@ -453,6 +456,14 @@ def _log_conformal(conformal: _Conformal) -> None:
         pd.concat([conformal.test.table.assign(split="test"),
                    conformal.calibration.table.assign(split=s.split)]).to_csv(path, index=False)
         mlflow.log_artifact(str(path), "tables")
+
+
+def _contact_ratio(ds) -> float | None:
+    """The dataset's gear pair's transverse contact ratio (for the subspace figure), if known."""
+    try:
+        return float(gear_pair_preset(ds.card["gear_pair"]["preset"]).contact_ratio)
+    except (KeyError, AttributeError, ValueError):
+        return None
 
 
 def _baseline_ids(ds) -> set[str]:
