@@ -144,7 +144,7 @@ def locate_tooth(result: TSAResult, teeth: int, baseline: TSABaseline | None = N
     :func:`gearml.features.modulation.modulation_tooth_z` instead of the window energies
     (method ``subspace``; the event angle is still the energy centroid in the named
     tooth's window). On the ``fleet`` test units it names the right tooth more often: top-1
-    0.89 vs 0.84 for moderate and worse pits at >= 10 dB, 0.44 vs 0.28 for slight pits at
+    0.891 vs 0.839 for moderate and worse pits at >= 10 dB, 0.425 vs 0.283 for slight pits at
     20 dB (``benchmarks/localization_accuracy.py``)."""
     z = positive_int("", "teeth", teeth, 2)
     if result.n_averages < 2:

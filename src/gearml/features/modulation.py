@@ -16,13 +16,13 @@ Gaussian bumps of width :data:`BUMP_WIDTH_MESH_PERIODS` at :data:`BUMP_CENTRES_M
 after the engagement (the tooth is in contact for the contact ratio, 1.65 mesh periods on
 ``seed_19_48``): 2 x 8 = 16 *modulation coefficients* (:func:`modulation_basis`).
 
-Measured on the ``fleet`` design (noiseless signatures of 640 pitted test recordings,
-whitened as the baseline difference): these 16 templates, built from the noisy 3-recording
-baseline, hold a median 0.83 of the signature's energy (real coefficients). But a
-detector spread over 16 dimensions pays for the noise in all 16; the modulation
-coefficients of real pits are far from arbitrary: normalised to unit length, those of 552
-training recordings (>= 20 dB, moderate and worse) put 0.75 of their variance in 2
-directions. Those directions are *learned* (:meth:`ModulationSubspace.fit`: the leading
+Measured on the ``fleet`` design (``benchmarks/modulation_signatures.py``: noiseless
+signatures of 640 pitted test recordings, whitened as the baseline difference): these 16
+templates, built from the noisy 3-recording baseline, hold a median 0.84 of the signature's
+energy (real coefficients). But a detector spread over 16 dimensions pays for the noise in
+all 16; the modulation coefficients of real pits are far from arbitrary: normalised to unit
+length, those of 1,000 training recordings (>= 20 dB, moderate and worse) put 0.55 + 0.21 of
+their variance in 2 directions, which still hold a median 0.66 of a held-out signature. Those directions are *learned* (:meth:`ModulationSubspace.fit`: the leading
 right singular vectors of the stacked unit-norm coefficient vectors of training units'
 pitted recordings at their labelled tooth), and the detector is the matched subspace
 detector in them (Scharf & Friedlander 1994, "Matched subspace detectors", *IEEE Trans.

@@ -5,10 +5,12 @@ the model: it is fitted on the training split only (never a validation, calibrat
 test unit), on the pitted recordings whose tooth signature stands well above the noise --
 at least :data:`FIT_MIN_SNR_DB` and grade :data:`FIT_MIN_GRADE` (moderate) or worse -- at
 most :data:`FIT_MAX_RECORDINGS` of them, drawn with the run's seed. Measured on the
-``fleet`` design (552 such recordings of 100 training units): the two leading directions
-hold 0.54 + 0.21 of the unit-norm coefficient vectors' variance, a third 0.14; held-out
-AUROC per SNR 0 / 10 / 20 / 30 dB of the statistic alone 0.476 / 0.765 / 0.903 / 0.977 with
-2 directions, 0.491 / 0.773 / 0.899 / 0.976 with 3 (:data:`DIMS` = 2).
+``fleet`` design (1,000 of them): the two leading directions hold 0.553 + 0.209 of the
+unit-norm coefficient vectors' variance; the statistic alone then reaches held-out AUROC
+0.472 / 0.769 / 0.902 / 0.974 at 0 / 10 / 20 / 30 dB
+(``benchmarks/localization_accuracy.py --experiment fleet --detection``). :data:`DIMS` = 2:
+a third direction (0.14 more of the variance) did not raise the held-out AUROC in a
+comparison on 100 training / 120 test units (session 8).
 """
 
 from __future__ import annotations
