@@ -480,13 +480,13 @@ def _model_table(ds, feats: FeatureConfig, trainer: TrainerConfig, executor=None
     ``features.baseline`` the recording's baseline-relative statistics as more columns; with
     ``features.modulation`` also the learned matched-subspace statistic, its subspace fitted
     on the training units of ``split_of`` (returned, for the card; None without)."""
+    if feats.modulation and not feats.baseline:     # before any feature is computed
+        raise TrainConfigError("features.modulation = true needs features.baseline = true (the statistic "
+                               "compares a recording with its unit's baseline)")
     table = feature_table(ds, feats, n_jobs=trainer.n_jobs, progress=trainer.progress, executor=executor)
     base_ids = _baseline_ids(ds)
     if base_ids:
         table = table[~table.recording_id.isin(base_ids)].reset_index(drop=True)
-    if feats.modulation and not feats.baseline:
-        raise TrainConfigError("features.modulation = true needs features.baseline = true (the statistic "
-                               "compares a recording with its unit's baseline)")
     subspace = None
     if feats.baseline:
         try:
