@@ -543,8 +543,8 @@ def plot_tooth_localization(
     method = {"baseline": "window energy of the whitened TSA minus the machine's baseline",
               "subspace": "learned modulation-subspace energy of the whitened TSA minus the machine's baseline",
               "residual": "window energy of the whitened TSA residual (no baseline)"}
-    what = (f"tooth k engages {pitch:.2f}°·k after the mark; its window: [k + ½, k + 1½) mesh periods; "
-            f"score: {method.get(location.method, location.method)}")
+    what = (f"tooth k engages {pitch:.2f}°·k after the mark; its window: [k + ½, k + 1½) mesh periods;"
+            f"\nscore: {method.get(location.method, location.method)}")
     fig.suptitle(f"{title}\n{what}" if title else what, fontsize="small")
     fig.tight_layout()
     return save_png(fig, p)

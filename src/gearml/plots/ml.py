@@ -290,7 +290,7 @@ def modulation_subspace_figure(subspace, contact_ratio: float | None = None) -> 
         ax.axhline(0.0, color="0.5", lw=0.5)
         ax.set_ylabel(what, fontsize="small")
         ax.grid(True, lw=0.3, alpha=0.5)
-    axes[0].legend(fontsize="x-small", loc="upper right")
+    axes[0].legend(fontsize="x-small", loc="upper left")
     axes[1].set_xlabel("pinion angle after the tooth engages (mesh periods)")
     axes[0].set_title(f"Learned modulation subspace ({subspace.n_fitted} training recordings; unit-norm directions)",
                       fontsize="small")
