@@ -42,7 +42,7 @@ from gearml.features.baseline import (BASELINE_COLUMNS, baseline_columns, record
                                       whitened_difference)
 from gearml.features.config import FeatureConfig
 from gearml.features.modulation import (MODULATION_KEYS, ModulationSubspace, modulation_basis,
-                                        modulation_coefficients, modulation_statistics)
+                                        modulation_coefficients, modulation_columns)
 from gearml.features.scalar import scalar_features
 from gearml.features.spectral import spectrogram_image
 from gearml.features.tsa import reference_marks, time_synchronous_average, tsa_residual_image
@@ -274,26 +274,29 @@ def _unit_baseline_rows(root: str, rows: list[dict], feats: FeatureConfig, teeth
             for r, tsas, shafts, n in _unit_compared(root, rows, feats, teeth, channels, fs)]
 
 
-def _unit_modulation_rows(root: str, rows: list[dict], feats: FeatureConfig, teeth: tuple[int, int],
-                          channels: list[str], fs: float, subspace: dict | None, ids) -> list[dict]:
-    """With ``subspace`` None: the modulation coefficients of the recordings ``ids`` of one unit at
-    their labelled tooth (``c0`` .. ``c15``), for fitting; else the matched-subspace statistics
-    (:data:`MODULATION_KEYS`) of its monitored recordings."""
-    sub = None if subspace is None else ModulationSubspace.from_dict(subspace)
+def _unit_modulation_coefficient_rows(root: str, rows: list[dict], feats: FeatureConfig, teeth: tuple[int, int],
+                                      channels: list[str], fs: float, ids) -> list[dict]:
+    """The modulation coefficients (``c0`` .. ``c15``) of the recordings ``ids`` of one unit
+    (``rows``) at their labelled tooth, for fitting the subspace (no columns where a
+    recording has no usable TSA or baseline)."""
     out = []
     for r, tsas, shafts, _ in _unit_compared(root, rows, feats, teeth, channels, fs, ids):
         row = {"recording_id": r["recording_id"]}
         if tsas[0] is not None and shafts[0] is not None:
             wd = whitened_difference(tsas[0], shafts[0], teeth[0])
-            if sub is None:
-                basis = modulation_basis(shafts[0].spectrum, wd.noise, teeth[0], [int(r["faulty_tooth"])])[0]
-                row.update({f"c{i}": float(v) for i, v in enumerate(modulation_coefficients(wd.white, basis))})
-            else:
-                row.update(modulation_statistics(wd.white, shafts[0].spectrum, wd.noise, teeth[0], sub))
-        elif sub is not None:
-            row.update({"rel_mod_z_max": float("nan"), "rel_mod_tooth": -1.0})
+            basis = modulation_basis(shafts[0].spectrum, wd.noise, teeth[0], [int(r["faulty_tooth"])])[0]
+            row.update({f"c{i}": float(v) for i, v in enumerate(modulation_coefficients(wd.white, basis))})
         out.append(row)
     return out
+
+
+def _unit_modulation_rows(root: str, rows: list[dict], feats: FeatureConfig, teeth: tuple[int, int],
+                          channels: list[str], fs: float, subspace: dict, ids) -> list[dict]:
+    """The matched-subspace statistics (:data:`MODULATION_KEYS`) of the recordings ``ids`` of
+    one unit (``rows``)."""
+    sub = ModulationSubspace.from_dict(subspace)
+    return [{"recording_id": r["recording_id"], **modulation_columns(tsas[0], shafts[0], teeth[0], sub)}
+            for r, tsas, shafts, _ in _unit_compared(root, rows, feats, teeth, channels, fs, ids)]
 
 
 def _map_shards(fn, jobs, executor: ExecutorConfig, desc: str, progress: bool):
@@ -421,8 +424,8 @@ def modulation_coefficient_table(dataset: Dataset, recording_ids, cfg: FeatureCo
     if path.is_file():
         return pd.read_parquet(path)
     units = man[man.unit_id.isin(set(sel.unit_id))]
-    jobs = _unit_jobs(dataset, units, feats, None, ids)
-    parts = _map_shards(_unit_modulation_rows, jobs, _executor(n_jobs, executor), "modulation coefficients",
+    jobs = _unit_jobs(dataset, units, feats, ids)
+    parts = _map_shards(_unit_modulation_coefficient_rows, jobs, _executor(n_jobs, executor), "modulation coefficients",
                         progress)
     table = pd.DataFrame([r for part in parts for r in part])
     atomic_write_parquet(path, table)

@@ -51,10 +51,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from gearml.common.checks import positive_int, require
+from gearml.features.baseline import whitened_difference
 
 __all__ = ["BUMP_CENTRES_MESH_PERIODS", "BUMP_WIDTH_MESH_PERIODS", "MODULATION_KEYS", "N_BUMPS",
            "ModulationSubspace", "modulation_basis", "modulation_coefficients", "modulation_functions",
-           "modulation_statistics",
+           "modulation_columns", "modulation_statistics",
            "modulation_tooth_z"]
 
 #: Gaussian bumps spanning the modulation functions a(u), φ(u): their number, centres (mesh
@@ -231,3 +232,16 @@ def modulation_statistics(white, baseline_spectrum, noise, teeth: int, subspace:
         return {"rel_mod_z_max": float("nan"), "rel_mod_tooth": -1.0}
     best = int(np.nanargmax(z))
     return {"rel_mod_z_max": float(z[best]), "rel_mod_tooth": float(best)}
+
+
+def modulation_columns(pinion_tsa, pinion_baseline, teeth: int, subspace: ModulationSubspace) -> dict:
+    """:data:`MODULATION_KEYS` of one recording: its pinion TSA
+    (:class:`~gearml.features.tsa.TSAResult`) against its unit's pinion
+    :class:`~gearml.features.baseline.TSABaseline` at its operating point, through
+    :func:`~gearml.features.baseline.whitened_difference` and :func:`modulation_statistics`;
+    NaN and -1 where either is None. The one code path of the training features and of
+    ``gearml.predict``, so their inputs are the same."""
+    if pinion_tsa is None or pinion_baseline is None:
+        return {"rel_mod_z_max": float("nan"), "rel_mod_tooth": -1.0}
+    wd = whitened_difference(pinion_tsa, pinion_baseline, teeth)
+    return modulation_statistics(wd.white, pinion_baseline.spectrum, wd.noise, teeth, subspace)

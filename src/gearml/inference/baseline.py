@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from gearml.features.baseline import baseline_columns, recording_tsas, tsa_baseline, whitened_difference
-from gearml.features.modulation import ModulationSubspace, modulation_statistics
+from gearml.features.baseline import baseline_columns, recording_tsas, tsa_baseline
+from gearml.features.modulation import ModulationSubspace, modulation_columns
 from gearml.inference.recordings import (FileError, channel_specs, per_sample_rpm, read_table,
                                         recording_signals)
 from gearml.io.readers import RecordingReadError, collect_paths, iter_recordings
@@ -104,17 +104,8 @@ class MachineBaseline:
         shafts, n, point = self.shafts_for(path, speed_rpm, torque_nm)
         cols = baseline_columns(tsas, shafts, teeth)
         if modulation is not None:
-            cols.update(_modulation_columns(tsas[0], shafts[0], teeth[0], modulation))
+            cols.update(modulation_columns(tsas[0], shafts[0], teeth[0], modulation))
         return {**cols, "n_baseline": n, "baseline_speed_rpm": point.speed_rpm}, shafts
-
-
-def _modulation_columns(pinion_tsa, pinion_baseline, teeth: int, subspace: ModulationSubspace) -> dict:
-    """The matched-subspace statistics of a pinion TSA against its baseline, as the training
-    features compute them (:func:`gearml.datasets.feature_cache.modulation_table`)."""
-    if pinion_tsa is None or pinion_baseline is None:
-        return {"rel_mod_z_max": float("nan"), "rel_mod_tooth": -1.0}
-    wd = whitened_difference(pinion_tsa, pinion_baseline, teeth)
-    return modulation_statistics(wd.white, pinion_baseline.spectrum, wd.noise, teeth, subspace)
 
 
 def _baseline_files(spec: str, cwd: Path) -> tuple[list[str], dict[str, dict]]:

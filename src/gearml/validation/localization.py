@@ -31,7 +31,7 @@ from gearml.datasets.feature_cache import OPERATING_POINT
 from gearml.features.baseline import (baseline_statistics, recording_tsas, tsa_baseline, tsa_spectrum,
                                       whitened_difference)
 from gearml.features.localization import locate_tooth
-from gearml.features.modulation import modulation_statistics
+from gearml.features.modulation import modulation_columns
 from gearml.features.tsa import tsa_signals
 from gearml.physics.geometry import gear_pair_preset
 from gearml.validation.detectability import noiseless_twins, spec_from_manifest_row
@@ -272,7 +272,6 @@ def detection_scores(ds, units=None, tsa_angle: str = "speed", progress: bool = 
                    "snr_db": r.snr_db, "tooth_z_max": max(loc.scores) if loc else np.nan,
                    "rel_band_sector_z_max": baseline_statistics(t, base, teeth[0])["rel_band_sector_z_max"]}
             if subspace is not None:
-                wd = whitened_difference(t, base, teeth[0])
-                row.update(modulation_statistics(wd.white, base.spectrum, wd.noise, teeth[0], subspace))
+                row.update(modulation_columns(t, base, teeth[0], subspace))
             rows.append(row)
     return pd.DataFrame(rows)
