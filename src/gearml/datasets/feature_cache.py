@@ -363,11 +363,7 @@ def baseline_table(dataset: Dataset, cfg: FeatureConfig | dict | None = None, n_
     :data:`OPERATING_POINT` are used, never a later state: a model given these columns sees
     the unit's healthy start and the recording itself, nothing else.
     """
-    man = dataset.manifest
-    for col in ("unit_id", "baseline"):
-        if col not in man.columns:
-            raise ValueError(f"dataset {dataset.root}: manifest has no column {col!r}: baseline-relative "
-                             "features need a units design (generate design=units)")
+    man = _units_manifest(dataset, "baseline-relative features")
     feats, settings = _resolve(cfg)
     key = feature_key(dataset, {"tsa_angle": settings["tsa_angle"]}, "baseline")
     path = dataset.root / "features" / key / "baseline.parquet"

@@ -48,7 +48,7 @@ def tooth_columns(called_faulty: bool, has_tach: bool, pinion_tsa, pinion_baseli
         return _empty("no_tach"), None
     if pinion_tsa is None:
         return _empty("too_short"), None
-    loc = locate_tooth(pinion_tsa, teeth, pinion_baseline, subspace=subspace if pinion_baseline is not None else None)
+    loc = locate_tooth(pinion_tsa, teeth, pinion_baseline, subspace=subspace)   # used only with a baseline
     if loc is None:
         return _empty("no_estimate"), None
     return {"faulty_tooth": loc.tooth, "faulty_tooth_angle_deg": loc.angle_deg,
