@@ -117,8 +117,9 @@ def main() -> None:
                                    ds.card["config"]["dynamics"], 16, True, "noiseless twins"):
         _, tach, rpm = channels(index[s["recording_id"]])
         x = table.loc[s["recording_id"]]
-        k = min(x.white.size + 1, *(t.samples_per_rev // 2 for t in (pinion(f, tach, rpm), pinion(h, tach, rpm))))
-        full = tsa_spectrum(pinion(f, tach, rpm))[1:k] - tsa_spectrum(pinion(h, tach, rpm))[1:k]
+        tf, th = pinion(f, tach, rpm), pinion(h, tach, rpm)
+        k = min(x.white.size + 1, tf.samples_per_rev // 2, th.samples_per_rev // 2)
+        full = tsa_spectrum(tf)[1:k] - tsa_spectrum(th)[1:k]
         sig = np.zeros(x.white.size, complex)
         sig[:k - 1] = full / np.sqrt(x.noise[:k - 1])
         sigs[s["recording_id"]] = sig
