@@ -386,3 +386,64 @@ def test_batch_validation(pair, physical, table):
     with pytest.raises(ValueError, match=r"stiffness\[1\]\.stiffness_n_per_m"):
         dyn.simulate_dynamics_batch(pair, physical, [table, bad], SpeedProfile.constant(300.0),
                                     11.9, 0.01)
+
+
+# --------------------------------------------------------------------------- fast engagement
+def test_rk4_jump_substeps_closed_form(pair):
+    """tau = (2 pi / n) / Omega against RK4_RAMP_STEPS h (h = 1/160 kHz, 256 cells/mesh)."""
+    from gearml.physics.stiffness import mesh_stiffness
+
+    h = dyn.DEFAULT_STEP_S["rk4"]
+    seed_k = mesh_stiffness(pair)
+    # seed pair: tau = 60 / (19 * 256 * rpm) s crosses 2.5 h at 789.5 rpm
+    assert dyn.rk4_jump_substeps(seed_k, SpeedProfile.constant(789.0, 1.0), h) == 1
+    assert dyn.rk4_jump_substeps(seed_k, SpeedProfile.constant(600.0, 1.0), h) == 1
+    assert dyn.rk4_jump_substeps(seed_k, SpeedProfile.ramp(200.0, 750.0, 1.0), h) == 1
+    assert dyn.rk4_jump_substeps(seed_k, SpeedProfile.constant(800.0, 1.0), h) == 2
+    sq = gear_pair_preset("spectraquest_32_80")
+    # 32/80 at 1800 rpm: tau = 60 / (32 * 256 * 1800) = 0.651 h -> ceil(2.5 / 0.651) = 4
+    assert dyn.rk4_jump_substeps(mesh_stiffness(sq), SpeedProfile.constant(1800.0, 1.0), h) == 4
+    assert dyn.rk4_jump_substeps(mesh_stiffness(sq), SpeedProfile.constant(1800.0, 1.0), h / 2) == 2
+
+
+@pytest.mark.slow
+def test_rk4_records_fast_engagement_jumps_like_solve_ivp(monkeypatch):
+    """The 32/80 pair at 1800 rpm crosses a TVMS jump (one table cell) in 0.65 RK4 steps;
+    y1'' jumps there. Recorded at 10 kHz (the sensor's decimation), RK4 must match a DOP853
+    reference sampled at 2.56 MHz and decimated the same way. Point samples of y1'' at the
+    step place each jump on the step grid and alias it into the band: 60 % error (the
+    check below fails on them); the hat-weighted output meets 1 %."""
+    from gearml.physics.stiffness import mesh_stiffness
+    from gearml.signals.sensor import decimate_to_rate
+
+    sq = gear_pair_preset("spectraquest_32_80")
+    k = mesh_stiffness(sq)
+    params = dyn.dynamic_preset("physical", sq, k.mean_n_per_m)
+    speed = SpeedProfile.constant(1800.0, 1.0, initial_angle_rad=0.3)
+    duration = 0.02
+    t_ref = np.arange(int(round(duration * 2.56e6)) + 1) / 2.56e6
+    ref = dyn.solve_reference(sq, params, k, speed, 5.0, t_ref)
+    x_ref = decimate_to_rate(ref.pinion_accel_m_s2, 2.56e6, 1e4)
+    centre = slice(60, x_ref.size - 20)  # away from the FIR's edges and the start
+
+    def recorded():
+        res = dyn.simulate_dynamics(sq, params, k, speed, 5.0, duration)
+        return decimate_to_rate(res.pinion_accel_m_s2, 1.0 / dyn.DEFAULT_STEP_S["rk4"], 1e4)
+
+    err = rel_l2(recorded()[centre], x_ref[centre])
+    assert err <= 0.01, f"relative L2 error at 10 kHz {err:.3%}"
+    monkeypatch.setattr(dyn, "RK4_RAMP_STEPS", 1e-9)  # point samples, no sub-steps
+    assert rel_l2(recorded()[centre], x_ref[centre]) > 0.2
+
+
+def test_rk4_hat_output_is_the_second_difference_of_y1():
+    """With sub-steps on, y1'' is output as (y1(t+h) - 2 y1(t) + y1(t-h)) / h^2 exactly."""
+    from gearml.physics.stiffness import mesh_stiffness
+
+    sq = gear_pair_preset("spectraquest_32_80")
+    k = mesh_stiffness(sq)
+    params = dyn.dynamic_preset("physical", sq, k.mean_n_per_m)
+    res = dyn.simulate_dynamics(sq, params, k, SpeedProfile.constant(1800.0, 1.0), 5.0, 0.005)
+    y, h = res.q[:, 0], res.time_s[1] - res.time_s[0]
+    dd = (y[2:] - 2 * y[1:-1] + y[:-2]) / h**2
+    np.testing.assert_allclose(res.pinion_accel_m_s2[1:-1], dd, rtol=0, atol=1e-9 * np.abs(dd).max())

@@ -528,3 +528,29 @@ def test_a_recording_with_errors_does_not_depend_on_its_batch_neighbours(tmp_pat
     in_shard = simulate_shard(specs[12:14], cfg["dynamics"])[1]   # after recording 12, as in its shard
     digest = lambda a: hashlib.sha256(np.ascontiguousarray(a).tobytes()).hexdigest()  # noqa: E731
     assert digest(alone) == digest(in_shard)
+
+
+@pytest.mark.slow   # an event-driven DOP853 solve of 2 ms at 1800 rpm: about 6 s
+def test_rk4_with_errors_records_fast_engagement_jumps_like_solve_ivp(monkeypatch):
+    """The contact path at the 32/80 pair's 1800 rpm (tables crossed in 0.65 RK4 steps per
+    cell): ISO grade-5 deviations with corner contact at 9 N m (no separation). Its y1''
+    output is the hat-weighted mean (:func:`gearml.physics.dynamics.rk4_jump_substeps`):
+    against the same mean of the event-driven reference's y1 within 1 %; the point samples
+    (sub-steps off) are 4 % off it, a jump per engagement placed on the step grid."""
+    from gearml.physics.deviations import draw_pair_deviations
+
+    sq = gear_pair_preset("spectraquest_32_80")
+    params = dyn.dynamic_preset("physical", sq, mesh_stiffness(sq).mean_n_per_m)
+    exc = mesh_excitation(sq, (), draw_pair_deviations(sq, 5, 0), contact_extension="loaded")
+    speed = SpeedProfile.constant(1800.0, 1.0)
+    res = dyn.simulate_dynamics(sq, params, exc, speed, 9.0, 0.002)
+    assert res.pairs_in_contact.min() >= 1
+    ref = dyn.solve_reference(sq, params, exc, speed, 9.0, res.time_s)
+    y, h = ref.q[:, 0], res.time_s[1] - res.time_s[0]
+    hat_ref = (y[2:] - 2 * y[1:-1] + y[:-2]) / h**2
+    err = rel_l2(res.pinion_accel_m_s2[1:-1], hat_ref)
+    assert err <= 0.01, f"relative L2 error {err:.3%}"
+    assert rel_l2(res.mesh_deflection_m, ref.mesh_deflection_m) <= 0.005
+    monkeypatch.setattr(dyn, "RK4_RAMP_STEPS", 1e-9)
+    old = dyn.simulate_dynamics(sq, params, exc, speed, 9.0, 0.002)
+    assert rel_l2(old.pinion_accel_m_s2[1:-1], hat_ref) > 0.02

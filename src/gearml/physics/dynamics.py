@@ -1022,62 +1022,203 @@ def _fill_kt(tab, off, n, per, phibuf, kbuf, count):
         kbuf[j] = _kt(tab, off, n, per, inv_dphi, phibuf[j])
 
 
+@njit(cache=True, inline="always", fastmath={"contract"})
+def _rk4_lstages(c, h, half, h6, k_h, k_n1, al_h, al_n1, a0, a1, a2, a3, a4, a5,
+                 u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5):
+    """Stages 2-4 of a classical RK4 step of the linear model and the new state, from the
+    stage-1 accelerations ``a`` (at the step's start) and k_t and the nominal acceleration
+    at its middle and end."""
+    # stage 2 (velocities of stage s are w_s, accelerations b_s)
+    w20 = v0 + half * a0
+    w21 = v1 + half * a1
+    w22 = v2 + half * a2
+    w23 = v3 + half * a3
+    w24 = v4 + half * a4
+    w25 = v5 + half * a5
+    b20, b21, b22, b23, b24, b25 = _acc6(
+        c, k_h, al_h, u0 + half * v0, u1 + half * v1, u2 + half * v2, u3 + half * v3,
+        u4 + half * v4, u5 + half * v5, w20, w21, w22, w23, w24, w25)
+    # stage 3
+    w30 = v0 + half * b20
+    w31 = v1 + half * b21
+    w32 = v2 + half * b22
+    w33 = v3 + half * b23
+    w34 = v4 + half * b24
+    w35 = v5 + half * b25
+    b30, b31, b32, b33, b34, b35 = _acc6(
+        c, k_h, al_h, u0 + half * w20, u1 + half * w21, u2 + half * w22,
+        u3 + half * w23, u4 + half * w24, u5 + half * w25, w30, w31, w32, w33, w34, w35)
+    # stage 4
+    w40 = v0 + h * b30
+    w41 = v1 + h * b31
+    w42 = v2 + h * b32
+    w43 = v3 + h * b33
+    w44 = v4 + h * b34
+    w45 = v5 + h * b35
+    b40, b41, b42, b43, b44, b45 = _acc6(
+        c, k_n1, al_n1, u0 + h * w30, u1 + h * w31, u2 + h * w32, u3 + h * w33,
+        u4 + h * w34, u5 + h * w35, w40, w41, w42, w43, w44, w45)
+    return (u0 + h6 * (v0 + 2.0 * (w20 + w30) + w40),
+            u1 + h6 * (v1 + 2.0 * (w21 + w31) + w41),
+            u2 + h6 * (v2 + 2.0 * (w22 + w32) + w42),
+            u3 + h6 * (v3 + 2.0 * (w23 + w33) + w43),
+            u4 + h6 * (v4 + 2.0 * (w24 + w34) + w44),
+            u5 + h6 * (v5 + 2.0 * (w25 + w35) + w45),
+            v0 + h6 * (a0 + 2.0 * (b20 + b30) + b40),
+            v1 + h6 * (a1 + 2.0 * (b21 + b31) + b41),
+            v2 + h6 * (a2 + 2.0 * (b22 + b32) + b42),
+            v3 + h6 * (a3 + 2.0 * (b23 + b33) + b43),
+            v4 + h6 * (a4 + 2.0 * (b24 + b34) + b44),
+            v5 + h6 * (a5 + 2.0 * (b25 + b35) + b45))
+
+
+@njit(cache=True, inline="always", fastmath={"contract"})
+def _rk4_lstep(c, h, half, h6, k_n, k_h, k_n1, al_n, al_h, al_n1,
+               u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5):
+    """One classical RK4 step of the linear model (:func:`_rk4_lstages` after stage 1)."""
+    a0, a1, a2, a3, a4, a5 = _acc6(c, k_n, al_n, u0, u1, u2, u3, u4, u5,
+                                   v0, v1, v2, v3, v4, v5)
+    return _rk4_lstages(c, h, half, h6, k_h, k_n1, al_h, al_n1, a0, a1, a2, a3, a4, a5,
+                        u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5)
+
+
+@njit(cache=True, inline="always", fastmath={"contract"})
+def _rk4_substeps(nsub, c, tab, off, n, per, h, p0, ph, p1, l0, lh, l1,
+                  u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5):
+    """One RK4 step of the linear model taken as ``nsub`` steps of h / nsub, for a step
+    that holds a jump of the TVMS table (a tooth pair entering or leaving the contact, one
+    table cell wide). RK4 reads k_t at its stages only, so a jump inside a step acts as if
+    it fell on a stage point: a timing error of up to h / 2 per jump, a spurious impulse at
+    every engagement whose size depends on where the jump falls in the step. The sub-steps
+    confine that to h / nsub. The nominal angle and acceleration inside the step are the
+    parabolas through the step's three half-step values (:func:`_quad3`; errors O(h^3), far
+    below a table cell)."""
+    hs = h / nsub
+    hh = 0.5 * hs
+    hs6 = hs / 6.0
+    inv_dphi = n / per
+    for m in range(nsub):
+        ta = m / nsub
+        tm = (m + 0.5) / nsub
+        tb_ = (m + 1.0) / nsub
+        (u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5) = _rk4_lstep(
+            c, hs, hh, hs6,
+            _kt(tab, off, n, per, inv_dphi, _quad3(p0, ph, p1, ta)),
+            _kt(tab, off, n, per, inv_dphi, _quad3(p0, ph, p1, tm)),
+            _kt(tab, off, n, per, inv_dphi, _quad3(p0, ph, p1, tb_)),
+            _quad3(l0, lh, l1, ta), _quad3(l0, lh, l1, tm), _quad3(l0, lh, l1, tb_),
+            u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5)
+    return u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5
+
+
+@njit(cache=True, inline="always")
+def _acc_coefficients(p):
+    """The scalars :func:`_acc6` reads, from a packed parameter vector (see ``_acc6``)."""
+    return (1.0 / p[0], 1.0 / p[1], 1.0 / p[2], 1.0 / p[3], 1.0 / p[4], 1.0 / p[5],
+            p[_K1], p[_K2], p[_C1], p[_C2], p[_KP], p[_KG], p[_CP], p[_CG], p[_MU], p[_R1], p[_R2],
+            p[_T], p[_TL], p[_G + 2], p[_G + 3], p[_G + 4], p[_G + 5])
+
+
+@njit(cache=True, inline="always")
+def _rk4_buffers(coef, half):
+    """Speed-profile scratch and the phi, phi'' and k_t buffers at the 2 _BLOCK + 1 half
+    steps of a block of steps, for the linear RK4 kernels."""
+    nc = int(coef[6])
+    cs = np.empty(nc)
+    sn = np.empty(nc)
+    wk, sf0, sfe = profile_workspace(coef, half)
+    phib = np.empty(2 * _BLOCK + 1)
+    alb = np.empty(2 * _BLOCK + 1)
+    kb = np.empty(2 * _BLOCK + 1)
+    return cs, sn, wk, sf0, sfe, phib, alb, kb
+
+
+@njit(cache=True, inline="always")
+def _fill_rk4_block(coef, tab, off, n, per, s0, n_steps, h, half, cs, sn, wk, sf0, sfe, phib,
+                    alb, kb):
+    """phi, phi'' and k_t at the half steps of the block of steps from step s0; returns the
+    number of steps taken in the block."""
+    nblk = min(_BLOCK, n_steps - s0)
+    cnt = 2 * nblk + 1
+    profile_fill(coef, s0 * h, half, cnt, cs, sn, wk, sf0, sfe, phib, alb)
+    _fill_kt(tab, off, n, per, phib, kb, cnt)
+    return nblk
+
+
+@njit(cache=True, inline="always")
+def _write_state(qs, vs, o, u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5):
+    qs[o, 0] = u0
+    qs[o, 1] = u1
+    qs[o, 2] = u2
+    qs[o, 3] = u3
+    qs[o, 4] = u4
+    qs[o, 5] = u5
+    vs[o, 0] = v0
+    vs[o, 1] = v1
+    vs[o, 2] = v2
+    vs[o, 3] = v3
+    vs[o, 4] = v4
+    vs[o, 5] = v5
+
+
 @njit(cache=True, fastmath={"contract"})
-def _rk4_one(p, tab, off, n, per, coef, h, n_steps, every, q0, acc, phis, ks, dfl, qs, vs,
-             extras, state):
-    c = (1.0 / p[0], 1.0 / p[1], 1.0 / p[2], 1.0 / p[3], 1.0 / p[4], 1.0 / p[5],
-         p[_K1], p[_K2], p[_C1], p[_C2], p[_KP], p[_KG], p[_CP], p[_CG], p[_MU], p[_R1], p[_R2],
-         p[_T], p[_TL], p[_G + 2], p[_G + 3], p[_G + 4], p[_G + 5])
+def _rk4_one(p, tab, off, n, per, coef, h, n_steps, every, nsub, kjump, q0, acc, phis, ks, dfl,
+             qs, vs, extras, state):
+    """Classical RK4 of the linear model, one recording.
+
+    ``nsub`` > 1, for a recording whose TVMS jumps are not resolved by the step (the table's
+    jumps are crossed in less than :data:`RK4_RAMP_STEPS` steps,
+    :func:`rk4_jump_substeps`): a step over which k_t changes by more than ``kjump`` between
+    half steps is retaken as ``nsub`` sub-steps (:func:`_rk4_substeps`), and y1'' is output
+    as its mean weighted by the hat of half-width h around t_n,
+    ``(y1(t_n + h) - 2 y1(t_n) + y1(t_n - h)) / h^2``, instead of its value at t_n: y1''
+    itself jumps at each engagement, and a jump sampled at a point is placed on the sample
+    grid (a timing error of up to h per jump, aliased into the band when the sensor
+    decimates: at 1800 rpm on the 32/80 pair this dominated the recording). The hat (a
+    linear B-spline pre-filter, sinc^2(f h): -0.03 dB at 5 kHz at the default step) turns
+    each jump into a smooth ramp two steps wide whose samples move continuously with the
+    jump's time; a box of width 2h (the velocity difference) left 3-5 kHz 30 dB less
+    accurate. The first and last samples are one-sided boxes. ``nsub`` 1: point samples and plain
+    steps, as before (bit for bit)."""
+    c = _acc_coefficients(p)
     r1 = p[_R1]
     r2 = p[_R2]
     u0, u1, u2, u3, u4, u5 = q0[0], q0[1], q0[2], q0[3], q0[4], q0[5]
     v0 = v1 = v2 = v3 = v4 = v5 = 0.0
-    nc = int(coef[6])
-    cs = np.empty(nc)
-    sn = np.empty(nc)
     half = 0.5 * h
     h6 = h / 6.0
-    wk, sf0, sfe = profile_workspace(coef, half)
-    # phi, phi'' and k_t at the 2*_BLOCK + 1 half steps of a block of steps
-    phib = np.empty(2 * _BLOCK + 1)
-    alb = np.empty(2 * _BLOCK + 1)
-    kb = np.empty(2 * _BLOCK + 1)
+    cs, sn, wk, sf0, sfe, phib, alb, kb = _rk4_buffers(coef, half)
+    fine = nsub > 1
+    u_prev = u0  # y1 and y1' one step back (the hat output)
+    v_prev = 0.0
     o = 0
     next_out = 0
     for s0 in range(0, n_steps + 1, _BLOCK):
-        nblk = min(_BLOCK, n_steps - s0)  # steps taken in this block
-        cnt = 2 * nblk + 1
-        profile_fill(coef, s0 * h, half, cnt, cs, sn, wk, sf0, sfe, phib, alb)
-        _fill_kt(tab, off, n, per, phib, kb, cnt)
+        nblk = _fill_rk4_block(coef, tab, off, n, per, s0, n_steps, h, half, cs, sn, wk, sf0,
+                               sfe, phib, alb, kb)
         for i in range(nblk + 1):
             step = s0 + i
             if i == nblk and step != n_steps:
                 break  # the next block starts with this step
             k_n = kb[2 * i]
             al_n = alb[2 * i]
-            # stage 1 at t_n; its y1'' is the output at t_n
+            # stage 1 at t_n; its y1'' is the point output at t_n
             a0, a1, a2, a3, a4, a5 = _acc6(c, k_n, al_n, u0, u1, u2, u3, u4, u5,
                                            v0, v1, v2, v3, v4, v5)
-            if step == next_out:
-                acc[o] = a0
+            out_now = step == next_out
+            if out_now:
+                if not fine:
+                    acc[o] = a0
+                elif step == n_steps:  # the last sample: the mean over the last step
+                    acc[o] = (v0 - v_prev) / h
                 if extras:
                     phis[o] = phib[2 * i]
                     ks[o] = k_n
                     dfl[o] = u0 - u1 + r1 * u2 - r2 * u3
                 if state:
-                    qs[o, 0] = u0
-                    qs[o, 1] = u1
-                    qs[o, 2] = u2
-                    qs[o, 3] = u3
-                    qs[o, 4] = u4
-                    qs[o, 5] = u5
-                    vs[o, 0] = v0
-                    vs[o, 1] = v1
-                    vs[o, 2] = v2
-                    vs[o, 3] = v3
-                    vs[o, 4] = v4
-                    vs[o, 5] = v5
-                o += 1
+                    _write_state(qs, vs, o, u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5)
+                if not fine:
+                    o += 1
                 next_out += every
             if step == n_steps:
                 return
@@ -1085,56 +1226,32 @@ def _rk4_one(p, tab, off, n, per, coef, h, n_steps, every, q0, acc, phis, ks, df
             al_h = alb[2 * i + 1]
             k_n1 = kb[2 * i + 2]
             al_n1 = alb[2 * i + 2]
-            # stage 2 (velocities of stage s are w_s, accelerations b_s)
-            w20 = v0 + half * a0
-            w21 = v1 + half * a1
-            w22 = v2 + half * a2
-            w23 = v3 + half * a3
-            w24 = v4 + half * a4
-            w25 = v5 + half * a5
-            b20, b21, b22, b23, b24, b25 = _acc6(
-                c, k_h, al_h, u0 + half * v0, u1 + half * v1, u2 + half * v2, u3 + half * v3,
-                u4 + half * v4, u5 + half * v5, w20, w21, w22, w23, w24, w25)
-            # stage 3
-            w30 = v0 + half * b20
-            w31 = v1 + half * b21
-            w32 = v2 + half * b22
-            w33 = v3 + half * b23
-            w34 = v4 + half * b24
-            w35 = v5 + half * b25
-            b30, b31, b32, b33, b34, b35 = _acc6(
-                c, k_h, al_h, u0 + half * w20, u1 + half * w21, u2 + half * w22,
-                u3 + half * w23, u4 + half * w24, u5 + half * w25, w30, w31, w32, w33, w34, w35)
-            # stage 4
-            w40 = v0 + h * b30
-            w41 = v1 + h * b31
-            w42 = v2 + h * b32
-            w43 = v3 + h * b33
-            w44 = v4 + h * b34
-            w45 = v5 + h * b35
-            b40, b41, b42, b43, b44, b45 = _acc6(
-                c, k_n1, al_n1, u0 + h * w30, u1 + h * w31, u2 + h * w32, u3 + h * w33,
-                u4 + h * w34, u5 + h * w35, w40, w41, w42, w43, w44, w45)
-            u0 += h6 * (v0 + 2.0 * (w20 + w30) + w40)
-            u1 += h6 * (v1 + 2.0 * (w21 + w31) + w41)
-            u2 += h6 * (v2 + 2.0 * (w22 + w32) + w42)
-            u3 += h6 * (v3 + 2.0 * (w23 + w33) + w43)
-            u4 += h6 * (v4 + 2.0 * (w24 + w34) + w44)
-            u5 += h6 * (v5 + 2.0 * (w25 + w35) + w45)
-            v0 += h6 * (a0 + 2.0 * (b20 + b30) + b40)
-            v1 += h6 * (a1 + 2.0 * (b21 + b31) + b41)
-            v2 += h6 * (a2 + 2.0 * (b22 + b32) + b42)
-            v3 += h6 * (a3 + 2.0 * (b23 + b33) + b43)
-            v4 += h6 * (a4 + 2.0 * (b24 + b34) + b44)
-            v5 += h6 * (a5 + 2.0 * (b25 + b35) + b45)
+            u_back = u0
+            v_back = v0
+            if fine and (abs(k_h - k_n) > kjump or abs(k_n1 - k_h) > kjump):
+                # a table jump inside this step: retaken as nsub sub-steps
+                (u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5) = _rk4_substeps(
+                    nsub, c, tab, off, n, per, h, phib[2 * i], phib[2 * i + 1], phib[2 * i + 2],
+                    al_n, al_h, al_n1, u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5)
+            else:
+                (u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5) = _rk4_lstages(
+                    c, h, half, h6, k_h, k_n1, al_h, al_n1, a0, a1, a2, a3, a4, a5,
+                    u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5)
+            if fine:
+                if out_now:  # y1'' weighted by the hat of half-width h around t_n
+                    acc[o] = (u0 - 2.0 * u_back + u_prev) / (h * h) if step > 0 \
+                        else (v0 - v_back) / h
+                    o += 1
+                u_prev = u_back
+                v_prev = v_back
 
 
 @njit(cache=True, parallel=True)
-def _rk4_batch(par, tabs, offs, lens, pers, coefs, h, n_steps, every, q0s, acc, phis, ks,
-               dfl, qs, vs, extras, state):
+def _rk4_batch(par, tabs, offs, lens, pers, coefs, h, n_steps, every, nsubs, kjumps, q0s, acc,
+               phis, ks, dfl, qs, vs, extras, state):
     for b in prange(par.shape[0]):
-        _rk4_one(par[b], tabs, offs[b], lens[b], pers[b], coefs[b], h, n_steps, every, q0s[b],
-                 acc[b], phis[b], ks[b], dfl[b], qs[b], vs[b], extras, state)
+        _rk4_one(par[b], tabs, offs[b], lens[b], pers[b], coefs[b], h, n_steps, every, nsubs[b],
+                 kjumps[b], q0s[b], acc[b], phis[b], ks[b], dfl[b], qs[b], vs[b], extras, state)
 
 
 @njit(cache=True)
@@ -1613,8 +1730,8 @@ _JUMP_REL = 1e-3
 
 
 @njit(cache=True, fastmath={"contract"})
-def _rk4x_one(p, ct, k0t, dkt, e0t, det, off, n, per, coef, h, n_steps, every, nsub, q0, acc,
-              phis, ks, dfl, frc, ncon, qs, vs, extras, state):
+def _rk4x_one(p, ct, k0t, dkt, e0t, det, off, n, per, coef, h, n_steps, every, nsub, fine,
+              kjump, q0, acc, phis, ks, dfl, frc, ncon, qs, vs, extras, state):
     """:func:`_rk4_one` with the one-sided per-pair contact force: each stage evaluates the
     contact set from its own deflection (the force is continuous in delta; its damping part
     jumps where a pair opens or closes).
@@ -1627,7 +1744,13 @@ def _rk4x_one(p, ct, k0t, dkt, e0t, det, off, n, per, coef, h, n_steps, every, n
     the per-slot law's; the hot loop holds no call and one well-predicted branch. A law-1
     step over which the set of touching pairs changes (between its stages or at its end) is
     retaken as ``nsub`` sub-steps (:func:`_rk4x_substeps`): RK4 is locally first order
-    across the jump of the damping force, and the sub-steps confine that to h / nsub."""
+    across the jump of the damping force, and the sub-steps confine that to h / nsub.
+
+    ``fine`` (the stiffness tables' jumps are crossed in less than :data:`RK4_RAMP_STEPS`
+    steps, as :func:`_rk4_one`): steps over which the slot sum K changes by more than
+    ``kjump`` between half steps (a pair entering or leaving its path) are retaken as
+    sub-steps too, and y1'' is output as its hat-weighted mean around t_n (the second
+    difference of y1), not its value at t_n. Otherwise results are as before, bit for bit."""
     c = (1.0 / p[0], 1.0 / p[1], 1.0 / p[2], 1.0 / p[3], 1.0 / p[4], 1.0 / p[5],
          p[_K1], p[_K2], p[_C1], p[_C2], p[_KP], p[_KG], p[_CP], p[_CG], p[_MU], p[_R1], p[_R2],
          p[_T], p[_TL], p[_G + 2], p[_G + 3], p[_G + 4], p[_G + 5])
@@ -1661,6 +1784,8 @@ def _rk4x_one(p, ct, k0t, dkt, e0t, det, off, n, per, coef, h, n_steps, every, n
     next_out = 0
     slow = False
     nblk = 0
+    u_prev = u0  # y1 and y1' one step back (fine output)
+    v_prev = v0
     for s0 in range(0, n_steps, _BLOCK):
         nblk = min(_BLOCK, n_steps - s0)
         cnt = 2 * nblk + 1
@@ -1674,6 +1799,11 @@ def _rk4x_one(p, ct, k0t, dkt, e0t, det, off, n, per, coef, h, n_steps, every, n
                 (a0, w, slow, _, n0, n1, n2, n3, n4, n5, m0, m1, m2_, m3, m4, m5) = _rk4x_step(
                     0, c, mu, h, half, h6, js, als, no_rows, sums, tabs,
                     u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5)
+                if fine and not slow and (abs(kb[jn + 1] - kb[jn]) > kjump
+                                          or abs(kb[jn + 2] - kb[jn + 1]) > kjump):
+                    (n0, n1, n2, n3, n4, n5, m0, m1, m2_, m3, m4, m5) = _rk4x_substeps(
+                        nsub, c, mu, h, jn, bufs, sums, tabs, off, n, per,
+                        u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5)
             if slow:
                 rows = _rows3(off, n, per, mu, phib, omb, jn)
                 (a0, w, slow, chg, n0, n1, n2, n3, n4, n5, m0, m1, m2_, m3, m4, m5) = _rk4x_step(
@@ -1681,18 +1811,27 @@ def _rk4x_one(p, ct, k0t, dkt, e0t, det, off, n, per, coef, h, n_steps, every, n
                     u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5)
                 re = rows[2][0]
                 if nsub > 1 and (chg or (re != rows[0][0]
-                                         and rows[2][2] * (ct[re, _CJUMP] + ct[re, _CJUMPC]) > thr)):
+                                         and rows[2][2] * (ct[re, _CJUMP] + ct[re, _CJUMPC]) > thr)
+                                 or (fine and (abs(kb[jn + 1] - kb[jn]) > kjump
+                                               or abs(kb[jn + 2] - kb[jn + 1]) > kjump))):
                     (n0, n1, n2, n3, n4, n5, m0, m1, m2_, m3, m4, m5) = _rk4x_substeps(
                         nsub, c, mu, h, jn, bufs, sums, tabs, off, n, per,
                         u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5)
             if s0 + i == next_out:
-                acc[o] = a0  # stage 1 at t_n: y1'' at t_n
+                if not fine:
+                    acc[o] = a0  # stage 1 at t_n: y1'' at t_n
+                elif s0 + i > 0:  # y1'' weighted by the hat of half-width h around t_n
+                    acc[o] = (n0 - 2.0 * u0 + u_prev) / (h * h)
+                else:
+                    acc[o] = (m0 - v0) / h
                 if extras or state:
                     _rk4x_output(o, jn, w, phib, kb, k0t, dkt, e0t, det, off, n, per, r1, r2,
                                  u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5, phis, ks, dfl,
                                  frc, ncon, qs, vs, extras, state)
                 o += 1
                 next_out += every
+            u_prev = u0
+            v_prev = v0
             u0, u1, u2, u3, u4, u5 = n0, n1, n2, n3, n4, n5
             v0, v1, v2, v3, v4, v5 = m0, m1, m2_, m3, m4, m5
     # the last output, at n_steps: stage 1 there, with the per-slot law
@@ -1702,7 +1841,7 @@ def _rk4x_one(p, ct, k0t, dkt, e0t, det, off, n, per, coef, h, n_steps, every, n
     w, _ = _slot_force(k0t, dkt, e0t, det, r, f, mu * (n / per) * omb[jn], mu, d,
                        v0 - v1 + r1 * v2 - r2 * v3)
     a0, _, _, _, _, _ = _acc6w(c, w, alb[jn], u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5)
-    acc[o] = a0
+    acc[o] = a0 if not fine else (v0 - v_prev) / h
     if extras or state:
         _rk4x_output(o, jn, w, phib, kb, k0t, dkt, e0t, det, off, n, per, r1, r2,
                      u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5, phis, ks, dfl,
@@ -1722,18 +1861,7 @@ def _rk4x_output(o, jn, w, phib, kb, k0t, dkt, e0t, det, off, n, per, r1, r2, u0
         frc[o] = w
         ncon[o] = _slots_touching(k0t, dkt, e0t, det, r, f, d)
     if state:
-        qs[o, 0] = u0
-        qs[o, 1] = u1
-        qs[o, 2] = u2
-        qs[o, 3] = u3
-        qs[o, 4] = u4
-        qs[o, 5] = u5
-        vs[o, 0] = v0
-        vs[o, 1] = v1
-        vs[o, 2] = v2
-        vs[o, 3] = v3
-        vs[o, 4] = v4
-        vs[o, 5] = v5
+        _write_state(qs, vs, o, u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5)
 
 
 @njit(cache=True)
@@ -1756,13 +1884,15 @@ def _slot_tables(k, e, corner):
 
 @njit(cache=True, parallel=True)
 def _rk4x_batch(par, kf, ef, cf, foffs, lens, nss, pers, coefs, h, n_steps, every, nsub,
-                q0s, acc, phis, ks, dfl, frc, ncon, qs, vs, extras, state):
+                nsubs, kjumps, q0s, acc, phis, ks, dfl, frc, ncon, qs, vs, extras, state):
     """:func:`_rk4x_one` over the batch. Recording b's pair tables are ``(lens[b], nss[b])``
     at ``foffs[b]`` of the flat ``kf``, ``ef`` (stiffness, error) and ``cf`` (corner mask);
     each worker builds that recording's cell tables itself (:func:`_slot_tables`): in
     parallel and in its own cache, where one set for the whole batch, built serially
     beforehand, cost as much as a tenth of the batch (mostly first-touch page faults on
-    ~1 MB per recording)."""
+    ~1 MB per recording). ``nsubs[b]`` > 1: recording b's stiffness jumps are not resolved
+    by the step (:func:`rk4_jump_substeps`); its sub-steps are then the larger of ``nsub``
+    and ``nsubs[b]``, ``kjumps[b]`` the jump threshold."""
     for b in prange(par.shape[0]):
         n = lens[b]
         m = n * nss[b]
@@ -1770,9 +1900,11 @@ def _rk4x_batch(par, kf, ef, cf, foffs, lens, nss, pers, coefs, h, n_steps, ever
         ct, k0t, dkt, e0t, det = _slot_tables(kf[o:o + m].reshape((n, nss[b])),
                                               ef[o:o + m].reshape((n, nss[b])),
                                               cf[o:o + m].reshape((n, nss[b])))
+        fine = nsubs[b] > 1
         _rk4x_one(par[b], ct, k0t, dkt, e0t, det, foffs[b] * 0, n, pers[b], coefs[b], h,
-                  n_steps, every, nsub, q0s[b], acc[b], phis[b], ks[b], dfl[b], frc[b],
-                  ncon[b], qs[b], vs[b], extras, state)
+                  n_steps, every, max(nsub, nsubs[b]) if fine else nsub, fine, kjumps[b],
+                  q0s[b], acc[b], phis[b], ks[b], dfl[b], frc[b], ncon[b], qs[b], vs[b],
+                  extras, state)
 
 
 @njit(cache=True)
@@ -2096,8 +2228,11 @@ def _run(pairs, params_l, stiffs, speeds, torques, duration_s, step_s, method, o
     qs = np.empty((B, n_out if state else 0, 6))
     vs = np.empty((B, n_out if state else 0, 6))
     if method == "rk4":
-        _rk4_batch(par, tabs, offs, lens, pers, coefs, h, n_steps, int(output_every), q0s, acc,
-                   phis, ks, dfl, qs, vs, bool(extras), bool(state))
+        nsubs = np.array([rk4_jump_substeps(stiffs[b], speeds[b], h) for b in range(B)],
+                         dtype=np.int64)
+        kjumps = np.array([_JUMP_K_REL * float(np.mean(t)) for t in tab_list])
+        _rk4_batch(par, tabs, offs, lens, pers, coefs, h, n_steps, int(output_every), nsubs,
+                   kjumps, q0s, acc, phis, ks, dfl, qs, vs, bool(extras), bool(state))
     else:
         am, af, gam, bet = generalized_alpha_coefficients(float(rho_inf))
         s0invs, wvs, pws = _galpha_factors(params_l, pairs, am, af, gam, bet, h)
@@ -2106,6 +2241,44 @@ def _run(pairs, params_l, stiffs, speeds, torques, duration_s, step_s, method, o
                       bool(extras), bool(state))
     time_s = np.arange(n_out) * (h * output_every)
     return time_s, acc, phis, ks, dfl, qs, vs, h, None, None
+
+
+#: RK4, linear model: a TVMS jump (one table cell) crossed in fewer than this many steps is
+#: not resolved by the step; the steps that hold one are retaken as sub-steps
+#: (:func:`rk4_jump_substeps`, :func:`_rk4_substeps`).
+RK4_RAMP_STEPS = 2.5
+#: ... at most this many.
+RK4_MAX_JUMP_SUBSTEPS = 16
+#: A step holds a jump where k_t changes by more than this fraction of its mean between two
+#: half steps (the smooth TVMS variation is < 0.5 % per half step at any step that needs
+#: sub-steps; a jump is 30-60 %).
+_JUMP_K_REL = 0.02
+
+
+def rk4_jump_substeps(stiffness, speed, step_s: float) -> int:
+    """Sub-steps per RK4 step that holds a TVMS jump (1: none), for a :class:`MeshStiffness`
+    or a :class:`MeshExcitation` (its slot sum) table.
+
+    A jump of the table spans one cell, ``period / n`` of pinion angle, crossed in
+    ``tau = (period / n) / Omega_max`` at the profile's highest speed. RK4 resolves it
+    when ``tau >= RK4_RAMP_STEPS * h``; otherwise ``ceil(RK4_RAMP_STEPS h / tau)`` sub-steps
+    (at most ``RK4_MAX_JUMP_SUBSTEPS``). At the default step (1/160 kHz) the seed pair's
+    tables (256 cells per mesh) need none up to 789 rpm; the SpectraQuest 32/80 pair at
+    1800 rpm (tau = 0.65 h) needs 4. Recordings that need them also get the hat-weighted
+    y1'' output (:func:`_rk4_one`): that, not the integration, is what a jump sampled
+    at a point spoils (measured on the 32/80 pair at 1800 rpm, 5 N m, against solve_ivp at
+    2.56 MHz, both decimated to 10 kHz: 60 % relative error with point samples, 0.2 %
+    with the hat)."""
+    table = stiffness.pair_stiffness_n_per_m if isinstance(stiffness, MeshExcitation) \
+        else stiffness.stiffness_n_per_m
+    n = int(np.shape(table)[0])
+    t = np.linspace(0.0, float(speed.duration_s), 257)
+    w_max = float(np.max(np.abs(np.asarray(speed.speed_rad_s(t), dtype=float))))
+    if not (w_max > 0.0):
+        return 1
+    tau = float(stiffness.period_rad) / n / w_max
+    ratio = RK4_RAMP_STEPS * float(step_s) / tau
+    return 1 if ratio <= 1.0 else int(min(math.ceil(ratio), RK4_MAX_JUMP_SUBSTEPS))
 
 
 def _speed_coefs(speeds) -> np.ndarray:
@@ -2231,9 +2404,13 @@ def _run_excitation(pairs, params_l, excs, speeds, torques, h, n_steps, method, 
     qs = np.empty((B, n_out if state else 0, 6))
     vs = np.empty((B, n_out if state else 0, 6))
     if method == "rk4":
+        nsubs = np.array([rk4_jump_substeps(x, speeds[b], h) for b, x in enumerate(excs)],
+                         dtype=np.int64)
+        kjumps = np.array([_JUMP_K_REL * float(np.mean(raw.tables[id(x)][0].sum(axis=1)))
+                           for x in excs])
         _rk4x_batch(par, raw.k, raw.e, raw.corner, raw.offs, raw.lens, raw.n_slots, pers, coefs,
-                    h, n_steps, int(output_every), int(RK4_CONTACT_SUBSTEPS), q0s, acc, phis, ks,
-                    dfl, frc, ncon, qs, vs, bool(extras), bool(state))
+                    h, n_steps, int(output_every), int(RK4_CONTACT_SUBSTEPS), nsubs, kjumps, q0s,
+                    acc, phis, ks, dfl, frc, ncon, qs, vs, bool(extras), bool(state))
     else:
         am, af, gam, bet = generalized_alpha_coefficients(float(rho_inf))
         s0invs, wvs, pws = _galpha_factors(params_l, pairs, am, af, gam, bet, h)
