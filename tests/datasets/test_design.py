@@ -1,5 +1,6 @@
 """Design expansion and config validation (before any simulation)."""
 
+import numpy as np
 import pytest
 
 from gearml.datasets.design import ConfigError, build_design, spec_faults
@@ -158,6 +159,30 @@ def test_seed_rig_force_path_composes_and_is_absent_elsewhere(compose):
     assert build_design(cfg)[1][0]["path_damping_ratio"] == 0.05
 
 
+def test_force_path_ranges_draw_the_housing_mode_per_recording(compose):
+    """sensor.path natural_frequency_range_hz / damping_range: each recording draws its
+    housing mode in the ranges (k_h = m_h (2 pi f)^2) from a stream of its own: the other
+    draws of every recording are those of the same design without the ranges."""
+    import math
+    cfg = compose("generate", ["experiment=ci", "sensor=seed_rig"])
+    fixed = build_design(cfg)[1]
+    cfg["sensor"]["path"] = {"preset": "seed_rig", "natural_frequency_range_hz": [400.0, 4000.0],
+                             "damping_range": [0.02, 0.1]}
+    specs = build_design(cfg)[1]
+    f = np.array([math.sqrt(s["path_mount_stiffness_n_per_m"] / s["path_housing_mass_kg"]) / (2 * math.pi)
+                  for s in specs])
+    z = np.array([s["path_damping_ratio"] for s in specs])
+    assert f.min() >= 400.0 and f.max() <= 4000.0 and np.unique(f.round(6)).size == len(specs)
+    assert z.min() >= 0.02 and z.max() <= 0.1 and np.unique(z).size == len(specs)
+    assert all(s["path_housing_mass_kg"] == 5.0 for s in specs)
+    for a, b in zip(specs, fixed):
+        assert {k: v for k, v in a.items() if not k.startswith("path_") and k != "recording_id"} == \
+            {k: v for k, v in b.items() if not k.startswith("path_") and k != "recording_id"}
+    assert build_design(cfg)[1] == specs  # reproducible from the seed
+    assert compose("generate", ["experiment=rig_sim_errors_housing"])["sensor"]["path"][
+        "natural_frequency_range_hz"] == [400.0, 4000.0]
+
+
 @pytest.mark.parametrize("path, match", [
     ({"preset": "nope"}, "sensor.path.preset = 'nope'"),
     ({"housing_mass_kg": 5.0}, "sensor.path = "),
@@ -166,6 +191,13 @@ def test_seed_rig_force_path_composes_and_is_absent_elsewhere(compose):
     ({"preset": "seed_rig", "drive": "x"}, "sensor.path.drive = 'x'"),
     ({"preset": "seed_rig", "mass": 1.0}, r"sensor.path.mass = 1.0: unknown setting; known: preset, "),
     (3, "sensor.path = 3"),
+    ({"preset": "seed_rig", "natural_frequency_range_hz": [900.0, 400.0]},
+     r"sensor.path.natural_frequency_range_hz = \[900.0, 400.0\]: is in the wrong order"),
+    ({"preset": "seed_rig", "natural_frequency_range_hz": [0.0, 400.0]},
+     "sensor.path.natural_frequency_range_hz = "),
+    ({"preset": "seed_rig", "natural_frequency_range_hz": [400.0, 90000.0]},
+     "below the integrator Nyquist"),
+    ({"preset": "seed_rig", "damping_range": [0.02, 1.0]}, "sensor.path.damping_range = "),
 ])
 def test_invalid_force_paths_fail_naming_key_and_value(compose, path, match):
     cfg = compose("generate", ["experiment=ci", "sensor=seed_rig"])

@@ -51,6 +51,8 @@ ERROR_KINDS = ("none", "iso1328")
 _ERRORS_STREAM = 1328
 #: spawn key of the shaft-excitation stream (sensor.shaft; ISO 21940 balance grades)
 _SHAFT_STREAM = 21940
+#: spawn key of the force-path stream (sensor.path ranges: the housing mode drawn per recording)
+_PATH_STREAM = 600
 #: spawn key of a unit's life-long draws (design=units): SeedSequence([seed, unit], spawn_key=(it,))
 _UNITS_STREAM = 7
 #: the integrator step the checks assume when dynamics.step_s is null (rk4's default)
@@ -407,13 +409,20 @@ _PATH_KEYS = ("housing_mass_kg", "mount_stiffness_n_per_m", "damping_ratio", "dr
 class PathConfig:
     """``sensor.path`` (``conf/generate/sensor/seed_rig.yaml``): a housing mode driven by the
     mesh force (:class:`gearml.signals.transfer.ForcePath`): a preset and/or the fields of
-    its housing side, a field set beside the preset overriding the preset's."""
+    its housing side, a field set beside the preset overriding the preset's.
+
+    ``natural_frequency_range_hz`` / ``damping_range`` (optional): the housing mode is drawn
+    per recording (a unit: once for life) uniformly in these ranges, from a stream of its own
+    (its mount stiffness then ``m_h (2 pi f)^2``): an accelerometer at an unknown place on an
+    unknown casing, where the fixed fields describe one known mode."""
 
     preset: str | None = None                     # a FORCE_PATH_PRESETS name, e.g. seed_rig
     housing_mass_kg: float | None = None          # modal mass of the housing mode (kg)
     mount_stiffness_n_per_m: float | None = None  # stiffness of the housing on its mount (N/m)
     damping_ratio: float | None = None            # of the housing mode, in (0, 1)
     drive: str | None = None                      # mesh_force (default) | bearing_force
+    natural_frequency_range_hz: tuple[float, float] | None = None  # drawn housing mode (Hz)
+    damping_range: tuple[float, float] | None = None               # drawn damping ratio
 
     def __post_init__(self) -> None:
         if self.preset is not None and self.preset not in FORCE_PATH_PRESETS:
@@ -429,6 +438,17 @@ class PathConfig:
             _fail("sensor.path.damping_ratio", res["damping_ratio"], "must lie in (0, 1)")
         if res["drive"] not in DRIVES:
             _fail("sensor.path.drive", res["drive"], f"must be one of {list(DRIVES)}")
+        if self.natural_frequency_range_hz is not None:
+            lo, _ = _range("sensor.path.natural_frequency_range_hz", self.natural_frequency_range_hz, 0.0)
+            if lo <= 0.0:
+                _fail("sensor.path.natural_frequency_range_hz", _shown(self.natural_frequency_range_hz),
+                      "must be positive frequencies (Hz)")
+            object.__setattr__(self, "natural_frequency_range_hz", tuple(float(v) for v in self.natural_frequency_range_hz))
+        if self.damping_range is not None:
+            lo, hi = _range("sensor.path.damping_range", self.damping_range, 0.0, 1.0)
+            if lo <= 0.0 or hi >= 1.0:
+                _fail("sensor.path.damping_range", _shown(self.damping_range), "must lie in (0, 1)")
+            object.__setattr__(self, "damping_range", tuple(float(v) for v in self.damping_range))
 
     def given(self) -> dict:
         """The settings given (not null), as the config wrote them."""
@@ -446,9 +466,22 @@ class PathConfig:
         return out
 
     def natural_frequency_hz(self) -> float:
-        """``sqrt(k/m) / 2 pi`` of the housing mode."""
+        """``sqrt(k/m) / 2 pi`` of the housing mode (the top of the drawn range, if any)."""
+        if self.natural_frequency_range_hz is not None:
+            return float(self.natural_frequency_range_hz[1])
         res = self.resolved()
         return math.sqrt(res["mount_stiffness_n_per_m"] / res["housing_mass_kg"]) / (2 * math.pi)
+
+    def draw(self, rng: np.random.Generator) -> dict:
+        """The housing side of one recording (``_PATH_KEYS``): the fixed fields, with the
+        mode's frequency and damping drawn where their ranges are set."""
+        res = self.resolved()
+        if self.natural_frequency_range_hz is not None:
+            f = float(rng.uniform(*self.natural_frequency_range_hz))
+            res["mount_stiffness_n_per_m"] = float(res["housing_mass_kg"]) * (2.0 * math.pi * f) ** 2
+        if self.damping_range is not None:
+            res["damping_ratio"] = float(rng.uniform(*self.damping_range))
+        return res
 
 
 @dataclass(frozen=True)
@@ -807,8 +840,10 @@ def _nuisance_draws(cfg: GenerateConfig, pair: GearPair, rng: np.random.Generato
             "second_stage_am_phase_rad": tone.am_phase_rad,
         })
     if sen.path is not None:
-        # no random draw: absent (no force path) leaves every existing id unchanged
-        res = sen.path.resolved()
+        # fixed fields: no draw (absent: no force path, every existing id unchanged); drawn
+        # ranges: from a stream of their own, so no other draw moves
+        prng = np.random.default_rng(np.random.SeedSequence(list(stream_key), spawn_key=(_PATH_STREAM,)))
+        res = sen.path.draw(prng)
         spec.update({f"path_{k}": (str(res[k]) if k == "drive" else float(res[k]))
                      for k in _PATH_KEYS})
     if sen.shaft is not None:
