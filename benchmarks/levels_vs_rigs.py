@@ -1,7 +1,7 @@
 """Simulated levels, band and resonance against the two real rigs (issue #14).
 
     .venv/bin/python benchmarks/levels_vs_rigs.py [--sq-folder ../shared/data/spectraquest-gfd] [--no-sq]
-        [--errors-grades 5 8]
+        [--errors-grades 5 8] [--coupling-stiffness 4.4e4 1e4 5e3 1.3e3 4e2]
 
 1. Seed rig: healthy seed_19_48, 11.9 N m, 100/300/500 rpm, 2 s, noiseless, for three
    sensors (the current rig_10khz-like default: one 3.5 kHz base-excited mode; no housing:
@@ -15,6 +15,10 @@
 2. SpectraQuest: 32x line RMS / RMS of every healthy file and accelerometer, as a
    percentile of 24 healthy experiment=rig_sim recordings (2 s), with the current sensor and
    with the seed_rig force path (label-free: samples/rev from the line / the speed channel).
+3. (--coupling-stiffness) the seed_rig rows (corner contact, healthy, 11.9 N m) with both
+   couplings' torsional stiffness set to each value (5 % damping;
+   gearml.physics.dynamics.with_coupling_stiffness): what moves the ~1 kHz motor-coupling
+   mode that dominates 300 rpm.
 Ends with one RESULT line.
 """
 
@@ -43,6 +47,9 @@ def main() -> None:
     ap.add_argument("--errors-grades", type=int, nargs="*", default=[],
                     help="also the seed_rig rows with ISO 1328 deviations of these grades (both gears, "
                          "seeds 0 and 1, corner contact on)")
+    ap.add_argument("--coupling-stiffness", type=float, nargs="*", default=[],
+                    help="also the seed_rig rows with both couplings at these torsional "
+                         "stiffnesses (N m/rad; the seed's Table 1: 4.4e4)")
     args = ap.parse_args()
     t0 = time.perf_counter()
     pair = gear_pair_preset("seed_19_48")
@@ -80,6 +87,23 @@ def main() -> None:
                     cells.append(f"{s:.0f} rpm {float(np.max(np.abs(x))) / L.SEED_RIG['peaks_m_s2'][s]:.2f}"
                                  f" @ {L.dominant_frequency_hz(x, rec.fs_hz):.0f} Hz")
                 print(f"  ISO grade {grade}, seed {seed}: " + " | ".join(cells))
+    if args.coupling_stiffness:
+        from gearml.physics.dynamics import dynamic_preset, modal_analysis, with_coupling_stiffness
+        from gearml.physics.stiffness import mesh_stiffness
+        print("\nseed_rig with both couplings at another torsional stiffness (5 % damping; corner contact, "
+              "11.9 N m): modes | peak / seed figure @ dominant Hz")
+        base = dynamic_preset("physical", pair, mesh_stiffness(pair).mean_n_per_m)
+        for kc in args.coupling_stiffness:
+            params = with_coupling_stiffness(base, pair, kc)
+            modes = modal_analysis(params, pair, mesh_stiffness(pair)).natural_frequency_hz
+            recs = L.seed_demo_recordings(sensors["seed_rig"], contact_extension="loaded", dynamics=params)
+            cells = []
+            for rec in recs:
+                x = rec.signals["acceleration_m_s2"]
+                s = float(rec.metadata["speed_rpm"])
+                cells.append(f"{s:.0f} rpm {float(np.max(np.abs(x))) / L.SEED_RIG['peaks_m_s2'][s]:.2f}"
+                             f" @ {L.dominant_frequency_hz(x, rec.fs_hz):.0f} Hz")
+            print(f"  k_c {kc:.3g} N m/rad: modes {', '.join(f'{f:.0f}' for f in modes)} Hz | " + " | ".join(cells))
     sr = demo[(demo["sensor"] == "seed_rig") & (demo["contact_extension"] == "loaded")]
     ratio = sr["peak_over_seed"].to_numpy()
     dom = sr["dominant_hz"].to_numpy()

@@ -447,3 +447,28 @@ def test_rk4_hat_output_is_the_second_difference_of_y1():
     y, h = res.q[:, 0], res.time_s[1] - res.time_s[0]
     dd = (y[2:] - 2 * y[1:-1] + y[:-2]) / h**2
     np.testing.assert_allclose(res.pinion_accel_m_s2[1:-1], dd, rtol=0, atol=1e-9 * np.abs(dd).max())
+
+
+def test_with_coupling_stiffness_matches_the_preset_and_the_rigid_mesh_chain(pair, physical):
+    """k_c = 4.4e4 reproduces the physical preset's couplings; a soft coupling (400 N m/rad)
+    leaves the mesh rigid against it, so the two lowest modes are those of the three-inertia
+    torsional chain motor - gear pair (referred to the pinion) - load."""
+    from gearml.physics.stiffness import mesh_stiffness
+
+    same = dyn.with_coupling_stiffness(physical, pair, 4.4e4)
+    assert (same.kp_n_m_per_rad, same.cp_n_m_s_per_rad, same.cg_n_m_s_per_rad) == \
+        (physical.kp_n_m_per_rad, physical.cp_n_m_s_per_rad, physical.cg_n_m_s_per_rad)
+    k = 400.0
+    soft = dyn.with_coupling_stiffness(physical, pair, k)
+    n = pair.wheel.teeth / pair.pinion.teeth
+    j_gear = soft.j1_kg_m2 + soft.j2_kg_m2 / n**2          # the pair, at the pinion
+    jl = soft.jl_kg_m2 / n**2                               # the load, at the pinion
+    kg = k / n**2
+    M = np.diag([soft.jm_kg_m2, j_gear, jl])
+    K = np.array([[k, -k, 0.0], [-k, k + kg, -kg], [0.0, -kg, kg]])
+    w2 = np.sort(scipy.linalg.eigh(K, M, eigvals_only=True))[1:]
+    chain_hz = np.sqrt(w2) / (2 * math.pi)
+    fn = dyn.modal_analysis(soft, pair, mesh_stiffness(pair)).natural_frequency_hz[:2]
+    np.testing.assert_allclose(fn, chain_hz, rtol=0.01)
+    with pytest.raises(ValueError, match="stiffness_n_m_per_rad"):
+        dyn.with_coupling_stiffness(physical, pair, -1.0)

@@ -116,6 +116,8 @@ from gearml.physics.stiffness import MeshStiffness
 
 __all__ = [
     "DOF_NAMES",
+    "rk4_jump_substeps",
+    "with_coupling_stiffness",
     "DynamicParams",
     "DYNAMIC_PRESETS",
     "dynamic_preset",
@@ -245,20 +247,40 @@ def _gear_inertias(pair: GearPair) -> tuple[float, float, float, float, dict]:
             pair.pinion.disc_polar_inertia_kg_m2, pair.wheel.disc_polar_inertia_kg_m2, src)
 
 
+def _coupling_damping(kp, kg, jm, jl, j1, j2, r1, r2, zeta_c):
+    """(c_p, c_g) at ``zeta_c`` of critical for each coupling spring acting between the
+    motor (load) inertia and the gear pair treated as one rigid body referred to that shaft
+    (reduced inertia J_a J_b / (J_a + J_b))."""
+    j_pin_side = j1 + j2 * (r1 / r2) ** 2
+    j_whl_side = j2 + j1 * (r2 / r1) ** 2
+    cp = 2 * zeta_c * math.sqrt(kp * jm * j_pin_side / (jm + j_pin_side))
+    cg = 2 * zeta_c * math.sqrt(kg * jl * j_whl_side / (jl + j_whl_side))
+    return cp, cg
+
+
+def with_coupling_stiffness(params: DynamicParams, pair: GearPair, stiffness_n_m_per_rad: float,
+                            damping_ratio: float = 0.05) -> DynamicParams:
+    """A copy of ``params`` with both couplings' torsional stiffness set (k_p = k_g) and
+    their damping at ``damping_ratio`` of critical (as the ``physical`` preset's 5 %).
+
+    For what-if studies of the drive line (``benchmarks/levels_vs_rigs.py
+    --coupling-stiffness``): the seed's Table 1 gives 4.4e4 N m/rad, where an elastomer
+    jaw coupling of the size a 0.55 kW motor takes is catalogued at about 1e3 N m/rad."""
+    k = positive_finite("", "stiffness_n_m_per_rad", stiffness_n_m_per_rad)
+    z = positive_finite("", "damping_ratio", damping_ratio)
+    cp, cg = _coupling_damping(k, k, params.jm_kg_m2, params.jl_kg_m2, params.j1_kg_m2,
+                               params.j2_kg_m2, pair.pinion.base_radius_m, pair.wheel.base_radius_m, z)
+    return replace(params, kp_n_m_per_rad=k, kg_n_m_per_rad=k, cp_n_m_s_per_rad=cp,
+                   cg_n_m_s_per_rad=cg, name=f"{params.name}+coupling {k:g}")
+
+
 def _physical(pair: GearPair, mean_stiffness) -> DynamicParams:
     kbar = _mean_k(mean_stiffness)
     m1, m2, j1, j2, src = _gear_inertias(pair)
     r1, r2 = pair.pinion.base_radius_m, pair.wheel.base_radius_m
     jm, jl = _JM_KG_M2, _JL_KG_M2
-    # coupling damping: zeta_c = 5 % of critical for each coupling spring acting between
-    # the motor (load) inertia and the gear pair treated as one rigid body referred to
-    # that shaft (reduced inertia J_a J_b / (J_a + J_b)).
-    zeta_c = 0.05
     kp = kg = 4.4e4
-    j_pin_side = j1 + j2 * (r1 / r2) ** 2
-    j_whl_side = j2 + j1 * (r2 / r1) ** 2
-    cp = 2 * zeta_c * math.sqrt(kp * jm * j_pin_side / (jm + j_pin_side))
-    cg = 2 * zeta_c * math.sqrt(kg * jl * j_whl_side / (jl + j_whl_side))
+    cp, cg = _coupling_damping(kp, kg, jm, jl, j1, j2, r1, r2, 0.05)
     # mesh damping: zeta_m = 0.07 on the torsional mesh mode, c_t = mu k_t (Eq. 22):
     # mu = 2 zeta_m sqrt(m_e / kbar), m_e = J1 J2 / (J1 R2^2 + J2 R1^2).
     zeta_m = 0.07
