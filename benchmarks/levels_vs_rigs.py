@@ -39,6 +39,17 @@ from gearml.validation import levels as L
 REPO = Path(__file__).resolve().parents[1]
 
 
+def _cells(recs) -> str:
+    """'<rpm> rpm <peak / seed figure> @ <dominant Hz>' per recording, joined."""
+    cells = []
+    for rec in recs:
+        x = rec.signals["acceleration_m_s2"]
+        s = float(rec.metadata["speed_rpm"])
+        cells.append(f"{s:.0f} rpm {float(np.max(np.abs(x))) / L.SEED_RIG['peaks_m_s2'][s]:.2f}"
+                     f" @ {L.dominant_frequency_hz(x, rec.fs_hz):.0f} Hz")
+    return " | ".join(cells)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sq-folder", default=str(REPO.parent / "shared" / "data" / "spectraquest-gfd"))
@@ -80,13 +91,7 @@ def main() -> None:
             for seed in (0, 1):
                 recs = L.seed_demo_recordings(sensors["seed_rig"], contact_extension="loaded", seed=seed,
                                               deviations=draw_pair_deviations(pair, grade, seed))
-                cells = []
-                for rec in recs:
-                    x = rec.signals["acceleration_m_s2"]
-                    s = float(rec.metadata["speed_rpm"])
-                    cells.append(f"{s:.0f} rpm {float(np.max(np.abs(x))) / L.SEED_RIG['peaks_m_s2'][s]:.2f}"
-                                 f" @ {L.dominant_frequency_hz(x, rec.fs_hz):.0f} Hz")
-                print(f"  ISO grade {grade}, seed {seed}: " + " | ".join(cells))
+                print(f"  ISO grade {grade}, seed {seed}: " + _cells(recs))
     if args.coupling_stiffness:
         from gearml.physics.dynamics import dynamic_preset, modal_analysis, with_coupling_stiffness
         from gearml.physics.stiffness import mesh_stiffness
@@ -97,13 +102,7 @@ def main() -> None:
             params = with_coupling_stiffness(base, pair, kc)
             modes = modal_analysis(params, pair, mesh_stiffness(pair)).natural_frequency_hz
             recs = L.seed_demo_recordings(sensors["seed_rig"], contact_extension="loaded", dynamics=params)
-            cells = []
-            for rec in recs:
-                x = rec.signals["acceleration_m_s2"]
-                s = float(rec.metadata["speed_rpm"])
-                cells.append(f"{s:.0f} rpm {float(np.max(np.abs(x))) / L.SEED_RIG['peaks_m_s2'][s]:.2f}"
-                             f" @ {L.dominant_frequency_hz(x, rec.fs_hz):.0f} Hz")
-            print(f"  k_c {kc:.3g} N m/rad: modes {', '.join(f'{f:.0f}' for f in modes)} Hz | " + " | ".join(cells))
+            print(f"  k_c {kc:.3g} N m/rad: modes {', '.join(f'{f:.0f}' for f in modes)} Hz | " + _cells(recs))
     sr = demo[(demo["sensor"] == "seed_rig") & (demo["contact_extension"] == "loaded")]
     ratio = sr["peak_over_seed"].to_numpy()
     dom = sr["dominant_hz"].to_numpy()
