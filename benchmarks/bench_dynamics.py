@@ -24,7 +24,8 @@
   with errors on (each recording its own errors) against the same batch with errors off
   (the MeshStiffness path), in the same run, interleaved, best of ``--repeats`` each:
   ``errors_throughput_ratio`` = on / off. ``--errors-batch-only`` runs only this
-  comparison (no reference solves); ``--contact-extension loaded`` builds the errors batch
+  comparison (no reference solves); ``--iso-grades 5 8`` draws ISO 1328 deviations of both gears per recording
+  (hunting-period tables, as ``generate errors=iso1328``); ``--contact-extension loaded`` builds the errors batch
   with ``mesh_excitation(contact_extension="loaded")`` (pitch errors, corner contact in the
   one-sided contact). The 1-minute load average before and after is printed
   with it (``os.getloadavg``): the machine is shared.
@@ -47,7 +48,7 @@ from gearml.physics import dynamics as dyn
 from gearml.physics.excitation import MeshExcitation
 from gearml.physics.geometry import gear_pair_preset
 from gearml.physics.speed import SpeedProfile
-from gearml.physics.deviations import GearDeviations
+from gearml.physics.deviations import GearDeviations, draw_pair_deviations
 from gearml.physics.stiffness import mesh_excitation, mesh_stiffness, pair_compliance
 
 OUT_HZ = 20_000.0
@@ -113,7 +114,14 @@ def errors_batch(pair, params, table, args):
     on a shared machine the load drifts between runs. Returns the RESULT fields."""
     B, dur = args.batch, args.duration
     speeds, torques, run_batch = batch_case(pair, params, table, B, dur)
-    if args.contact_extension == "loaded":
+    if args.iso_grades:
+        # ISO 1328 deviations of both gears drawn per recording (as errors=iso1328): the
+        # table spans the hunting period (912 mesh periods for 19/48), not one revolution
+        lo, hi = args.iso_grades
+        excs = [mesh_excitation(pair, deviations=draw_pair_deviations(
+                    pair, int(np.random.default_rng(b).integers(lo, hi + 1)), b),
+                    contact_extension=args.contact_extension) for b in range(B)]
+    elif args.contact_extension == "loaded":
         # the library's builder with corner contact in the one-sided contact (issue #14)
         excs = [mesh_excitation(pair, deviations=(GearDeviations.from_cumulative_pitch(
                     np.random.default_rng(b).uniform(-1, 1, pair.pinion.teeth) * args.pitch_um * 1e-6),
@@ -148,6 +156,9 @@ def main() -> None:
     ap.add_argument("--errors-duration", type=float, default=0.1)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--errors-batch-only", action="store_true")
+    ap.add_argument("--iso-grades", type=int, nargs=2, default=None, metavar=("LO", "HI"),
+                    help="errors batch: ISO 1328 deviations of both gears, a grade in [LO, HI] "
+                         "per recording (hunting-period tables, as generate errors=iso1328)")
     ap.add_argument("--contact-extension", choices=("none", "loaded"), default="none",
                     help="errors batch: pitch errors through mesh_excitation with corner contact")
     args = ap.parse_args()

@@ -554,3 +554,40 @@ def test_rk4_with_errors_records_fast_engagement_jumps_like_solve_ivp(monkeypatc
     monkeypatch.setattr(dyn, "RK4_RAMP_STEPS", 1e-9)
     old = dyn.simulate_dynamics(sq, params, exc, speed, 9.0, 0.002)
     assert rel_l2(old.pinion_accel_m_s2[1:-1], hat_ref) > 0.02
+
+
+def test_table_windows_give_the_whole_tables_results_bit_for_bit(monkeypatch):
+    """RK4 builds only the rows of a hunting-period table that a recording visits
+    (``dynamics._TABLE_WINDOWS``): the same signals, forces and contact counts, bit for bit,
+    as the whole table -- constant and ramped speed, a window that wraps round the period,
+    corner contact, and a recording longer than the table (whole table)."""
+    from gearml.physics.deviations import draw_pair_deviations
+
+    pair = gear_pair_preset("seed_19_48")
+    params = dyn.dynamic_preset("physical", pair, mesh_stiffness(pair).mean_n_per_m)
+    hunting = 2 * math.pi * pair.wheel.teeth  # the table's period: 48 pinion revolutions
+    cases = [
+        (mesh_excitation(pair, (), draw_pair_deviations(pair, 6, 0)),
+         SpeedProfile.constant(400.0, 1.0, fluctuation_rel=0.01, seed=1, initial_angle_rad=0.3), 0.2),
+        (mesh_excitation(pair, (), draw_pair_deviations(pair, 8, 1), contact_extension="loaded"),
+         SpeedProfile.ramp(200.0, 600.0, 0.3, initial_angle_rad=hunting - 0.05), 0.3),
+        (mesh_excitation(pair, (), draw_pair_deviations(pair, 5, 2)),
+         SpeedProfile.constant(600.0, 1.0), 0.2),
+    ]
+    excs, speeds, durs = zip(*cases)
+    rows = [np.shape(x.pair_stiffness_n_per_m)[0] for x in excs]
+    wins = [dyn._table_window(r, np.shape(x.pair_stiffness_n_per_m)[1], x.period_rad,
+                              pair.mesh_period_rad, sp, d) for r, x, sp, d in zip(rows, excs, speeds, durs)]
+    assert all(w[1] < r for w, r in zip(wins, rows))            # windows, not whole tables
+    assert wins[1][0] + wins[1][1] > rows[1]                     # ... one of them wraps
+    # a recording longer than its table's period takes the whole table
+    assert dyn._table_window(rows[0], 3, excs[0].period_rad, pair.mesh_period_rad,
+                             SpeedProfile.constant(600.0, 1.0), 5.0) == (0, rows[0])
+    for exc, sp, d in cases:
+        monkeypatch.setattr(dyn, "_TABLE_WINDOWS", True)
+        a = dyn.simulate_dynamics(pair, params, exc, sp, 8.0, d)
+        monkeypatch.setattr(dyn, "_TABLE_WINDOWS", False)
+        b = dyn.simulate_dynamics(pair, params, exc, sp, 8.0, d)
+        np.testing.assert_array_equal(a.pinion_accel_m_s2, b.pinion_accel_m_s2)
+        np.testing.assert_array_equal(a.mesh_force_n, b.mesh_force_n)
+        np.testing.assert_array_equal(a.pairs_in_contact, b.pairs_in_contact)

@@ -1488,6 +1488,8 @@ def _fill_sums(ct, off, n, per, mu, thr, phib, omb, cnt, kb, keb, emb, enb):
         if i0 >= n:
             i0 -= n
         r = off + i0
+        if r < 0:  # a table window (off = -its first row) that wraps round the period
+            r += n
         mo = mi * omb[j]
         cf = ct[r, _CC] * f
         kb[j] = ct[r, _CK0] + ct[r, _CDK] * f
@@ -1498,13 +1500,17 @@ def _fill_sums(ct, off, n, per, mu, thr, phib, omb, cnt, kb, keb, emb, enb):
 
 @njit(cache=True, inline="always")
 def _slot_row(off, n, per, phi):
-    """(table row, fraction of the cell) at pinion angle phi, as :func:`_fill_exc`."""
+    """(table row, fraction of the cell) at pinion angle phi, as :func:`_fill_exc`; ``off``
+    <= 0 is minus the first row of a table window (:func:`_table_window`)."""
     u = (phi - per * math.floor(phi / per)) * (n / per)
     i0 = int(u)
     f = u - i0
     if i0 >= n:
         i0 -= n
-    return off + i0, f
+    r = off + i0
+    if r < 0:
+        r += n
+    return r, f
 
 
 @njit(cache=True, inline="always")
@@ -1905,8 +1911,9 @@ def _slot_tables(k, e, corner):
 
 
 @njit(cache=True, parallel=True)
-def _rk4x_batch(par, kf, ef, cf, foffs, lens, nss, pers, coefs, h, n_steps, every, nsub,
-                nsubs, kjumps, q0s, acc, phis, ks, dfl, frc, ncon, qs, vs, extras, state):
+def _rk4x_batch(par, kf, ef, cf, foffs, lens, nss, first_rows, full_rows, pers, coefs, h,
+                n_steps, every, nsub, nsubs, kjumps, q0s, acc, phis, ks, dfl, frc, ncon, qs, vs,
+                extras, state):
     """:func:`_rk4x_one` over the batch. Recording b's pair tables are ``(lens[b], nss[b])``
     at ``foffs[b]`` of the flat ``kf``, ``ef`` (stiffness, error) and ``cf`` (corner mask);
     each worker builds that recording's cell tables itself (:func:`_slot_tables`): in
@@ -1914,7 +1921,8 @@ def _rk4x_batch(par, kf, ef, cf, foffs, lens, nss, pers, coefs, h, n_steps, ever
     beforehand, cost as much as a tenth of the batch (mostly first-touch page faults on
     ~1 MB per recording). ``nsubs[b]`` > 1: recording b's stiffness jumps are not resolved
     by the step (:func:`rk4_jump_substeps`); its sub-steps are then the larger of ``nsub``
-    and ``nsubs[b]``, ``kjumps[b]`` the jump threshold."""
+    and ``nsubs[b]``, ``kjumps[b]`` the jump threshold. The ``lens[b]`` rows given may be a
+    window of the table's ``full_rows[b]``, from row ``first_rows[b]`` (:func:`_table_window`)."""
     for b in prange(par.shape[0]):
         n = lens[b]
         m = n * nss[b]
@@ -1923,7 +1931,7 @@ def _rk4x_batch(par, kf, ef, cf, foffs, lens, nss, pers, coefs, h, n_steps, ever
                                               ef[o:o + m].reshape((n, nss[b])),
                                               cf[o:o + m].reshape((n, nss[b])))
         fine = nsubs[b] > 1
-        _rk4x_one(par[b], ct, k0t, dkt, e0t, det, foffs[b] * 0, n, pers[b], coefs[b], h,
+        _rk4x_one(par[b], ct, k0t, dkt, e0t, det, -first_rows[b], full_rows[b], pers[b], coefs[b], h,
                   n_steps, every, max(nsub, nsubs[b]) if fine else nsub, fine, kjumps[b],
                   q0s[b], acc[b], phis[b], ks[b], dfl[b], frc[b], ncon[b], qs[b], vs[b],
                   extras, state)
@@ -2347,7 +2355,46 @@ class _PairTables:
     n_slots: np.ndarray
 
 
-def _pair_tables(excs) -> _PairTables:
+#: Build only the rows of a recording's contact tables that its angle range visits (plus
+#: margins): a table over the hunting period (both gears with deviations: 912 mesh periods,
+#: 48 MB of cell tables for the seed pair) is mostly never read by a recording of a few
+#: seconds, and building it dominated the batch. False: whole tables (the test reference).
+_TABLE_WINDOWS = True
+
+
+def _table_window(n_rows: int, n_slots: int, period_rad: float, mesh_period_rad: float,
+                  speed: SpeedProfile, t_end_s: float) -> tuple[int, int]:
+    """``(first row, rows)`` of the window of an (n_rows, n_slots) pair table that a
+    recording over [0, t_end_s] reads (the whole table: ``(0, n_rows)``).
+
+    The kernels read row i0 (and the cell tables are built from rows i0 and i0 + 1 and the
+    previous row's slope); the gaps of a slot are bridged between its neighbouring contact
+    rows, at most ``n_slots`` mesh periods apart (:func:`_fill_cells`). A margin of
+    ``n_slots + 2`` mesh periods on each side therefore gives every row the recording reads
+    exactly the values the whole table gives it (tested bit for bit)."""
+    phi0 = float(speed.angle_rad(0.0))
+    phi1 = float(speed.angle_rad(float(t_end_s)))
+    per_row = period_rad / n_rows
+    margin = int(math.ceil((n_slots + 2) * mesh_period_rad / per_row)) + 2
+    span = int(math.ceil((phi1 - phi0) / per_row)) + 2
+    if span + 2 * margin >= n_rows:
+        return 0, n_rows
+    first = int(math.floor((phi0 - period_rad * math.floor(phi0 / period_rad)) / per_row))
+    return (first - margin) % n_rows, span + 2 * margin
+
+
+def _wrapped_rows(a: np.ndarray, first: int, count: int) -> np.ndarray:
+    """Rows ``first .. first + count - 1`` of ``a``, modulo its length (a view when they do
+    not wrap)."""
+    n = a.shape[0]
+    if first + count <= n:
+        return a[first:first + count]
+    return np.concatenate([a[first:], a[:first + count - n]])
+
+
+def _pair_tables(excs, windows=None) -> _PairTables:
+    """``windows[b]`` = ``(first row, rows)`` of recording b's table to pass to the kernels
+    (:func:`_table_window`; None: the whole table); ``lens[b]`` is then that many rows."""
     tables, k_range, first_use, flat = {}, {}, {}, []
     B = len(excs)
     offs, lens, n_slots = (np.empty(B, dtype=np.int64) for _ in range(3))
@@ -2356,17 +2403,26 @@ def _pair_tables(excs) -> _PairTables:
         if id(x) not in tables:
             k = np.ascontiguousarray(x.pair_stiffness_n_per_m, dtype=float)
             e = np.ascontiguousarray(x.pair_error_m, dtype=float)
-            corner = np.zeros(k.shape, dtype=bool)
-            if x.pair_on_path is not None:
-                off_path = (k > 0) & ~np.asarray(x.pair_on_path)
-                corner = off_path | np.roll(off_path, -1, axis=0)
             tables[id(x)] = (k, e)
             k_range[id(x)] = _total_range(k)
-            first_use[id(x)] = at
-            flat.append((k, e, corner))
-            at += k.size
-        k = tables[id(x)][0]
-        offs[b], lens[b], n_slots[b] = first_use[id(x)], k.shape[0], k.shape[1]
+        k, e = tables[id(x)]
+        win = None if windows is None else windows[b]
+        key = (id(x), win)
+        if key not in first_use:
+            n = k.shape[0]
+            r0, cnt = (0, n) if win is None else win
+            corner = np.zeros((cnt, k.shape[1]), dtype=bool)
+            if x.pair_on_path is not None:
+                # the slot holds corner contact at either end of the cell (rows r and r + 1)
+                rows = (r0 + np.arange(cnt)) % n
+                on_path = np.asarray(x.pair_on_path)
+                nxt = (rows + 1) % n
+                corner = ((k[rows] > 0) & ~on_path[rows]) | ((k[nxt] > 0) & ~on_path[nxt])
+            first_use[key] = (at, cnt)
+            flat.append((_wrapped_rows(k, r0, cnt), _wrapped_rows(e, r0, cnt), corner))
+            at += cnt * k.shape[1]
+        offs[b], lens[b] = first_use[key]
+        n_slots[b] = k.shape[1]
     return _PairTables(tables, k_range, np.concatenate([f[0].ravel() for f in flat]),
                        np.concatenate([f[1].ravel() for f in flat]),
                        np.concatenate([f[2].ravel() for f in flat]), offs, lens, n_slots)
@@ -2397,7 +2453,13 @@ def _run_excitation(pairs, params_l, excs, speeds, torques, h, n_steps, method, 
                     rho_inf, extras, state):
     """The MeshExcitation path of :func:`_run` (validated inputs): one-sided pair contacts."""
     B = len(pairs)
-    raw = _pair_tables(excs)
+    windows = None
+    if method == "rk4" and _TABLE_WINDOWS:
+        windows = [_table_window(int(np.shape(x.pair_stiffness_n_per_m)[0]),
+                                 int(np.shape(x.pair_stiffness_n_per_m)[1]), float(x.period_rad),
+                                 pairs[b].mesh_period_rad, speeds[b], n_steps * h)
+                   for b, x in enumerate(excs)]
+    raw = _pair_tables(excs, windows)
     pers = np.array([float(x.period_rad) for x in excs])
     coefs = _speed_coefs(speeds)
     par = np.stack([_pack_params(params_l[b], pairs[b], float(torques[b])) for b in range(B)])
@@ -2428,11 +2490,15 @@ def _run_excitation(pairs, params_l, excs, speeds, torques, h, n_steps, method, 
     if method == "rk4":
         nsubs = np.array([rk4_jump_substeps(x, speeds[b], h) for b, x in enumerate(excs)],
                          dtype=np.int64)
+        # (only where sub-steps are on: the row sums of a hunting-period table are not free)
         kjumps = np.array([_JUMP_K_REL * float(np.mean(raw.tables[id(x)][0].sum(axis=1)))
-                           for x in excs])
-        _rk4x_batch(par, raw.k, raw.e, raw.corner, raw.offs, raw.lens, raw.n_slots, pers, coefs,
-                    h, n_steps, int(output_every), int(RK4_CONTACT_SUBSTEPS), nsubs, kjumps, q0s,
-                    acc, phis, ks, dfl, frc, ncon, qs, vs, bool(extras), bool(state))
+                           if nsubs[b] > 1 else 0.0 for b, x in enumerate(excs)])
+        first_rows = np.array([w[0] for w in windows] if windows else np.zeros(B), dtype=np.int64)
+        full_rows = np.array([np.shape(x.pair_stiffness_n_per_m)[0] for x in excs], dtype=np.int64)
+        _rk4x_batch(par, raw.k, raw.e, raw.corner, raw.offs, raw.lens, raw.n_slots, first_rows,
+                    full_rows, pers, coefs, h, n_steps, int(output_every), int(RK4_CONTACT_SUBSTEPS),
+                    nsubs, kjumps, q0s, acc, phis, ks, dfl, frc, ncon, qs, vs, bool(extras),
+                    bool(state))
     else:
         am, af, gam, bet = generalized_alpha_coefficients(float(rho_inf))
         s0invs, wvs, pws = _galpha_factors(params_l, pairs, am, af, gam, bet, h)
