@@ -591,3 +591,24 @@ def test_table_windows_give_the_whole_tables_results_bit_for_bit(monkeypatch):
         np.testing.assert_array_equal(a.pinion_accel_m_s2, b.pinion_accel_m_s2)
         np.testing.assert_array_equal(a.mesh_force_n, b.mesh_force_n)
         np.testing.assert_array_equal(a.pairs_in_contact, b.pairs_in_contact)
+
+
+def test_store_force_alone_is_the_extras_force_and_zero_exactly_where_separated():
+    """``store_force`` keeps the mesh force without the per-step contact count; the force is
+    that of the full extras, bit for bit, and 0 exactly at the steps where no pair touches
+    (what simulate_batch's separated share counts)."""
+    from gearml.physics.deviations import draw_pair_deviations
+
+    pair = gear_pair_preset("seed_19_48")
+    params = dyn.dynamic_preset("physical", pair, mesh_stiffness(pair).mean_n_per_m)
+    excs = [mesh_excitation(pair, (), draw_pair_deviations(pair, g, g)) for g in (6, 9)]
+    speeds = [SpeedProfile.constant(r, 1.0) for r in (300.0, 500.0)]
+    full = dyn.simulate_dynamics_batch(pair, params, excs, speeds, [2.0, 2.0], 0.1)
+    lite = dyn.simulate_dynamics_batch(pair, params, excs, speeds, [2.0, 2.0], 0.1,
+                                       store_extras=False, store_force=True)
+    assert lite.pairs_in_contact is None and lite.mesh_deflection_m is None
+    np.testing.assert_array_equal(lite.mesh_force_n, full.mesh_force_n)
+    np.testing.assert_array_equal(lite.pinion_accel_m_s2, full.pinion_accel_m_s2)
+    separated = full.pairs_in_contact == 0
+    assert separated.sum() > 10                      # the case separates ...
+    np.testing.assert_array_equal(lite.mesh_force_n == 0.0, separated)

@@ -938,7 +938,8 @@ class DynamicsBatchResult:
     """A batch of recordings on one time grid; arrays are (batch, n_time).
 
     ``mesh_force_n`` and ``pairs_in_contact``: as in :class:`DynamicsResult` (with
-    ``store_extras`` and a :class:`MeshExcitation`; ``None`` otherwise).
+    ``store_extras`` and a :class:`MeshExcitation`; ``None`` otherwise; ``mesh_force_n``
+    alone with ``store_force``).
     """
 
     time_s: np.ndarray
@@ -1759,7 +1760,7 @@ _JUMP_REL = 1e-3
 
 @njit(cache=True, fastmath={"contract"})
 def _rk4x_one(p, ct, k0t, dkt, e0t, det, off, n, per, coef, h, n_steps, every, nsub, fine,
-              kjump, q0, acc, phis, ks, dfl, frc, ncon, qs, vs, extras, state):
+              kjump, q0, acc, phis, ks, dfl, frc, ncon, qs, vs, extras, state, force):
     """:func:`_rk4_one` with the one-sided per-pair contact force: each stage evaluates the
     contact set from its own deflection (the force is continuous in delta; its damping part
     jumps where a pair opens or closes).
@@ -1856,6 +1857,8 @@ def _rk4x_one(p, ct, k0t, dkt, e0t, det, off, n, per, coef, h, n_steps, every, n
                     _rk4x_output(o, jn, w, phib, kb, k0t, dkt, e0t, det, off, n, per, r1, r2,
                                  u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5, phis, ks, dfl,
                                  frc, ncon, qs, vs, extras, state)
+                elif force:
+                    frc[o] = w
                 o += 1
                 next_out += every
             u_prev = u0
@@ -1874,6 +1877,8 @@ def _rk4x_one(p, ct, k0t, dkt, e0t, det, off, n, per, coef, h, n_steps, every, n
         _rk4x_output(o, jn, w, phib, kb, k0t, dkt, e0t, det, off, n, per, r1, r2,
                      u0, u1, u2, u3, u4, u5, v0, v1, v2, v3, v4, v5, phis, ks, dfl,
                      frc, ncon, qs, vs, extras, state)
+    elif force:
+        frc[o] = w
 
 
 @njit(cache=True)
@@ -1913,7 +1918,7 @@ def _slot_tables(k, e, corner):
 @njit(cache=True, parallel=True)
 def _rk4x_batch(par, kf, ef, cf, foffs, lens, nss, first_rows, full_rows, pers, coefs, h,
                 n_steps, every, nsub, nsubs, kjumps, q0s, acc, phis, ks, dfl, frc, ncon, qs, vs,
-                extras, state):
+                extras, state, force):
     """:func:`_rk4x_one` over the batch. Recording b's pair tables are ``(lens[b], nss[b])``
     at ``foffs[b]`` of the flat ``kf``, ``ef`` (stiffness, error) and ``cf`` (corner mask);
     each worker builds that recording's cell tables itself (:func:`_slot_tables`): in
@@ -1934,7 +1939,7 @@ def _rk4x_batch(par, kf, ef, cf, foffs, lens, nss, first_rows, full_rows, pers, 
         _rk4x_one(par[b], ct, k0t, dkt, e0t, det, -first_rows[b], full_rows[b], pers[b], coefs[b], h,
                   n_steps, every, max(nsub, nsubs[b]) if fine else nsub, fine, kjumps[b],
                   q0s[b], acc[b], phis[b], ks[b], dfl[b], frc[b], ncon[b], qs[b], vs[b],
-                  extras, state)
+                  extras, state, force)
 
 
 @njit(cache=True)
@@ -2192,7 +2197,7 @@ def _broadcast(**items):
 
 
 def _run(pairs, params_l, stiffs, speeds, torques, duration_s, step_s, method, output_every,
-         rho_inf, extras, state):
+         rho_inf, extras, state, force=False):
     choice("", "method", method, METHODS, f"unknown; choose one of {list(METHODS)}")
     if step_s is None:
         step_s = DEFAULT_STEP_S[method]
@@ -2223,7 +2228,7 @@ def _run(pairs, params_l, stiffs, speeds, torques, duration_s, step_s, method, o
                         "a batch takes one kind: give every recording a MeshExcitation (a "
                         "MeshStiffness is one always-touching slot with zero error)")
         return _run_excitation(pairs, params_l, stiffs, speeds, torques, h, n_steps, method,
-                               output_every, rho_inf, extras, state)
+                               output_every, rho_inf, extras, state, force)
 
     # stiffness tables, packed
     tab_list = [np.ascontiguousarray(s.stiffness_n_per_m, dtype=float) for s in stiffs]
@@ -2450,8 +2455,11 @@ def _packed_cells(excs, raw: _PairTables):
 
 
 def _run_excitation(pairs, params_l, excs, speeds, torques, h, n_steps, method, output_every,
-                    rho_inf, extras, state):
-    """The MeshExcitation path of :func:`_run` (validated inputs): one-sided pair contacts."""
+                    rho_inf, extras, state, force=False):
+    """The MeshExcitation path of :func:`_run` (validated inputs): one-sided pair contacts.
+    ``force`` without ``extras``: the mesh force alone (RK4; generalized-alpha keeps all)."""
+    if force and method != "rk4":
+        extras = True
     B = len(pairs)
     windows = None
     if method == "rk4" and _TABLE_WINDOWS:
@@ -2483,7 +2491,8 @@ def _run_excitation(pairs, params_l, excs, speeds, torques, h, n_steps, method, 
     n_out = n_steps // output_every + 1
     ne = n_out if extras else 0
     acc = np.empty((B, n_out))
-    phis, ks, dfl, frc = (np.empty((B, ne)) for _ in range(4))
+    phis, ks, dfl = (np.empty((B, ne)) for _ in range(3))
+    frc = np.empty((B, n_out if extras or force else 0))
     ncon = np.empty((B, ne), dtype=np.int64)
     qs = np.empty((B, n_out if state else 0, 6))
     vs = np.empty((B, n_out if state else 0, 6))
@@ -2498,7 +2507,7 @@ def _run_excitation(pairs, params_l, excs, speeds, torques, h, n_steps, method, 
         _rk4x_batch(par, raw.k, raw.e, raw.corner, raw.offs, raw.lens, raw.n_slots, first_rows,
                     full_rows, pers, coefs, h, n_steps, int(output_every), int(RK4_CONTACT_SUBSTEPS),
                     nsubs, kjumps, q0s, acc, phis, ks, dfl, frc, ncon, qs, vs, bool(extras),
-                    bool(state))
+                    bool(state), bool(force) and not extras)
     else:
         am, af, gam, bet = generalized_alpha_coefficients(float(rho_inf))
         s0invs, wvs, pws = _galpha_factors(params_l, pairs, am, af, gam, bet, h)
@@ -2553,7 +2562,8 @@ def simulate_dynamics_batch(pair, params, stiffness, speed, torque_nm,
                             duration_s: float | None = None, step_s: float | None = None,
                             method: str = "rk4", output_every: int = 1,
                             rho_inf: float = DEFAULT_RHO_INF, store_extras: bool = True,
-                            store_state: bool = False) -> DynamicsBatchResult:
+                            store_state: bool = False, store_force: bool = False
+                            ) -> DynamicsBatchResult:
     """Simulate many recordings with one step and time grid, in parallel (numba prange).
 
     Each of ``pair``, ``params``, ``stiffness``, ``speed``, ``torque_nm`` is a single
@@ -2561,18 +2571,22 @@ def simulate_dynamics_batch(pair, params, stiffness, speed, torque_nm,
     :class:`MeshStiffness` or all :class:`MeshExcitation`. ``store_extras`` keeps the
     nominal angle, k_t and the mesh deflection (batch, n), and with a MeshExcitation the
     mesh force and the number of pairs in contact; ``store_state`` also keeps q and q'
-    (batch, n, 6). Other arguments as :func:`simulate_dynamics`.
+    (batch, n, 6). ``store_force`` (MeshExcitation): the mesh force alone, without the rest
+    of the extras (the contact count per step costs more than the step itself; the teeth are
+    separated exactly where the force is 0). Other arguments as :func:`simulate_dynamics`.
     """
     n, lists = _broadcast(pair=pair, params=params, stiffness=stiffness, speed=speed,
                           torque_nm=torque_nm)
     t, acc, phis, ks, dfl, qs, vs, h, frc, ncon = _run(
         lists["pair"], lists["params"], lists["stiffness"], lists["speed"], lists["torque_nm"],
-        duration_s, step_s, method, output_every, rho_inf, bool(store_extras), bool(store_state))
+        duration_s, step_s, method, output_every, rho_inf, bool(store_extras), bool(store_state),
+        bool(store_force))
     ex = bool(store_extras)
+    keep_force = frc is not None and (ex or store_force)
     return DynamicsBatchResult(t, acc, phis if ex else None, ks if ex else None,
                                dfl if ex else None, method, h,
                                qs if store_state else None, vs if store_state else None,
-                               frc if ex else None, ncon if ex else None)
+                               frc if keep_force else None, ncon if ex else None)
 
 
 def solve_reference(pair: GearPair, params: DynamicParams,

@@ -50,9 +50,9 @@ __all__ = ["PAD_S", "SimulationInput", "deviation_metadata", "simulate_batch",
            "simulate_recording"]
 
 PAD_S = 0.05
-#: recordings per dynamics call on the gear-error path, which keeps the contact state of
-#: every integrator step (about 40 bytes a step: 50 MB for 8 s at 160 kHz)
-_ERROR_CHUNK = 4
+#: recordings per dynamics call on the gear-error path, which keeps the mesh force of every
+#: integrator step for the separated share (8 bytes a step: 10 MB for 8 s at 160 kHz)
+_ERROR_CHUNK = 8
 
 
 @dataclass(frozen=True)
@@ -241,11 +241,12 @@ def simulate_batch(items: list[SimulationInput], duration_s: float, fs_hz: float
                                       [stiffs[b] for b in idx], [speeds[b] for b in idx],
                                       [float(items[b].torque_nm) for b in idx],
                                       duration_s=total + 0.5 / fs_sim, step_s=step, method=method,
-                                      store_extras=contact)
+                                      store_extras=False, store_force=contact)
         for j, b in enumerate(idx):
             accel[b] = res.pinion_accel_m_s2[j]
             if contact:
-                separated[b] = float(np.mean(res.pairs_in_contact[j][keep] == 0))
+                # no pair touches exactly where the mesh force is 0 (one-sided contact)
+                separated[b] = float(np.mean(res.mesh_force_n[j][keep] == 0.0))
     t_out = (pad_out + np.arange(n_out)) / fs_hz
     out = []
     for b, it in enumerate(items):
