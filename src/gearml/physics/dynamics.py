@@ -37,6 +37,14 @@ Solvers
   are precomputed at the half steps, block by block (512 steps), so each is evaluated
   once; batched and run in parallel over the batch (``prange``). Default step 6.25 us
   (1/160 kHz, an integer divisor of the 10 kHz output period). For the physical preset.
+  Where a recording crosses a TVMS table cell (a tooth pair's entry or exit, one cell
+  wide) in less than :data:`RK4_RAMP_STEPS` steps (the SpectraQuest 32/80 pair at
+  1800 rpm: 0.65), the steps holding a jump are retaken as sub-steps and y1'' is output
+  hat-weighted, (y1(t+h) - 2 y1(t) + y1(t-h)) / h^2, instead of point-sampled: a jump of
+  y1'' sampled at a point lands on the step grid and aliases into the band when the sensor
+  decimates (:func:`rk4_jump_substeps`; the seed pair below 789 rpm is unaffected, bit for
+  bit). Generalized-alpha keeps point samples (at its default step the 32/80 pair's cell
+  spans 2.6 steps at 1800 rpm; not measured for aliasing).
 * ``"generalized_alpha"``: implicit generalized-alpha of Chung & Hulbert (1993), with
   spectral radius at infinity ``rho_inf`` (0 = asymptotic annihilation, the L-stable
   member; default 0.5, unconditionally stable and more accurate at a given step;
