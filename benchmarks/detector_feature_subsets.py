@@ -1,0 +1,90 @@
+"""Does boosting add to the learned matched-subspace statistic? (issue #15)
+
+    .venv/bin/python benchmarks/detector_feature_subsets.py [--dataset data/datasets/fleet]
+
+On the full-size design's cached feature tables (scalar, baseline-relative, modulation: run
+``python -m gearml.train experiment=fleet`` once to build them), the test units of
+``train experiment=fleet`` (``assign_unit_splits``: 0.15 / 0.15, seed 0), per recording and
+SNR level: AUROC of ``rel_mod_z_max`` alone (the obvious alternative: no model) against
+HistGradientBoosting (the train config's settings, no calibration: AUROC does not need it)
+trained on the training units with (a) every feature the fleet run uses, (b) the
+baseline-relative ones only, (c) ``rel_mod_z_max`` and the noise level. Ends with one RESULT
+line (10 dB figures).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from sklearn.ensemble import HistGradientBoostingClassifier
+from sklearn.metrics import roc_auc_score
+
+from gearml.datasets.splits import assign_unit_splits
+
+REPO = Path(__file__).resolve().parents[1]
+#: columns of the cached tables that are labels, identifiers or operating settings
+NOT_FEATURES = {"recording_id", "fault_type", "grade", "grade_name", "pitted_area_fraction",
+                "speed_rpm", "torque_nm", "snr_db", "replicate", "speed_profile", "unit_id", "state",
+                "age", "window", "n_baseline", "rel_sector_argmax", "rel_mod_tooth", "baseline"}
+
+
+def _table(root: Path) -> pd.DataFrame:
+    feats = root / "features"
+    parts = []
+    for kind in ("scalar", "baseline", "modulation"):
+        found = sorted(feats.glob(f"{kind}-*/{kind}.parquet"))
+        if not found:
+            raise SystemExit(f"{feats}: no cached {kind} table; run python -m gearml.train experiment=fleet first")
+        parts.append(pd.read_parquet(found[-1]))
+    df = parts[0]
+    for p in parts[1:]:
+        df = df.merge(p, on="recording_id", suffixes=("", "_dup"))
+    man = pd.read_parquet(root / "manifest.parquet")
+    df = df.merge(man[["recording_id", "baseline"]], on="recording_id")
+    return df, man
+
+
+def _per_snr(y, score, snr) -> dict:
+    return {float(s): float(roc_auc_score(y[snr == s], score[snr == s])) for s in np.unique(snr)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--dataset", default=str(REPO / "data/datasets/fleet"))
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    df, man = _table(Path(args.dataset))
+    split = assign_unit_splits(man, test_fraction=0.15, val_fraction=0.15, seed=0)
+    split_of = dict(zip(man["recording_id"], split))
+    df = df[~df["baseline"].astype(bool)].copy()
+    df["split"] = df["recording_id"].map(split_of)
+    tr, te = df[df["split"] == "train"], df[df["split"] == "test"]
+    y_tr = (tr["grade"] > 0).to_numpy(int)
+    y_te = (te["grade"] > 0).to_numpy(int)
+    snr = te["snr_db"].to_numpy(float)
+    feats = [c for c in df.columns if c not in NOT_FEATURES and c != "split"
+             and not c.endswith("_dup") and pd.api.types.is_numeric_dtype(df[c])]
+    rel = [c for c in feats if c.startswith("rel_")] + ["tsa_noise_db"]
+    print(f"{len(tr)} training / {len(te)} test recordings (monitored), {len(feats)} features")
+    rows = {"rel_mod_z_max alone (no model)": _per_snr(y_te, te["rel_mod_z_max"].to_numpy(), snr)}
+    for name, cols in (("hgb, every feature", feats), ("hgb, baseline-relative only", rel),
+                       ("hgb, rel_mod_z_max + noise", ["rel_mod_z_max", "tsa_noise_db"])):
+        m = HistGradientBoostingClassifier(max_iter=300, learning_rate=0.05, max_leaf_nodes=31,
+                                           random_state=0).fit(tr[cols], y_tr)
+        rows[f"{name} ({len(cols)})"] = _per_snr(y_te, m.predict_proba(te[cols])[:, 1], snr)
+    levels = sorted(next(iter(rows.values())))
+    print("AUROC per recording, test units: " + " | ".join(f"{s:g} dB" for s in levels))
+    for name, per in rows.items():
+        print(f"  {name:40s} " + " | ".join(f"{per[s]:.3f}" for s in levels))
+    alone = rows["rel_mod_z_max alone (no model)"][10.0]
+    best = max(v[10.0] for k, v in rows.items() if k.startswith("hgb"))
+    print(f"RESULT auroc_10db_statistic_alone={alone:.3f} auroc_10db_best_hgb={best:.3f} "
+          f"ratio_best_hgb_over_statistic={best / alone:.3f} wall_s={time.perf_counter() - t0:.0f}")
+
+
+if __name__ == "__main__":
+    main()
