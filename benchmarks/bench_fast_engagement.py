@@ -47,9 +47,13 @@ def _recorded(x, fs_in):
     return decimate_to_rate(x, fs_in, FS_OUT)
 
 
+#: the library's setting, restored after each "point" run
+_RAMP_STEPS = dyn.RK4_RAMP_STEPS
+
+
 def _set_way(way: str) -> None:
     # "point": RK4_RAMP_STEPS so small that no recording gets sub-steps or the hat output
-    dyn.RK4_RAMP_STEPS = 1e-9 if way == "point" else 2.5
+    dyn.RK4_RAMP_STEPS = 1e-9 if way == "point" else _RAMP_STEPS
 
 
 def accuracy(pair, params, stiffness, torque, duration) -> dict:

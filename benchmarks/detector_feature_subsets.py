@@ -24,15 +24,14 @@ from sklearn.ensemble import HistGradientBoostingClassifier
 from sklearn.metrics import roc_auc_score
 
 from gearml.datasets.splits import assign_unit_splits
+from gearml.models.evaluation import feature_columns
 
 REPO = Path(__file__).resolve().parents[1]
-#: columns of the cached tables that are labels, identifiers or operating settings
-NOT_FEATURES = {"recording_id", "fault_type", "grade", "grade_name", "pitted_area_fraction",
-                "speed_rpm", "torque_nm", "snr_db", "replicate", "speed_profile", "unit_id", "state",
-                "age", "window", "n_baseline", "rel_sector_argmax", "rel_mod_tooth", "baseline"}
 
 
-def _table(root: Path) -> pd.DataFrame:
+def _table(root: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The monitored model table as the trainer joins it (scalar, baseline-relative without
+    ``n_baseline``, modulation) with the manifest's ``baseline`` flag, and the manifest."""
     feats = root / "features"
     parts = []
     for kind in ("scalar", "baseline", "modulation"):
@@ -42,7 +41,7 @@ def _table(root: Path) -> pd.DataFrame:
         parts.append(pd.read_parquet(found[-1]))
     df = parts[0]
     for p in parts[1:]:
-        df = df.merge(p, on="recording_id", suffixes=("", "_dup"))
+        df = df.merge(p.drop(columns=["n_baseline"], errors="ignore"), on="recording_id")
     man = pd.read_parquet(root / "manifest.parquet")
     df = df.merge(man[["recording_id", "baseline"]], on="recording_id")
     return df, man
@@ -60,14 +59,13 @@ def main() -> None:
     df, man = _table(Path(args.dataset))
     split = assign_unit_splits(man, test_fraction=0.15, val_fraction=0.15, seed=0)
     split_of = dict(zip(man["recording_id"], split))
+    feats = feature_columns(df.drop(columns=["baseline"]))
     df = df[~df["baseline"].astype(bool)].copy()
     df["split"] = df["recording_id"].map(split_of)
     tr, te = df[df["split"] == "train"], df[df["split"] == "test"]
     y_tr = (tr["grade"] > 0).to_numpy(int)
     y_te = (te["grade"] > 0).to_numpy(int)
     snr = te["snr_db"].to_numpy(float)
-    feats = [c for c in df.columns if c not in NOT_FEATURES and c != "split"
-             and not c.endswith("_dup") and pd.api.types.is_numeric_dtype(df[c])]
     rel = [c for c in feats if c.startswith("rel_")] + ["tsa_noise_db"]
     print(f"{len(tr)} training / {len(te)} test recordings (monitored), {len(feats)} features")
     rows = {"rel_mod_z_max alone (no model)": _per_snr(y_te, te["rel_mod_z_max"].to_numpy(), snr)}
