@@ -2273,7 +2273,8 @@ def _run(pairs, params_l, stiffs, speeds, torques, duration_s, step_s, method, o
     if method == "rk4":
         nsubs = np.array([rk4_jump_substeps(stiffs[b], speeds[b], h) for b in range(B)],
                          dtype=np.int64)
-        kjumps = np.array([_JUMP_K_REL * float(np.mean(t)) for t in tab_list])
+        kjumps = np.array([_JUMP_K_REL * float(np.mean(t)) if nsubs[b] > 1 else 0.0
+                           for b, t in enumerate(tab_list)])   # used only with sub-steps
         _rk4_batch(par, tabs, offs, lens, pers, coefs, h, n_steps, int(output_every), nsubs,
                    kjumps, q0s, acc, phis, ks, dfl, qs, vs, bool(extras), bool(state))
     else:
@@ -2392,7 +2393,7 @@ def _table_window(n_rows: int, n_slots: int, period_rad: float, mesh_period_rad:
     span = int(math.ceil((phi1 - phi0) / per_row)) + 2
     if span + 2 * margin >= n_rows:
         return 0, n_rows
-    first = int(math.floor((phi0 - period_rad * math.floor(phi0 / period_rad)) / per_row))
+    first = int(_cell_index(n_rows, period_rad, phi0)[0])
     return (first - margin) % n_rows, span + 2 * margin
 
 

@@ -480,7 +480,9 @@ def plot_tooth_localization(
     angle as a dashed line. Rows: the TSA (with the machine's baseline mean TSA if
     ``baseline``, the pinion TSABaseline, is given); what the scores look at, the TSA minus
     the baseline (or, without one, the residual: TSA without its regular signal); every
-    tooth's score (the energy z-score of its window).
+    tooth's score (the energy z-score of its window, or with ``location.method``
+    ``subspace`` the z-score of its learned modulation-subspace energy; the title says
+    which).
 
     ``result``: the recording's :class:`~gearml.features.tsa.TSAResult`; ``location``: its
     :class:`~gearml.features.localization.ToothLocation`.
