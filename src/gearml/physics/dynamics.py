@@ -113,6 +113,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.linalg
+import numba
 from numba import njit, prange
 
 from gearml.common.checks import (choice, error, finite_number, is_finite_number, nonnegative_finite,
@@ -1437,10 +1438,10 @@ _NCELL = 10  # row length of the cell-sum table (80 bytes: all a step reads of t
 
 @njit(cache=True)
 def _fill_cell_sums(k0, dk, e0, de, corner, out):
-    """Per-cell sums of :func:`_rk4x_one` from the (n, n_slots) cell tables into ``out``
+    """Per-cell sums of :func:`_rk4x_one` from the (n, >= n_slots) cell tables into ``out``
     (n, _NCELL); ``corner`` (n, n_slots) is True where the slot holds corner contact at
-    either end of the cell."""
-    n, ns = k0.shape
+    either end of the cell (the tables' further slots are empty padding: they add nothing)."""
+    n, ns = corner.shape
     for i in range(n):
         kk = 0.0
         dkk = 0.0
@@ -1906,48 +1907,60 @@ def _rk4x_output(o, jn, w, phib, kb, k0t, dkt, e0t, det, off, n, per, r1, r2, u0
 
 
 @njit(cache=True)
-def _slot_tables(k, e, corner):
-    """The tables :func:`_rk4x_one` reads, of one recording: the cell sums ``ct`` (n, _NCELL)
-    and the four per-slot cell tables (n, _SLOTS), padded with empty slots (k = 0 never
-    touches), from its (n, n_slots) pair tables and corner-contact mask."""
+def _fill_slot_tables(k, e, corner, ct, k0t, dkt, e0t, det):
+    """The tables :func:`_rk4x_one` reads, of one recording, into the given arrays (a
+    lane's workspace, (n, _NCELL) and (n, _SLOTS)): the cell sums ``ct`` and the four
+    per-slot cell tables, padded with empty slots (k = 0 never touches), from its (n,
+    n_slots) pair tables and corner-contact mask."""
     n, ns = k.shape
-    k0t = np.zeros((n, _SLOTS))
-    dkt = np.zeros((n, _SLOTS))
-    e0t = np.zeros((n, _SLOTS))
-    det = np.zeros((n, _SLOTS))
+    for i in range(n):  # the padding (a lane's previous recording may have had more slots)
+        for s in range(ns, _SLOTS):
+            k0t[i, s] = 0.0
+            dkt[i, s] = 0.0
+            e0t[i, s] = 0.0
+            det[i, s] = 0.0
     _fill_cells(k, e, k0t[:, :ns], dkt[:, :ns], e0t[:, :ns], det[:, :ns])
-    cp = np.zeros((n, _SLOTS), dtype=np.bool_)
-    cp[:, :ns] = corner
-    ct = np.empty((n, _NCELL))
-    _fill_cell_sums(k0t, dkt, e0t, det, cp, ct)
-    return ct, k0t, dkt, e0t, det
+    _fill_cell_sums(k0t, dkt, e0t, det, corner, ct)
 
 
 @njit(cache=True, parallel=True)
 def _rk4x_batch(par, kf, ef, cf, foffs, lens, nss, first_rows, full_rows, pers, coefs, h,
                 n_steps, every, nsub, nsubs, kjumps, q0s, acc, phis, ks, dfl, frc, ncon, qs, vs,
-                extras, state, force):
+                extras, state, force, lanes):
     """:func:`_rk4x_one` over the batch. Recording b's pair tables are ``(lens[b], nss[b])``
-    at ``foffs[b]`` of the flat ``kf``, ``ef`` (stiffness, error) and ``cf`` (corner mask);
-    each worker builds that recording's cell tables itself (:func:`_slot_tables`): in
-    parallel and in its own cache, where one set for the whole batch, built serially
-    beforehand, cost as much as a tenth of the batch (mostly first-touch page faults on
-    ~1 MB per recording). ``nsubs[b]`` > 1: recording b's stiffness jumps are not resolved
-    by the step (:func:`rk4_jump_substeps`); its sub-steps are then the larger of ``nsub``
-    and ``nsubs[b]``, ``kjumps[b]`` the jump threshold. The ``lens[b]`` rows given may be a
-    window of the table's ``full_rows[b]``, from row ``first_rows[b]`` (:func:`_table_window`)."""
-    for b in prange(par.shape[0]):
-        n = lens[b]
-        m = n * nss[b]
-        o = foffs[b]
-        ct, k0t, dkt, e0t, det = _slot_tables(kf[o:o + m].reshape((n, nss[b])),
-                                              ef[o:o + m].reshape((n, nss[b])),
-                                              cf[o:o + m].reshape((n, nss[b])))
-        fine = nsubs[b] > 1
-        _rk4x_one(par[b], ct, k0t, dkt, e0t, det, -first_rows[b], full_rows[b], pers[b], coefs[b], h,
-                  n_steps, every, max(nsub, nsubs[b]) if fine else nsub, fine, kjumps[b],
-                  q0s[b], acc[b], phis[b], ks[b], dfl[b], frc[b], ncon[b], qs[b], vs[b],
-                  extras, state, force)
+    at ``foffs[b]`` of the flat ``kf``, ``ef`` (stiffness, error) and ``cf`` (corner mask).
+    The batch runs in ``lanes`` lanes (one per thread), each taking every lanes-th recording and building
+    that recording's cell tables itself (:func:`_fill_slot_tables`) into its own workspace,
+    reused from recording to recording: in parallel and in the lane's cache. (One set for
+    the whole batch, built serially beforehand, cost as much as a tenth of the batch, and a
+    fresh set per recording spent most of its build in first-touch page faults: 6 of 8 ms
+    for a 40,000-row window.) ``nsubs[b]`` > 1: recording b's stiffness jumps are not
+    resolved by the step (:func:`rk4_jump_substeps`); its sub-steps are then the larger of
+    ``nsub`` and ``nsubs[b]``, ``kjumps[b]`` the jump threshold. The ``lens[b]`` rows given
+    may be a window of the table's ``full_rows[b]``, from row ``first_rows[b]``
+    (:func:`_table_window`)."""
+    B = par.shape[0]
+    rmax = 0
+    for b in range(B):
+        rmax = max(rmax, lens[b])
+    for lane in prange(lanes):
+        ctw = np.empty((rmax, _NCELL))
+        k0w = np.empty((rmax, _SLOTS))
+        dkw = np.empty((rmax, _SLOTS))
+        e0w = np.empty((rmax, _SLOTS))
+        dew = np.empty((rmax, _SLOTS))
+        for b in range(lane, B, lanes):
+            n = lens[b]
+            m = n * nss[b]
+            o = foffs[b]
+            ct, k0t, dkt, e0t, det = ctw[:n], k0w[:n], dkw[:n], e0w[:n], dew[:n]
+            _fill_slot_tables(kf[o:o + m].reshape((n, nss[b])), ef[o:o + m].reshape((n, nss[b])),
+                              cf[o:o + m].reshape((n, nss[b])), ct, k0t, dkt, e0t, det)
+            fine = nsubs[b] > 1
+            _rk4x_one(par[b], ct, k0t, dkt, e0t, det, -first_rows[b], full_rows[b], pers[b],
+                      coefs[b], h, n_steps, every, max(nsub, nsubs[b]) if fine else nsub, fine,
+                      kjumps[b], q0s[b], acc[b], phis[b], ks[b], dfl[b], frc[b], ncon[b], qs[b],
+                      vs[b], extras, state, force)
 
 
 @njit(cache=True)
@@ -2354,13 +2367,14 @@ def _galpha_factors(params_l, pairs, am, af, gam, bet, h):
 @dataclass(frozen=True)
 class _PairTables:
     """The pair tables of a batch of excitations, each distinct table once (by identity):
-    ``tables[id(x)] = (k, e)`` ((n, n_slots) each), ``k_range[id(x)]`` its smallest and largest
-    total stiffness; flat per recording for the compiled kernels: ``k``, ``e`` and the corner
+    ``tables[id(x)] = (k, e)`` ((n, n_slots) each), ``k_range[b]`` the smallest and largest
+    total stiffness over the rows recording b reads; flat per recording for the compiled
+    kernels: ``k``, ``e`` and the corner
     mask ``corner`` (True where the slot holds corner contact at either end of the cell), the
     recording's table at ``offs[b]``, ``lens[b]`` rows by ``n_slots[b]``."""
 
     tables: dict
-    k_range: dict
+    k_range: list
     k: np.ndarray
     e: np.ndarray
     corner: np.ndarray
@@ -2397,49 +2411,59 @@ def _table_window(n_rows: int, n_slots: int, period_rad: float, mesh_period_rad:
     return (first - margin) % n_rows, span + 2 * margin
 
 
-def _wrapped_rows(a: np.ndarray, first: int, count: int) -> np.ndarray:
-    """Rows ``first .. first + count - 1`` of ``a``, modulo its length (a view when they do
-    not wrap)."""
-    n = a.shape[0]
-    if first + count <= n:
-        return a[first:first + count]
-    return np.concatenate([a[first:], a[:first + count - n]])
+def _copy_rows(a: np.ndarray, first: int, out: np.ndarray) -> None:
+    """``out[:] = rows first .. first + len(out) - 1 of a``, modulo its length (two slice
+    copies where they wrap: no index array, no intermediate copy)."""
+    n, count = a.shape[0], out.shape[0]
+    head = min(count, n - first)
+    out[:head] = a[first:first + head]
+    at = head
+    while at < count:  # wraps round (a window never holds more than the table)
+        step = min(count - at, n)
+        out[at:at + step] = a[:step]
+        at += step
 
 
 def _pair_tables(excs, windows=None) -> _PairTables:
     """``windows[b]`` = ``(first row, rows)`` of recording b's table to pass to the kernels
-    (:func:`_table_window`; None: the whole table); ``lens[b]`` is then that many rows."""
-    tables, k_range, first_use, flat = {}, {}, {}, []
+    (:func:`_table_window`; None: the whole table); ``lens[b]`` is then that many rows. Each
+    distinct window is copied once, straight into the flat arrays; ``k_range[b]`` is the
+    range of the total stiffness over recording b's rows."""
+    tables, first_use, blocks = {}, {}, []
     B = len(excs)
     offs, lens, n_slots = (np.empty(B, dtype=np.int64) for _ in range(3))
     at = 0
     for b, x in enumerate(excs):
         if id(x) not in tables:
-            k = np.ascontiguousarray(x.pair_stiffness_n_per_m, dtype=float)
-            e = np.ascontiguousarray(x.pair_error_m, dtype=float)
-            tables[id(x)] = (k, e)
-            k_range[id(x)] = _total_range(k)
-        k, e = tables[id(x)]
-        win = None if windows is None else windows[b]
-        key = (id(x), win)
+            tables[id(x)] = (np.ascontiguousarray(x.pair_stiffness_n_per_m, dtype=float),
+                             np.ascontiguousarray(x.pair_error_m, dtype=float))
+        k = tables[id(x)][0]
+        key = (id(x), None if windows is None else windows[b])
         if key not in first_use:
-            n = k.shape[0]
-            r0, cnt = (0, n) if win is None else win
-            corner = np.zeros((cnt, k.shape[1]), dtype=bool)
-            if x.pair_on_path is not None:
-                # the slot holds corner contact at either end of the cell (rows r and r + 1)
-                rows = (r0 + np.arange(cnt)) % n
-                on_path = np.asarray(x.pair_on_path)
-                nxt = (rows + 1) % n
-                corner = ((k[rows] > 0) & ~on_path[rows]) | ((k[nxt] > 0) & ~on_path[nxt])
+            r0, cnt = (0, k.shape[0]) if key[1] is None else key[1]
             first_use[key] = (at, cnt)
-            flat.append((_wrapped_rows(k, r0, cnt), _wrapped_rows(e, r0, cnt), corner))
+            blocks.append((x, r0, cnt, at))
             at += cnt * k.shape[1]
         offs[b], lens[b] = first_use[key]
         n_slots[b] = k.shape[1]
-    return _PairTables(tables, k_range, np.concatenate([f[0].ravel() for f in flat]),
-                       np.concatenate([f[1].ravel() for f in flat]),
-                       np.concatenate([f[2].ravel() for f in flat]), offs, lens, n_slots)
+    kf, ef, cf = np.empty(at), np.empty(at), np.zeros(at, dtype=bool)
+    ranges = {}
+    for x, r0, cnt, o in blocks:
+        k, e = tables[id(x)]
+        ns = k.shape[1]
+        kw = kf[o:o + cnt * ns].reshape(cnt, ns)
+        _copy_rows(k, r0, kw)
+        _copy_rows(e, r0, ef[o:o + cnt * ns].reshape(cnt, ns))
+        ranges[o] = _total_range(kw)
+        if x.pair_on_path is not None:
+            # the slot holds corner contact at either end of the cell (rows r and r + 1)
+            k1 = np.empty((cnt + 1, ns))
+            on = np.empty((cnt + 1, ns), dtype=bool)
+            _copy_rows(k, r0, k1)
+            _copy_rows(np.asarray(x.pair_on_path), r0, on)
+            corner = (k1 > 0) & ~on
+            cf[o:o + cnt * ns].reshape(cnt, ns)[:] = corner[:-1] | corner[1:]
+    return _PairTables(tables, [ranges[int(o)] for o in offs], kf, ef, cf, offs, lens, n_slots)
 
 
 def _packed_cells(excs, raw: _PairTables):
@@ -2482,20 +2506,20 @@ def _run_excitation(pairs, params_l, excs, speeds, torques, h, n_steps, method, 
     par = np.stack([_pack_params(params_l[b], pairs[b], float(torques[b])) for b in range(B)])
 
     q0s = np.empty((B, 6))
-    checked = set()
+    k_span = {}  # (params, pair) -> (smallest, largest k_t, first recording) over the batch
     for b in range(B):
         k, e = raw.tables[id(excs[b])]
-        kmin, kmax = raw.k_range[id(excs[b])]
+        kmin, kmax = raw.k_range[b]
         _no_gap(kmin, f"[{b}]" if B > 1 else "")
-        if method == "rk4":  # the stiffest state is every pair touching at the largest k_t
-            key = (params_l[b], pairs[b], kmin, kmax)
-            if key not in checked:
-                _check_rk4_stable(params_l[b], pairs[b], key[2], key[3], h,
-                                  f"[{b}]" if B > 1 else "")
-                checked.add(key)
+        key = (params_l[b], pairs[b])
+        lo, hi, first = k_span.get(key, (kmin, kmax, b))
+        k_span[key] = (min(lo, kmin), max(hi, kmax), first)
         k0, e0 = _slots_at_start(k, e, float(pers[b]), float(speeds[b].angle_rad(0.0)))
         q0s[b] = static_deflection_with_errors(params_l[b], pairs[b], k0, e0, float(torques[b]),
                                                float(speeds[b].accel_rad_s2(0.0)))
+    if method == "rk4":  # the stiffest state is every pair touching at the largest k_t
+        for (params, pair), (kmin, kmax, b) in k_span.items():
+            _check_rk4_stable(params, pair, kmin, kmax, h, f"[{b}]" if B > 1 else "")
 
     n_out = n_steps // output_every + 1
     ne = n_out if extras else 0
@@ -2516,7 +2540,7 @@ def _run_excitation(pairs, params_l, excs, speeds, torques, h, n_steps, method, 
         _rk4x_batch(par, raw.k, raw.e, raw.corner, raw.offs, raw.lens, raw.n_slots, first_rows,
                     full_rows, pers, coefs, h, n_steps, int(output_every), int(RK4_CONTACT_SUBSTEPS),
                     nsubs, kjumps, q0s, acc, phis, ks, dfl, frc, ncon, qs, vs, bool(extras),
-                    bool(state), bool(force) and not extras)
+                    bool(state), bool(force) and not extras, min(B, numba.get_num_threads()))
     else:
         am, af, gam, bet = generalized_alpha_coefficients(float(rho_inf))
         s0invs, wvs, pws = _galpha_factors(params_l, pairs, am, af, gam, bet, h)
