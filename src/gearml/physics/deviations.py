@@ -278,17 +278,33 @@ def composite_error_m(pair: GearPair, pinion: GearDeviations, wheel: GearDeviati
     wheel's roll position is ``1 - u``), at pinion angle ``pinion_angle_rad``.
 
     ``cos(alpha_0) (F_p1[tp] + F_p2[tw]) + profile_1(tp, u) + profile_2(tw, 1 - u)
-    + runout_1(theta_1) + runout_2(theta_1 Z1 / Z2)``.
+    + runout_1(theta_1) + runout_2(theta_1 Z1 / Z2)``: :func:`tooth_pair_error_m` plus
+    :func:`runout_pair_error_m`, in that order.
     """
+    r1, r2 = runout_pair_error_m(pair, pinion, wheel, pinion_angle_rad)
+    return tooth_pair_error_m(pair, pinion, wheel, pinion_tooth, wheel_tooth, roll_fraction) + r1 + r2
+
+
+def tooth_pair_error_m(pair: GearPair, pinion: GearDeviations, wheel: GearDeviations,
+                       pinion_tooth, wheel_tooth, roll_fraction) -> np.ndarray:
+    """The teeth's part of :func:`composite_error_m`: ``cos(alpha_0) (F_p1[tp] + F_p2[tw])
+    + profile_1(tp, u) + profile_2(tw, 1 - u)`` (arguments broadcast together)."""
     u = np.asarray(roll_fraction, dtype=float)
     tp, tw = np.asarray(pinion_tooth), np.asarray(wheel_tooth)
-    theta1 = np.asarray(pinion_angle_rad, dtype=float)
     # pitch arcs on the reference circle -> line of action (base-circle arc): r_b / r = cos(alpha_0)
     loa = math.cos(pair.pressure_angle_rad)
     e = loa * (pinion.cumulative_pitch_deviation_m[tp] + wheel.cumulative_pitch_deviation_m[tw])
-    e = e + pinion.profile_error_m(tp, u) + wheel.profile_error_m(tw, 1.0 - u)
-    return e + pinion.runout_error_m(theta1) + wheel.runout_error_m(theta1 * (pair.pinion.teeth
-                                                                                / pair.wheel.teeth))
+    return e + pinion.profile_error_m(tp, u) + wheel.profile_error_m(tw, 1.0 - u)
+
+
+def runout_pair_error_m(pair: GearPair, pinion: GearDeviations, wheel: GearDeviations,
+                        pinion_angle_rad) -> tuple[np.ndarray, np.ndarray]:
+    """The runouts' part of :func:`composite_error_m` at pinion angle(s) ``theta_1``:
+    ``(runout_1(theta_1), runout_2(theta_1 Z1 / Z2))``. It does not depend on which teeth
+    are in contact, so a table of every pair can take it once per angle."""
+    theta1 = np.asarray(pinion_angle_rad, dtype=float)
+    return (pinion.runout_error_m(theta1),
+            wheel.runout_error_m(theta1 * (pair.pinion.teeth / pair.wheel.teeth)))
 
 
 def _rng(seed) -> np.random.Generator:

@@ -24,7 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from gearml.common.checks import error, require
-from gearml.physics.deviations import GearDeviations, composite_error_m
+from gearml.physics.deviations import (GearDeviations, composite_error_m, runout_pair_error_m,
+                                      tooth_pair_error_m)
 from gearml.physics.excitation import MeshExcitation
 from gearml.physics.faults import BrokenTooth, Pit, PittedTooth, flank_x_at_radius_m, validate_faults
 from gearml.physics.geometry import Gear, GearPair
@@ -286,21 +287,22 @@ def pair_compliance(pair: GearPair, contact_m, pinion_pits: tuple[Pit, ...] = ()
 class _MeshSlots:
     """The per-slot loop shared by :func:`mesh_stiffness` and :func:`mesh_excitation`.
 
-    Grid index ``i`` (``n_meshes * n`` of them) is pinion angle ``i * mesh_period / n``;
-    entry ``k`` of each tuple ("back" ``k``) is the pair that engaged ``k`` meshes before the
-    current one (engagement ``i // n - k``), at local contact index ``local[k]``
-    (``s = contact_start + p_b l / n``). This is the summation order of
-    :func:`mesh_stiffness`; :func:`mesh_excitation` moves each pair into a fixed slot
-    (:func:`_engagement_slots`).
+    Grid index ``i`` (``n_meshes * n`` of them) is pinion angle ``i * mesh_period / n``,
+    mesh ``i // n`` and phase ``i % n``; entry ``k`` of each tuple ("back" ``k``) is the pair
+    that engaged ``k`` meshes before the current one (engagement ``i // n - k``), at local
+    contact index ``local[k]`` (``s = contact_start + p_b l / n``). This is the summation
+    order of :func:`mesh_stiffness`; :func:`mesh_excitation` moves each pair into a fixed
+    slot (:func:`_engagement_slots`). A pair's local index and contact depend on the phase
+    alone, its teeth on the mesh alone, so those are kept per phase and per mesh.
     """
 
     n: int
     n_meshes: int
-    stiffness: tuple[np.ndarray, ...]     # per slot, 0 where out of contact
-    in_contact: tuple[np.ndarray, ...]
-    local: tuple[np.ndarray, ...]
-    pinion_tooth: tuple[np.ndarray, ...]
-    wheel_tooth: tuple[np.ndarray, ...]
+    stiffness: tuple[np.ndarray, ...]     # per slot, (n_meshes * n,), 0 where out of contact
+    in_contact: tuple[np.ndarray, ...]    # (n,) per phase
+    local: tuple[np.ndarray, ...]         # (n,) per phase
+    pinion_tooth: tuple[np.ndarray, ...]  # (n_meshes,) per mesh
+    wheel_tooth: tuple[np.ndarray, ...]   # (n_meshes,) per mesh
 
 
 def _engagement_slots(n_meshes: int, contact_ratio: float, n_slots: int) -> np.ndarray:
@@ -366,22 +368,23 @@ def _mesh_slots(pair: GearPair, faults: tuple, n: int, fillet: bool, hunting: bo
         elif isinstance(f, BrokenTooth):
             (pinion_scale if f.gear == "pinion" else wheel_scale)[f.tooth] = f.remaining_width_fraction
 
-    i = np.arange(n_meshes * n)
-    mesh_idx, phase = np.divmod(i, n)
+    # every row of a mesh has that mesh's teeth, every mesh the same phases: each slot's
+    # tables are built as (n_meshes, n) from a per-phase row and a per-mesh column
+    meshes = np.arange(n_meshes)
+    shape = (n_meshes, n)
     slots = ([], [], [], [], [])
     for k in range(int(math.ceil(eps)) + 1):
-        l = phase + k * n
+        l = np.arange(n) + k * n
         ok = l < n_local
         ok[ok] &= in_contact[l[ok]]
-        engagement = mesh_idx - k
-        tp = np.mod(engagement, z1)
-        tw = np.mod(engagement, z2)
-        kp = healthy[np.minimum(l, n_local - 1)].copy()
+        lc = np.minimum(l, n_local - 1)
+        tp = np.mod(meshes - k, z1)
+        tw = np.mod(meshes - k, z2)
+        kp = np.broadcast_to(healthy[lc], shape).copy()
         for tooth, curve in pinion_curves.items():
-            sel = tp == tooth
-            kp[sel] = curve[np.minimum(l[sel], n_local - 1)]
-        kp *= pinion_scale[tp] * wheel_scale[tw]
-        for out, v in zip(slots, (np.where(ok, kp, 0.0), ok, l, tp, tw)):
+            kp[tp == tooth] = curve[lc]
+        kp *= (pinion_scale[tp] * wheel_scale[tw])[:, None]
+        for out, v in zip(slots, (np.where(ok, kp, 0.0).ravel(), ok, l, tp, tw)):
             out.append(v)
     return _MeshSlots(n, n_meshes, *(tuple(v) for v in slots))
 
@@ -645,20 +648,28 @@ def mesh_excitation(pair: GearPair, faults=(), deviations=None, points_per_mesh:
     angle = np.arange(size) * (pair.mesh_period_rad / n)
     n_slots = len(slots.stiffness)
     slot_of = _engagement_slots(slots.n_meshes, pair.contact_ratio, n_slots)
-    mesh_idx = np.arange(size) // n
     rows = np.arange(size)
     stiffness = np.zeros((size, n_slots))
     pair_error = np.zeros_like(stiffness)
     with_errors = not (pinion_dev.is_zero and wheel_dev.is_zero)
     eps_n = pair.contact_ratio * n
+    # (mesh, phase, slot) views: a pair's contact phases are the same in every mesh, and its
+    # slot and teeth the same over a mesh
+    meshes = np.arange(slots.n_meshes)[:, None]
+    k3, e3 = stiffness.reshape(slots.n_meshes, n, n_slots), pair_error.reshape(slots.n_meshes, n, n_slots)
+    if with_errors:  # the runouts depend on the angle alone: once per row, not per pair
+        run1, run2 = (r.reshape(slots.n_meshes, n)
+                      for r in runout_pair_error_m(pair, pinion_dev, wheel_dev, angle))
     for back, (k, ok, l, tp, tw) in enumerate(zip(slots.stiffness, slots.in_contact, slots.local,
                                                   slots.pinion_tooth, slots.wheel_tooth)):
         # the pair that engaged `back` meshes ago keeps its engagement's slot
-        r, slot = rows[ok], slot_of[np.mod(mesh_idx[ok] - back, slots.n_meshes)]
-        stiffness[r, slot] = k[ok]
-        if with_errors:
-            pair_error[r, slot] = composite_error_m(pair, pinion_dev, wheel_dev, tp[ok], tw[ok],
-                                               l[ok] / eps_n, angle[ok])
+        phases = np.flatnonzero(ok)[None, :]
+        slot = slot_of[np.mod(meshes - back, slots.n_meshes)]
+        k3[meshes, phases, slot] = k.reshape(slots.n_meshes, n)[:, phases[0]]
+        if with_errors:  # composite_error_m, with the runouts from the rows
+            e3[meshes, phases, slot] = (tooth_pair_error_m(pair, pinion_dev, wheel_dev,
+                                                           tp[:, None], tw[:, None], l[phases] / eps_n)
+                                        + run1[:, phases[0]] + run2[:, phases[0]])
     on_path = None
     if contact_extension == "loaded":
         on_path = np.ones(stiffness.shape, dtype=bool)
