@@ -24,8 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gearml.common.checks import error, require
-from gearml.physics.deviations import (GearDeviations, composite_error_m, runout_pair_error_m,
-                                      tooth_pair_error_m)
+from gearml.physics.deviations import GearDeviations, runout_pair_error_m, tooth_pair_error_m
 from gearml.physics.excitation import MeshExcitation
 from gearml.physics.faults import BrokenTooth, Pit, PittedTooth, flank_x_at_radius_m, validate_faults
 from gearml.physics.geometry import Gear, GearPair
@@ -657,9 +656,9 @@ def mesh_excitation(pair: GearPair, faults=(), deviations=None, points_per_mesh:
     # slot and teeth the same over a mesh
     meshes = np.arange(slots.n_meshes)[:, None]
     k3, e3 = stiffness.reshape(slots.n_meshes, n, n_slots), pair_error.reshape(slots.n_meshes, n, n_slots)
-    if with_errors:  # the runouts depend on the angle alone: once per row, not per pair
-        run1, run2 = (r.reshape(slots.n_meshes, n)
-                      for r in runout_pair_error_m(pair, pinion_dev, wheel_dev, angle))
+    if with_errors or contact_extension == "loaded":
+        # the runouts depend on the angle alone: once per row, not per pair
+        run1, run2 = runout_pair_error_m(pair, pinion_dev, wheel_dev, angle)
     for back, (k, ok, l, tp, tw) in enumerate(zip(slots.stiffness, slots.in_contact, slots.local,
                                                   slots.pinion_tooth, slots.wheel_tooth)):
         # the pair that engaged `back` meshes ago keeps its engagement's slot
@@ -669,7 +668,8 @@ def mesh_excitation(pair: GearPair, faults=(), deviations=None, points_per_mesh:
         if with_errors:  # composite_error_m, with the runouts from the rows
             e3[meshes, phases, slot] = (tooth_pair_error_m(pair, pinion_dev, wheel_dev,
                                                            tp[:, None], tw[:, None], l[phases] / eps_n)
-                                        + run1[:, phases[0]] + run2[:, phases[0]])
+                                        + run1.reshape(slots.n_meshes, n)[:, phases[0]]
+                                        + run2.reshape(slots.n_meshes, n)[:, phases[0]])
     on_path = None
     if contact_extension == "loaded":
         on_path = np.ones(stiffness.shape, dtype=bool)
@@ -682,9 +682,9 @@ def mesh_excitation(pair: GearPair, faults=(), deviations=None, points_per_mesh:
                 raise AssertionError("corner contact overlaps a pair in its slot")
             stiffness[r, slot] = k[on]
             on_path[r, slot] = False
-            pair_error[r, slot] = gap[on] + composite_error_m(
+            pair_error[r, slot] = gap[on] + (tooth_pair_error_m(  # composite_error_m
                 pair, pinion_dev, wheel_dev, np.mod(eng[on], z1), np.mod(eng[on], z2),
-                np.full(r.size, f), angle[on])
+                np.full(r.size, f)) + run1[r] + run2[r])
     return MeshExcitation(angle, stiffness, pair_error, slots.n_meshes * pair.mesh_period_rad,
                           on_path)
 
