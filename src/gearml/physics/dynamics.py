@@ -1438,9 +1438,9 @@ _NCELL = 10  # row length of the cell-sum table (80 bytes: all a step reads of t
 
 @njit(cache=True)
 def _fill_cell_sums(k0, dk, e0, de, corner, out):
-    """Per-cell sums of :func:`_rk4x_one` from the (n, >= n_slots) cell tables into ``out``
+    """Per-cell sums of :func:`_rk4x_one` from the (n, n_slots) cell tables into ``out``
     (n, _NCELL); ``corner`` (n, n_slots) is True where the slot holds corner contact at
-    either end of the cell (the tables' further slots are empty padding: they add nothing)."""
+    either end of the cell."""
     n, ns = corner.shape
     for i in range(n):
         kk = 0.0
@@ -1532,7 +1532,7 @@ def _slot_force(k0t, dkt, e0t, det, r, f, mo, mu, d, dd):
     ka = 0.0
     kea = 0.0
     mask = 0
-    for s in range(_SLOTS):
+    for s in range(k0t.shape[1]):
         k = k0t[r, s] + dkt[r, s] * f
         de = det[r, s]
         e = e0t[r, s] + de * f
@@ -1547,7 +1547,7 @@ def _slot_force(k0t, dkt, e0t, det, r, f, mo, mu, d, dd):
 def _slots_touching(k0t, dkt, e0t, det, r, f, d):
     """Number of pairs touching at deflection d (table row r, fraction f): k > 0, d > e."""
     cnt = 0
-    for s in range(_SLOTS):
+    for s in range(k0t.shape[1]):
         if k0t[r, s] + dkt[r, s] * f > 0.0 and d > e0t[r, s] + det[r, s] * f:
             cnt += 1
     return cnt
@@ -1908,18 +1908,12 @@ def _rk4x_output(o, jn, w, phib, kb, k0t, dkt, e0t, det, off, n, per, r1, r2, u0
 
 @njit(cache=True)
 def _fill_slot_tables(k, e, corner, ct, k0t, dkt, e0t, det):
-    """The tables :func:`_rk4x_one` reads, of one recording, into the given arrays (a
-    lane's workspace, (n, _NCELL) and (n, _SLOTS)): the cell sums ``ct`` and the four
-    per-slot cell tables, padded with empty slots (k = 0 never touches), from its (n,
-    n_slots) pair tables and corner-contact mask."""
-    n, ns = k.shape
-    for i in range(n):  # the padding (a lane's previous recording may have had more slots)
-        for s in range(ns, _SLOTS):
-            k0t[i, s] = 0.0
-            dkt[i, s] = 0.0
-            e0t[i, s] = 0.0
-            det[i, s] = 0.0
-    _fill_cells(k, e, k0t[:, :ns], dkt[:, :ns], e0t[:, :ns], det[:, :ns])
+    """The tables :func:`_rk4x_one` reads, of one recording, into the given arrays (views of
+    a lane's workspace): the cell sums ``ct`` (n, _NCELL) and the four per-slot cell tables
+    (n, n_slots), from its (n, n_slots) pair tables and corner-contact mask. The tables
+    hold the recording's own slots, not ``_SLOTS`` padded ones: the per-slot law loops
+    over them (3 for a contact ratio below 2), and padding cost a quarter of its work."""
+    _fill_cells(k, e, k0t, dkt, e0t, det)
     _fill_cell_sums(k0t, dkt, e0t, det, corner, ct)
 
 
@@ -1953,7 +1947,11 @@ def _rk4x_batch(par, kf, ef, cf, foffs, lens, nss, first_rows, full_rows, pers, 
             n = lens[b]
             m = n * nss[b]
             o = foffs[b]
-            ct, k0t, dkt, e0t, det = ctw[:n], k0w[:n], dkw[:n], e0w[:n], dew[:n]
+            ct = ctw[:n]  # (the per-slot tables: contiguous (n, n_slots) views)
+            k0t = k0w.ravel()[:m].reshape((n, nss[b]))
+            dkt = dkw.ravel()[:m].reshape((n, nss[b]))
+            e0t = e0w.ravel()[:m].reshape((n, nss[b]))
+            det = dew.ravel()[:m].reshape((n, nss[b]))
             _fill_slot_tables(kf[o:o + m].reshape((n, nss[b])), ef[o:o + m].reshape((n, nss[b])),
                               cf[o:o + m].reshape((n, nss[b])), ct, k0t, dkt, e0t, det)
             fine = nsubs[b] > 1
