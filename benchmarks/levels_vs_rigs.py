@@ -15,7 +15,10 @@
 2. SpectraQuest: 32x line RMS / RMS of every healthy file and accelerometer, as a
    percentile of 24 healthy experiment=rig_sim recordings (2 s), with the current sensor and
    with the seed_rig force path (label-free: samples/rev from the line / the speed channel).
-3. (--coupling-stiffness) the seed_rig rows (corner contact, healthy, 11.9 N m) with both
+3. The seed rig as `generate experiment=seed_rig` configures it (its dynamics preset, the
+   seed's plain bearings, and its housing path), corner contact, healthy, 11.9 N m: the
+   RESULT's experiment_* fields.
+4. (--coupling-stiffness) the seed_rig rows (corner contact, healthy, 11.9 N m) with both
    couplings' torsional stiffness set to each value (5 % damping;
    gearml.physics.dynamics.with_coupling_stiffness): what moves the ~1 kHz motor-coupling
    mode that dominates 300 rpm.
@@ -32,8 +35,9 @@ import numpy as np
 
 from gearml._app import compose_config
 from gearml.physics.geometry import gear_pair_preset
+from gearml.datasets.design import PathConfig
 from gearml.signals.sensor import SensorModel
-from gearml.signals.transfer import force_path_preset
+from gearml.signals.transfer import ForcePath, force_path_preset
 from gearml.validation import levels as L
 
 REPO = Path(__file__).resolve().parents[1]
@@ -84,6 +88,14 @@ def main() -> None:
         real = L.real_line_fractions(args.sq_folder)
         pct = L.percentile_table(real, sims)
     L.print_comparison(demo, pct, sims)
+    exp = compose_config("generate", ["experiment=seed_rig"])
+    exp_sensor = SensorModel(resonances_hz=(8500.0,), damping_ratios=(0.03,), snr_db=None,
+                             path=ForcePath(**PathConfig(**exp["sensor"]["path"]).resolved()))
+    exp_rows = L.seed_demo_table({"experiment_seed_rig": exp_sensor}, ("loaded",),
+                                 dynamics=exp["dynamics"]["preset"])
+    print(f"\nexperiment=seed_rig (dynamics {exp['dynamics']['preset']}, path "
+          f"{PathConfig(**exp['sensor']['path']).resolved()}), corner contact, healthy, 11.9 N m:")
+    print(exp_rows[["speed_rpm", "peak_m_s2", "peak_over_seed", "dominant_hz"]].to_string(index=False))
     if args.errors_grades:
         from gearml.physics.deviations import draw_pair_deviations
         print("\nseed_rig with gear errors (corner contact on, 11.9 N m): peak / seed figure @ dominant Hz")
@@ -106,10 +118,15 @@ def main() -> None:
     sr = demo[(demo["sensor"] == "seed_rig") & (demo["contact_extension"] == "loaded")]
     ratio = sr["peak_over_seed"].to_numpy()
     dom = sr["dominant_hz"].to_numpy()
+    er, ed = exp_rows["peak_over_seed"].to_numpy(), exp_rows["dominant_hz"].to_numpy()
     print(f"\nRESULT seed_rig_peak_over_seed_100_300_500={ratio[0]:.2f},{ratio[1]:.2f},{ratio[2]:.2f} "
           f"seed_rig_dominant_hz_100_300_500={dom[0]:.0f},{dom[1]:.0f},{dom[2]:.0f} "
           f"levels_within_x2={bool(np.all((ratio > 0.5) & (ratio < 2)))} "
           f"resonance_within_10pct={int(np.sum(np.abs(dom / 600 - 1) < 0.1))}/3 "
+          f"experiment_peak_over_seed_100_300_500={er[0]:.2f},{er[1]:.2f},{er[2]:.2f} "
+          f"experiment_dominant_hz_100_300_500={ed[0]:.0f},{ed[1]:.0f},{ed[2]:.0f} "
+          f"experiment_levels_within_x2={bool(np.all((er > 0.5) & (er < 2)))} "
+          f"experiment_resonance_within_10pct={int(np.sum(np.abs(ed / 600 - 1) < 0.1))}/3 "
           + ("" if pct is None else
              f"sq_in_5_95_current={int(pct['in_5_95_current'].sum())}/{len(pct)} "
              f"sq_in_5_95_seed_rig_path={int(pct['in_5_95_seed_rig_path'].sum())}/{len(pct)} ") +

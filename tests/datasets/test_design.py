@@ -216,10 +216,15 @@ def test_contact_extension_is_recorded_only_where_configured(compose):
     pair, specs = build_design(cfg)
     assert cfg["dynamics"]["contact_extension"] == "loaded"
     assert all(s["contact_extension"] == "loaded" for s in specs)
-    # the same draws as sensor=seed_rig alone (the key is added, nothing drawn)
+    # the same draws as sensor=seed_rig alone (the key is added, nothing drawn; the
+    # experiment also names the plain-bearing dynamics and its housing mass)
     plain = build_design(compose("generate", ["sensor=seed_rig"]))[1]
-    strip = lambda s: {k: v for k, v in s.items() if k not in ("contact_extension", "recording_id")}
+    own = ("contact_extension", "recording_id", "dynamics", "path_housing_mass_kg",
+           "path_mount_stiffness_n_per_m")
+    strip = lambda s: {k: v for k, v in s.items() if k not in own}
     assert [strip(s) for s in specs] == [strip(s) for s in plain]
+    assert {s["dynamics"] for s in specs} == {"seed_rig"}
+    assert {s["path_housing_mass_kg"] for s in specs} == {3.0}
     _, params = spec_pair_and_dynamics(pair.name, cfg["dynamics"])
     assert spec_input(specs[0], pair, params).contact_extension == "loaded"
     assert spec_input(demo[0], pair, params).contact_extension == "none"

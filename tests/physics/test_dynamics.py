@@ -96,6 +96,24 @@ def test_physical_preset_sources_and_mesh_damping(pair, physical, table):
     assert "ASSUMPTION" in p.sources["jm_kg_m2"]
 
 
+def test_seed_rig_preset_is_physical_on_the_seeds_plain_bearings(pair, physical, table):
+    """seed_rig: the seed's Table 1 bearing stiffness (its rig runs on friction bearings) at
+    0.3 of critical; everything else as physical. With the mesh spring removed (k_t = 0)
+    each gear's lateral motion is an SDOF on its bearing: the eigenvalues of the state
+    matrix hold -zeta w +- i w sqrt(1 - zeta^2), w = sqrt(kb / m), zeta = 0.3."""
+    p = dyn.dynamic_preset("seed_rig", pair, table)
+    assert p.kb1_n_per_m == p.kb2_n_per_m == 6.56e7
+    assert "friction" in p.sources["kb1_n_per_m"] and "ASSUMPTION" in p.sources["cb1_n_s_per_m"]
+    same = ("m1_kg", "m2_kg", "j1_kg_m2", "j2_kg_m2", "jm_kg_m2", "jl_kg_m2", "kp_n_m_per_rad",
+            "kg_n_m_per_rad", "cp_n_m_s_per_rad", "cg_n_m_s_per_rad", "mesh_damping_s")
+    assert all(getattr(p, f) == getattr(physical, f) for f in same)
+    lam = np.linalg.eigvals(dyn.state_matrix(p, pair, 0.0))
+    for m in (p.m1_kg, p.m2_kg):
+        w = math.sqrt(p.kb1_n_per_m / m)
+        want = complex(-0.3 * w, w * math.sqrt(1 - 0.3**2))
+        assert np.min(np.abs(lam - want)) < 1e-9 * w
+
+
 def test_other_pairs_use_geometry_estimates():
     pair = gear_pair_preset("spectraquest_32_80")
     p = dyn.dynamic_preset("physical", pair)
@@ -181,7 +199,7 @@ def test_static_deflection_closed_form(pair, physical):
 # --------------------------------------------------------------------------- modes
 
 
-@pytest.mark.parametrize("preset", ["physical", "seed_table1"])
+@pytest.mark.parametrize("preset", ["physical", "seed_table1", "seed_rig"])
 def test_modal_frequencies_match_state_matrix_eig(pair, preset):
     p = dyn.dynamic_preset(preset, pair)
     m = dyn.modal_analysis(p, pair, 2.45e8)

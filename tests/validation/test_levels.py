@@ -65,11 +65,11 @@ def test_extended_contact_stiffness_keeps_the_mean_and_spreads_the_steps():
 
 
 def test_seed_rig_preset_healthy_levels_within_a_factor_2_of_the_seed():
-    """The claim of the level table: healthy seed_19_48, 11.9 N m, sensor = seed_rig force
-    path, with the physical corner contact as generated (contact_extension="loaded",
-    experiment=seed_rig): peaks within x2 of 6 / 12.5 / 13.5 m/s^2; the dominant frequency
-    within 10 % of 600 Hz at 500 rpm only (at 100 and 300 rpm the mesh comb's harmonics on
-    the ~1 kHz motor-coupling torsional mode win: see the README section)."""
+    """The claim of the level table for the seed_rig preset path on the physical (rolling-
+    bearing) dynamics: healthy seed_19_48, 11.9 N m, corner contact as generated: peaks
+    within x2 of 6 / 12.5 / 13.5 m/s^2; the dominant frequency within 10 % of 600 Hz at 500
+    rpm only (at 100 and 300 rpm the mesh comb's harmonics on the ~1 kHz motor-coupling
+    torsional mode win: see the README section)."""
     from gearml.signals.sensor import SensorModel
     from gearml.signals.transfer import force_path_preset
     sensor = SensorModel(resonances_hz=(8500.0,), damping_ratios=(0.03,), snr_db=None,
@@ -78,6 +78,29 @@ def test_seed_rig_preset_healthy_levels_within_a_factor_2_of_the_seed():
     assert ((df["peak_over_seed"] > 0.5) & (df["peak_over_seed"] < 2.0)).all(), df
     dom = dict(zip(df["speed_rpm"], df["dominant_hz"]))
     assert abs(dom[500.0] / 600.0 - 1) < 0.1, dom
+
+
+def test_experiment_seed_rig_levels_and_resonance_on_the_seeds_plain_bearings(compose):
+    """``generate experiment=seed_rig`` as configured (the seed's plain bearings: dynamics
+    preset seed_rig; housing 3 kg at 600 Hz): healthy peaks within x2 of the seed's figures
+    at 100 / 300 / 500 rpm, and the dominant frequency within 10 % of 600 Hz at 100 and 500
+    rpm; at 300 rpm it is the 7th mesh harmonic, 665 Hz (10.8 % above), with the housing
+    mode between the 6th (570 Hz) and the 7th (the README's level table)."""
+    import math
+    from gearml.datasets.design import PathConfig
+    from gearml.signals.sensor import SensorModel
+    from gearml.signals.transfer import ForcePath
+    cfg = compose("generate", ["experiment=seed_rig"])
+    path = ForcePath(**PathConfig(**cfg["sensor"]["path"]).resolved())
+    assert math.sqrt(path.mount_stiffness_n_per_m / path.housing_mass_kg) / (2 * math.pi) \
+        == pytest.approx(600.0, rel=1e-4)      # the seed's measured resonance, as stated
+    sensor = SensorModel(resonances_hz=(8500.0,), damping_ratios=(0.03,), snr_db=None, path=path)
+    df = L.seed_demo_table({"exp": sensor}, ("loaded",), duration_s=1.0,
+                           dynamics=cfg["dynamics"]["preset"])
+    assert ((df["peak_over_seed"] > 0.5) & (df["peak_over_seed"] < 2.0)).all(), df
+    dom = dict(zip(df["speed_rpm"], df["dominant_hz"]))
+    assert abs(dom[100.0] / 600.0 - 1) < 0.1 and abs(dom[500.0] / 600.0 - 1) < 0.1, dom
+    assert 640.0 < dom[300.0] < 690.0, dom
 
 
 def test_sim_rig_line_fractions_takes_the_composed_config_and_leaves_it_as_it_was(compose):

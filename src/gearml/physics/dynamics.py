@@ -328,7 +328,35 @@ def _seed_table1(pair: GearPair, mean_stiffness) -> DynamicParams:
                          4.4e4, 4.4e4, 5e5, 5e5, 1.6858e-5, name="seed_table1", sources=src)
 
 
-DYNAMIC_PRESETS = {"physical": _physical, "seed_table1": _seed_table1}
+#: Damping ratio of the shafts on plain (journal) bearings, ``seed_rig`` preset: ASSUMPTION.
+#: An oil film damps a rotor's lateral modes far more than rolling elements (ratios of 0.1-0.3
+#: are the usual range for a lightly loaded journal bearing); the seed gives 1.8e5 N s/m,
+#: 11 times critical, which cannot be taken literally (physics notes Sec. 1).
+_PLAIN_BEARING_ZETA = 0.3
+
+
+def _seed_rig(pair: GearPair, mean_stiffness) -> DynamicParams:
+    """``physical`` on the seed's own bearings: its rig runs on "friction bearings" (seed Sec.
+    5: plain bearings), for which its Table 1 stiffness, 6.56e7 N/m, is the right order
+    (an oil film of a ~20 mm journal: 1e7-1e8 N/m); ``physical``'s 6.56e8 is the rolling-
+    bearing value of the physics notes. Damping at :data:`_PLAIN_BEARING_ZETA` of critical
+    on each gear's mass."""
+    base = _physical(pair, mean_stiffness)
+    kb = 6.56e7
+    cb1 = _PLAIN_BEARING_ZETA * 2.0 * math.sqrt(kb * base.m1_kg)
+    cb2 = _PLAIN_BEARING_ZETA * 2.0 * math.sqrt(kb * base.m2_kg)
+    src = dict(base.sources)
+    src.update({
+        "kb1_n_per_m": "6.56e7 N/m: seed Table 1; its rig runs on friction (plain) bearings, Sec. 5",
+        "kb2_n_per_m": "6.56e7 N/m: seed Table 1; its rig runs on friction (plain) bearings, Sec. 5",
+        "cb1_n_s_per_m": f"ASSUMPTION: {_PLAIN_BEARING_ZETA:g} of critical on m1 (oil film; seed's 1.8e5 is 11x critical)",
+        "cb2_n_s_per_m": f"ASSUMPTION: {_PLAIN_BEARING_ZETA:g} of critical on m2 (oil film)",
+    })
+    return replace(base, kb1_n_per_m=kb, kb2_n_per_m=kb, cb1_n_s_per_m=cb1, cb2_n_s_per_m=cb2,
+                   name="seed_rig", sources=src)
+
+
+DYNAMIC_PRESETS = {"physical": _physical, "seed_table1": _seed_table1, "seed_rig": _seed_rig}
 
 
 def dynamic_preset(name: str = "physical", pair: GearPair | None = None,
@@ -342,6 +370,8 @@ def dynamic_preset(name: str = "physical", pair: GearPair | None = None,
     * ``"seed_table1"``: the seed's Table 1 as printed (bearings 6.56e7 N/m, 1.8e5 N s/m;
       couplings 4.4e4 N m/rad, 5e5 N m s/rad; mu = 1.6858e-5 s). Very stiff: use
       ``method="generalized_alpha"``.
+    * ``"seed_rig"``: ``physical`` on the seed rig's plain bearings: 6.56e7 N/m (Table 1),
+      damping 0.3 of critical (assumption); ``experiment=seed_rig``.
 
     Masses: Table 1 (0.96 / 2.88 kg) and J = m R_b^2 / 2 for the seed pairs, geometry
     disc estimates for other pairs. ``params.sources`` names the source of each value.

@@ -164,7 +164,8 @@ class ForcePath:
 def _seed_rig() -> ForcePath:
     # m_h 5 kg: modal mass at the pinion bearing of the first housing mode of a small
     # single-stage test-rig casing (a cast or welded box of ~10-20 kg for a 0.55 kW drive;
-    # a wall / rocking mode moves a fraction of it). k_h from the seed's measured resonance,
+    # a wall / rocking mode moves a fraction of it; experiment=seed_rig takes 3 kg, the
+    # lighter end, with the seed's plain bearings). k_h from the seed's measured resonance,
     # 585-600 Hz (seed Fig. 20 and Sec. 5): k_h = m_h (2π 600)² = 7.1e7 N/m, the order of a
     # casing bolted on a steel bench frame. ζ 0.02: bolted cast/welded casing (1-3 %).
     m_h = 5.0
