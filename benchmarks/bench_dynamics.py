@@ -118,9 +118,12 @@ def errors_batch(pair, params, table, args):
         # ISO 1328 deviations of both gears drawn per recording (as errors=iso1328): the
         # table spans the hunting period (912 mesh periods for 19/48), not one revolution
         lo, hi = args.iso_grades
+        t0 = time.perf_counter()
         excs = [mesh_excitation(pair, deviations=draw_pair_deviations(
                     pair, int(np.random.default_rng(b).integers(lo, hi + 1)), b),
                     contact_extension=args.contact_extension) for b in range(B)]
+        print(f"mesh_excitation (hunting-period tables, {excs[0].pair_stiffness_n_per_m.shape[0]} rows): "
+              f"{(time.perf_counter() - t0) / B * 1e3:.1f} ms per recording, deviations drawn included")
     elif args.contact_extension == "loaded":
         # the library's builder with corner contact in the one-sided contact (issue #14)
         excs = [mesh_excitation(pair, deviations=(GearDeviations.from_cumulative_pitch(

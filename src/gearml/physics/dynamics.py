@@ -349,7 +349,8 @@ def _seed_rig(pair: GearPair, mean_stiffness) -> DynamicParams:
     src.update({
         "kb1_n_per_m": "6.56e7 N/m: seed Table 1; its rig runs on friction (plain) bearings, Sec. 5",
         "kb2_n_per_m": "6.56e7 N/m: seed Table 1; its rig runs on friction (plain) bearings, Sec. 5",
-        "cb1_n_s_per_m": f"ASSUMPTION: {_PLAIN_BEARING_ZETA:g} of critical on m1 (oil film; seed's 1.8e5 is 11x critical)",
+        "cb1_n_s_per_m": (f"ASSUMPTION: {_PLAIN_BEARING_ZETA:g} of critical on m1 (oil film; the "
+                          "seed's 1.8e5 is 11x critical)"),
         "cb2_n_s_per_m": f"ASSUMPTION: {_PLAIN_BEARING_ZETA:g} of critical on m2 (oil film)",
     })
     return replace(base, kb1_n_per_m=kb, kb2_n_per_m=kb, cb1_n_s_per_m=cb1, cb2_n_s_per_m=cb2,
@@ -1953,8 +1954,8 @@ def _rk4x_batch(par, kf, ef, cf, foffs, lens, nss, first_rows, full_rows, pers, 
                 extras, state, force, lanes):
     """:func:`_rk4x_one` over the batch. Recording b's pair tables are ``(lens[b], nss[b])``
     at ``foffs[b]`` of the flat ``kf``, ``ef`` (stiffness, error) and ``cf`` (corner mask).
-    The batch runs in ``lanes`` lanes (one per thread), each taking every lanes-th recording and building
-    that recording's cell tables itself (:func:`_fill_slot_tables`) into its own workspace,
+    The batch runs in ``lanes`` lanes (one per thread), each taking every lanes-th recording
+    and building that recording's cell tables itself (:func:`_fill_slot_tables`) into its own workspace,
     reused from recording to recording: in parallel and in the lane's cache. (One set for
     the whole batch, built serially beforehand, cost as much as a tenth of the batch, and a
     fresh set per recording spent most of its build in first-touch page faults: 6 of 8 ms
