@@ -76,8 +76,7 @@ def main() -> None:
     print(f"seed_rig path: m_h {path.housing_mass_kg} kg, k_h {path.mount_stiffness_n_per_m:.4g} N/m, "
           f"f_h {path.natural_frequency_hz:.1f} Hz, zeta {path.damping_ratio}, drive {path.drive}\n")
     sensors = {"current": SensorModel(snr_db=None), "no_housing": None,
-               "seed_rig": SensorModel(resonances_hz=(8500.0,), damping_ratios=(0.03,), snr_db=None,
-                                       path=path)}
+               "seed_rig": L.seed_rig_sensor(path)}
     demo = L.seed_demo_table(sensors, (0.0, 0.025, "loaded"))
     if args.no_sq:
         pct, sims = None, None
@@ -89,12 +88,11 @@ def main() -> None:
         pct = L.percentile_table(real, sims)
     L.print_comparison(demo, pct, sims)
     exp = compose_config("generate", ["experiment=seed_rig"])
-    exp_sensor = SensorModel(resonances_hz=(8500.0,), damping_ratios=(0.03,), snr_db=None,
-                             path=ForcePath(**PathConfig(**exp["sensor"]["path"]).resolved()))
-    exp_rows = L.seed_demo_table({"experiment_seed_rig": exp_sensor}, ("loaded",),
-                                 dynamics=exp["dynamics"]["preset"])
-    print(f"\nexperiment=seed_rig (dynamics {exp['dynamics']['preset']}, path "
-          f"{PathConfig(**exp['sensor']['path']).resolved()}), corner contact, healthy, 11.9 N m:")
+    exp_path = PathConfig(**exp["sensor"]["path"]).resolved()
+    exp_rows = L.seed_demo_table({"experiment_seed_rig": L.seed_rig_sensor(ForcePath(**exp_path))},
+                                 ("loaded",), dynamics=exp["dynamics"]["preset"])
+    print(f"\nexperiment=seed_rig (dynamics {exp['dynamics']['preset']}, path {exp_path}), "
+          "corner contact, healthy, 11.9 N m:")
     print(exp_rows[["speed_rpm", "peak_m_s2", "peak_over_seed", "dominant_hz"]].to_string(index=False))
     if args.errors_grades:
         from gearml.physics.deviations import draw_pair_deviations

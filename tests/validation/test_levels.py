@@ -70,11 +70,9 @@ def test_seed_rig_preset_healthy_levels_within_a_factor_2_of_the_seed():
     within x2 of 6 / 12.5 / 13.5 m/s^2; the dominant frequency within 10 % of 600 Hz at 500
     rpm only (at 100 and 300 rpm the mesh comb's harmonics on the ~1 kHz motor-coupling
     torsional mode win: see the README section)."""
-    from gearml.signals.sensor import SensorModel
     from gearml.signals.transfer import force_path_preset
-    sensor = SensorModel(resonances_hz=(8500.0,), damping_ratios=(0.03,), snr_db=None,
-                         path=force_path_preset("seed_rig"))
-    df = L.seed_demo_table({"seed_rig": sensor}, ("loaded",), duration_s=1.0)
+    df = L.seed_demo_table({"seed_rig": L.seed_rig_sensor(force_path_preset("seed_rig"))},
+                           ("loaded",), duration_s=1.0)
     assert ((df["peak_over_seed"] > 0.5) & (df["peak_over_seed"] < 2.0)).all(), df
     dom = dict(zip(df["speed_rpm"], df["dominant_hz"]))
     assert abs(dom[500.0] / 600.0 - 1) < 0.1, dom
@@ -88,14 +86,12 @@ def test_experiment_seed_rig_levels_and_resonance_on_the_seeds_plain_bearings(co
     mode between the 6th (570 Hz) and the 7th (the README's level table)."""
     import math
     from gearml.datasets.design import PathConfig
-    from gearml.signals.sensor import SensorModel
     from gearml.signals.transfer import ForcePath
     cfg = compose("generate", ["experiment=seed_rig"])
     path = ForcePath(**PathConfig(**cfg["sensor"]["path"]).resolved())
     assert math.sqrt(path.mount_stiffness_n_per_m / path.housing_mass_kg) / (2 * math.pi) \
         == pytest.approx(600.0, rel=1e-4)      # the seed's measured resonance, as stated
-    sensor = SensorModel(resonances_hz=(8500.0,), damping_ratios=(0.03,), snr_db=None, path=path)
-    df = L.seed_demo_table({"exp": sensor}, ("loaded",), duration_s=1.0,
+    df = L.seed_demo_table({"exp": L.seed_rig_sensor(path)}, ("loaded",), duration_s=1.0,
                            dynamics=cfg["dynamics"]["preset"])
     assert ((df["peak_over_seed"] > 0.5) & (df["peak_over_seed"] < 2.0)).all(), df
     dom = dict(zip(df["speed_rpm"], df["dominant_hz"]))

@@ -44,7 +44,7 @@ from gearml.physics.stiffness import corner_gap_m, extended_contact_fraction
 __all__ = ["SEED_RIG", "dominant_frequency_hz", "extended_contact_fraction",
            "extended_contact_stiffness", "level_stats", "order_line_fraction", "percentile_table",
            "print_comparison", "real_line_fractions", "seed_demo_recordings", "seed_demo_table",
-           "sim_rig_line_fractions"]
+           "seed_rig_sensor", "sim_rig_line_fractions"]
 
 #: What the seed reports for its measured rig (Sec. 5; Figs. 16-18 and 20).
 SEED_RIG = {"peaks_m_s2": {100.0: 6.0, 300.0: 12.5, 500.0: 13.5}, "resonance_hz": 600.0,
@@ -147,6 +147,15 @@ def _bare_sensor():
             return np.asarray(accel_m_s2, dtype=float)
 
     return _NoHousing(snr_db=None)
+
+
+def seed_rig_sensor(path):
+    """The noiseless sensor of the seed-rig level tables: the force path ``path`` (a
+    :class:`~gearml.signals.transfer.ForcePath`), then one accelerometer-mount mode at 8.5
+    kHz, damping 0.03 (the middle of ``sensor=seed_rig``'s drawn 7-10 kHz and 0.02-0.05),
+    unit gain."""
+    from gearml.signals.sensor import SensorModel
+    return SensorModel(resonances_hz=(8500.0,), damping_ratios=(0.03,), snr_db=None, path=path)
 
 
 def seed_demo_recordings(sensor, *, speeds_rpm: Sequence[float] = (100.0, 300.0, 500.0),
