@@ -1955,8 +1955,8 @@ def _rk4x_batch(par, kf, ef, cf, foffs, lens, nss, first_rows, full_rows, pers, 
     """:func:`_rk4x_one` over the batch. Recording b's pair tables are ``(lens[b], nss[b])``
     at ``foffs[b]`` of the flat ``kf``, ``ef`` (stiffness, error) and ``cf`` (corner mask).
     The batch runs in ``lanes`` lanes (one per thread), each taking every lanes-th recording
-    and building that recording's cell tables itself (:func:`_fill_slot_tables`) into its own workspace,
-    reused from recording to recording: in parallel and in the lane's cache. (One set for
+    and building that recording's cell tables itself (:func:`_fill_slot_tables`) into its
+    own workspace, reused from recording to recording: in parallel and in the lane's cache. (One set for
     the whole batch, built serially beforehand, cost as much as a tenth of the batch, and a
     fresh set per recording spent most of its build in first-touch page faults: 6 of 8 ms
     for a 40,000-row window.) ``nsubs[b]`` > 1: recording b's stiffness jumps are not
