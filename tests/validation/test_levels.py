@@ -80,23 +80,24 @@ def test_seed_rig_preset_healthy_levels_within_a_factor_2_of_the_seed():
 
 def test_experiment_seed_rig_levels_and_resonance_on_the_seeds_plain_bearings(compose):
     """``generate experiment=seed_rig`` as configured (the seed's plain bearings: dynamics
-    preset seed_rig; housing 3 kg at 600 Hz): healthy peaks within x2 of the seed's figures
-    at 100 / 300 / 500 rpm, and the dominant frequency within 10 % of 600 Hz at 100 and 500
-    rpm; at 300 rpm it is the 7th mesh harmonic, 665 Hz (10.8 % above), with the housing
-    mode between the 6th (570 Hz) and the 7th (the README's level table)."""
+    preset seed_rig; housing 3 kg with its own mode at 570 Hz): healthy peaks within x2 of
+    the seed's figures at 100 / 300 / 500 rpm, and the dominant frequency within 10 % of the
+    seed's 600 Hz at all three (586 / 586 / 625 Hz in the README's level table; at 300 rpm
+    the 6th mesh harmonic, 570 Hz, not the 7th, 665 Hz, which wins once the housing's own
+    mode is at 585 Hz or above)."""
     import math
     from gearml.datasets.design import PathConfig
     from gearml.signals.transfer import ForcePath
     cfg = compose("generate", ["experiment=seed_rig"])
     path = ForcePath(**PathConfig(**cfg["sensor"]["path"]).resolved())
     assert math.sqrt(path.mount_stiffness_n_per_m / path.housing_mass_kg) / (2 * math.pi) \
-        == pytest.approx(600.0, rel=1e-4)      # the seed's measured resonance, as stated
+        == pytest.approx(570.0, rel=1e-4)      # the housing's own mode, as stated
     df = L.seed_demo_table({"exp": L.seed_rig_sensor(path)}, ("loaded",), duration_s=1.0,
                            dynamics=cfg["dynamics"]["preset"])
     assert ((df["peak_over_seed"] > 0.5) & (df["peak_over_seed"] < 2.0)).all(), df
     dom = dict(zip(df["speed_rpm"], df["dominant_hz"]))
-    assert abs(dom[100.0] / 600.0 - 1) < 0.1 and abs(dom[500.0] / 600.0 - 1) < 0.1, dom
-    assert 640.0 < dom[300.0] < 690.0, dom
+    assert all(abs(f / 600.0 - 1) < 0.1 for f in dom.values()), dom
+    assert dom[300.0] < 600.0, dom           # the 6th harmonic's side of the housing mode
 
 
 def test_sim_rig_line_fractions_takes_the_composed_config_and_leaves_it_as_it_was(compose):
