@@ -1,6 +1,6 @@
 """What a pit's signature looks like to the detectors, on held-out units (issue #15).
 
-    .venv/bin/python benchmarks/modulation_signatures.py [--experiment fleet] [--units 40]
+    .venv/bin/python benchmarks/modulation_signatures.py [--experiment fleet] [--units 40] [-- train overrides]
 
 For the first ``--units`` test units of ``train experiment=<experiment>``: every monitored
 recording's whitened TSA difference from its unit's baseline at its operating point
@@ -61,6 +61,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--experiment", default="fleet")
     ap.add_argument("--units", type=int, default=40, help="the first N test units")
+    ap.add_argument("extra", nargs="*", help="further train overrides (after --), e.g. data.dataset=...")
     args = ap.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
 
@@ -79,7 +80,7 @@ def main() -> None:
     from gearml.validation.detectability import noiseless_twins, spec_from_manifest_row
 
     t0 = time.perf_counter()
-    public, _ = RunContext.split(compose_config("train", [f"experiment={args.experiment}"]))
+    public, _ = RunContext.split(compose_config("train", [f"experiment={args.experiment}", *args.extra]))
     cfg = TrainConfig.from_dict(public)
     ds = open_dataset(cfg.data.path(ROOT))
     split = cfg.data.split.assign(ds.manifest)
@@ -134,7 +135,8 @@ def main() -> None:
         e = np.fft.irfft(spec, n=2 * k) ** 2
         s_real = np.concatenate([sig.real, sig.imag])
         full = modulation_basis(x.base, x.noise, z, [x.tooth])[0]
-        shares.append({"snr_db": x.snr_db, "in_window": float(e[tooth_windows(2 * k, z) == x.tooth].sum() / e.sum()),
+        shares.append({"recording_id": rid, "snr_db": x.snr_db, "grade": x.grade,
+                       "deflection": float(np.linalg.norm(sig)), "in_window": float(e[tooth_windows(2 * k, z) == x.tooth].sum() / e.sum()),
                        "templates_16": _capture(full, s_real), "learned_2": _capture(full @ sub.matrix, s_real)})
         mag = np.abs(sig) / np.abs(sig).max()
         for kind, y in [("faulty", x)] + [("healthy", h) for _, h in healthy.iterrows()]:
@@ -144,8 +146,15 @@ def main() -> None:
     sh, sc = pd.DataFrame(shares), pd.DataFrame(scores)
     print(f"{args.experiment}: {args.units} test units, {len(sh)} pitted recordings; learned directions "
           + " / ".join(f"{v:.3f}" for v in sub.variance_fraction) + f" of {sub.n_fitted} training vectors")
+    cols = ["in_window", "templates_16", "learned_2"]
     print("median fraction of the whitened signature's energy:")
-    print(sh.groupby("snr_db").median().round(3).to_string())
+    print(sh.groupby("snr_db")[cols].median().round(3).to_string())
+    print("per grade (all SNRs), with the median whitened deflection ||S||:")
+    print(sh.groupby("grade")[cols + ["deflection"]].median().round(3).to_string())
+    weak = sh[sh.deflection < 6.0]
+    if len(weak):
+        print(f"signatures with ||S|| < 6 ({len(weak)}; the hard ones): median fractions "
+              + ", ".join(f"{c} {weak[c].median():.3f}" for c in cols))
     out = {k: float(sh[k].median()) for k in ("in_window", "templates_16", "learned_2")}
     print("AUROC per SNR (pooled; healthy recordings scored with each signature of their unit and point):")
     for snr, g in sc.groupby("snr_db"):

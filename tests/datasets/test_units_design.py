@@ -58,6 +58,17 @@ def test_trajectories_are_monotone_and_pits_only_grow(units):
     assert a == b
 
 
+def test_pitting_starts_between_the_inner_point_of_single_contact_and_the_pitch_line(units):
+    """units.pit_nucleus defaults to lpstc_pitch: every unit's first pit (its nucleus, the
+    first row of its first pitted state) is centred at a radius from the pinion's inner point
+    of single-tooth contact (29.73 mm on the seed pair) to its pitch circle (30.40 mm)."""
+    _, pair, df = units
+    lo_mm, hi_mm = 29.73, pair.pinion.pitch_radius_m * 1e3
+    first = df[df.fault_type == "pitting"].sort_values("state").groupby("unit_id").pits.first()
+    centres_mm = np.array([p[0][2] for p in first]) * 1e3
+    assert len(centres_mm) == 6 and np.all((centres_mm >= lo_mm - 0.005) & (centres_mm <= hi_mm + 1e-9)), centres_mm
+
+
 def test_nuisance_is_drawn_once_per_unit_and_noise_per_recording(units):
     _, _, df = units
     for key in UNIT_CONSTANT:
@@ -71,6 +82,7 @@ def test_units_refuse_what_cannot_grow(compose):
     for override, match in (("faults.broken_tooth.enabled=true", "not with design=units"),
                             ("design=grid", "units = '...': is required with design=units and only then"),
                             ("units.n_units=0", r"units.n_units = 0: must be an integer >= 1"),
+                            ("units.pit_nucleus=tip", r"units.pit_nucleus = 'tip': must be one of flank, lpstc_pitch"),
                             ("+units.n_unit=3", r"units.n_unit = 3: unknown setting \(did you mean 'n_units'\?\)")):
         with pytest.raises(ConfigError, match=match):
             build_design(compose("generate", ["experiment=ci_units", override]))
@@ -91,13 +103,19 @@ def test_grid_designs_draw_exactly_as_before(compose, experiment, n, digest):
     assert len(specs) == n and hashlib.sha256(ids.encode()).hexdigest()[:16] == digest
 
 
-@pytest.mark.parametrize("experiment, n, digest", [
-    ("demo_units", 720, "ad745be5c12efa5b"), ("demo_units_errors", None, "912ac313bc5a5b5f"),
-    ("ci_units", 16, "6cf6972b6cbdb004")])
-def test_units_designs_draw_exactly_as_before(compose, experiment, n, digest):
+@pytest.mark.parametrize("experiment, n, nucleus, digest", [
+    ("demo_units", 720, "flank", "ad745be5c12efa5b"), ("demo_units_errors", None, "flank", "912ac313bc5a5b5f"),
+    ("ci_units", 16, "flank", "6cf6972b6cbdb004"),
+    ("demo_units", 720, None, "d4378d5545b393c0"), ("demo_units_errors", None, None, "715a71aa820eaf3c"),
+    ("ci_units", 16, None, "0da6c176a3c791ba")])
+def test_units_designs_draw_exactly_as_before(compose, experiment, n, nucleus, digest):
     """Per-unit duty points (units.operating_points) are drawn after every other unit draw:
-    the units designs on the operating grid keep their recording ids."""
-    _, specs = build_design(compose("generate", [f"experiment={experiment}"]))
+    the units designs on the operating grid keep their recording ids. With
+    ``units.pit_nucleus=flank`` they are the ids pinned before session 11; the default since
+    then (pits start between the inner point of single contact and the pitch line) is pinned
+    as well, so a change to either shows."""
+    over = [f"experiment={experiment}"] + ([] if nucleus is None else [f"units.pit_nucleus={nucleus}"])
+    _, specs = build_design(compose("generate", over))
     ids = json.dumps([s["recording_id"] for s in specs])
     assert n is None or len(specs) == n
     assert hashlib.sha256(ids.encode()).hexdigest()[:16] == digest

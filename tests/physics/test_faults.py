@@ -117,3 +117,39 @@ def test_growing_tooth_refuses_what_cannot_grow(kwargs, match):
     args = {"area_fractions": [0.05, 0.1], "radius_m": 0.5e-3, "depth_m": 0.2e-3, "seed": 0} | kwargs
     with pytest.raises(ValueError, match=match):
         growing_pitted_tooth(pair, **args)
+
+
+def test_single_contact_dedendum_lies_one_angular_pitch_of_roll_below_the_tip():
+    """The inner point of single-tooth contact B (ISO 6336-2) is where the tooth ahead
+    leaves mesh at the pinion tip: their involute roll angles differ by one angular pitch,
+    ``sqrt((r_a/r_b)^2 - 1) - sqrt((r_B/r_b)^2 - 1) = 2 pi / Z``; the range then runs up to
+    the pitch circle (seed 19/48: 29.73 to 30.40 mm, inside the active flank)."""
+    from gearml.physics.faults import (active_flank_x_range_m, flank_x_at_radius_m,
+                                       single_contact_dedendum_x_range_m)
+    from scipy.optimize import brentq
+    pair = gear_pair_preset("seed_19_48")
+    p = pair.pinion
+    x_b, x_p = single_contact_dedendum_x_range_m(pair)
+    r_b = brentq(lambda r: float(flank_x_at_radius_m(p, r)) - x_b, p.base_radius_m, p.addendum_radius_m, xtol=1e-15)
+    roll = lambda r: np.sqrt((r / p.base_radius_m) ** 2 - 1.0)
+    assert roll(p.addendum_radius_m) - roll(r_b) == pytest.approx(2 * np.pi / p.teeth, rel=1e-9)
+    assert x_p == pytest.approx(float(flank_x_at_radius_m(p, p.pitch_radius_m)), rel=1e-12)
+    assert r_b * 1e3 == pytest.approx(29.73, abs=0.01) and p.pitch_radius_m * 1e3 == pytest.approx(30.40, abs=0.01)
+    x0, x1 = active_flank_x_range_m(pair)
+    assert x0 < x_b < x_p < x1
+
+
+def test_growing_tooth_nucleus_starts_in_its_range_and_none_is_the_whole_flank():
+    """The first pit is centred inside ``nucleus_x_range_m`` for every seed; None and the
+    active flank's own range give the same layouts (the draws are the old ones)."""
+    from gearml.physics.faults import active_flank_x_range_m, growing_pitted_tooth, single_contact_dedendum_x_range_m
+    pair = gear_pair_preset("seed_19_48")
+    lo, hi = single_contact_dedendum_x_range_m(pair)
+    for s in range(12):
+        states = growing_pitted_tooth(pair, [0.03, 0.1, 0.2], 0.5e-3, 0.2e-3, seed=s, nucleus_x_range_m=(lo, hi))
+        assert lo <= _xz(pair, states[0].pits[0])[0] <= hi
+        a = growing_pitted_tooth(pair, [0.03, 0.1], 0.5e-3, 0.2e-3, seed=s)
+        b = growing_pitted_tooth(pair, [0.03, 0.1], 0.5e-3, 0.2e-3, seed=s, nucleus_x_range_m=active_flank_x_range_m(pair))
+        assert a == b
+    with pytest.raises(ValueError, match="nucleus_x_range_m = .*active flank"):
+        growing_pitted_tooth(pair, [0.03], 0.5e-3, 0.2e-3, seed=0, nucleus_x_range_m=(0.0, hi))

@@ -12,6 +12,7 @@ units:
   healthy_states: 1
   states_per_grade: 1
   pit_growth: 1.25       # largest factor an existing pit's radius grows by from one state to the next
+  pit_nucleus: lpstc_pitch   # pits start between the pinion's inner point of single contact and its pitch line (flank: anywhere)
 faults:
   grades:
     - {name: healthy, grade: 0, area_fraction: [0.0, 0.0]}

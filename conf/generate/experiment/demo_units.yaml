@@ -15,6 +15,7 @@ units:
   healthy_states: 2
   states_per_grade: 1
   pit_growth: 1.25       # largest factor an existing pit's radius grows by from one state to the next
+  pit_nucleus: lpstc_pitch   # pits start between the pinion's inner point of single contact and its pitch line (flank: anywhere)
 operating:
   speeds_rpm: [300.0, 500.0]
   torques_nm: [8.0]

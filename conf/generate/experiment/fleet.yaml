@@ -17,6 +17,7 @@ units:
   healthy_states: 1
   states_per_grade: 2
   pit_growth: 1.25
+  pit_nucleus: lpstc_pitch   # pits start between the pinion's inner point of single contact and its pitch line (flank: anywhere)
   operating_points: 2
   speed_range_rpm: [200.0, 600.0]
   torque_range_nm: [5.0, 15.0]

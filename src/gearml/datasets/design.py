@@ -30,7 +30,7 @@ from gearml.datasets.executors import ExecutorConfig
 from gearml.physics.deviations import ISO1328_CLASSES, draw_pair_deviations, iso1328_tolerances
 from gearml.physics.dynamics import dynamic_preset, DYNAMIC_PRESETS, METHODS
 from gearml.physics.faults import (active_flank_x_range_m, BrokenTooth, growing_pitted_tooth, Pit, PittedTooth,
-                                   random_pitted_tooth)
+                                   random_pitted_tooth, single_contact_dedendum_x_range_m)
 from gearml.physics.geometry import GEAR_PAIR_PRESETS, GearPair, gear_pair_preset
 from gearml.physics.speed import SpeedProfile
 from gearml.signals.sensor import SensorModel, ShaftExcitation, ShaftLockedTone
@@ -47,6 +47,10 @@ __all__ = ["BrokenToothConfig", "ConfigError", "DynamicsConfig", "ERROR_KINDS", 
 
 #: errors.kind: "none" (perfect gears, the linear model) or "iso1328" (drawn deviations)
 ERROR_KINDS = ("none", "iso1328")
+#: ``units.pit_nucleus``: where a unit's pitting starts -- ``flank``: anywhere on the active
+#: flank; ``lpstc_pitch``: between the pinion's inner point of single-tooth contact and its
+#: pitch line (:func:`gearml.physics.faults.single_contact_dedendum_x_range_m`)
+PIT_NUCLEUS_ZONES = ("flank", "lpstc_pitch")
 #: spawn key of the gear-deviation stream of a recording (SeedSequence([seed, index]))
 _ERRORS_STREAM = 1328
 #: spawn key of the shaft-excitation stream (sensor.shaft; ISO 21940 balance grades)
@@ -562,6 +566,13 @@ class UnitsConfig:
     operating point of ``operating`` (``replicates`` times each); units cycle through the
     ``sensor.snr_db`` levels.
 
+    ``pit_nucleus`` (:data:`PIT_NUCLEUS_ZONES`): where the first pit (and any pit not next to
+    an existing one) is centred. ``lpstc_pitch`` (the default since session 11): between the
+    pinion's inner point of single-tooth contact and its pitch line, where its contact stress
+    is highest and pitting starts (seed Sec. 2; ISO 6336-2's point B); ``flank``: anywhere on
+    the active flank, as before (pits starting in the upper double-contact zone, near the
+    tip, change the TSA 5-10 times less: README, *Units and baseline-relative monitoring*).
+
     ``operating_points`` (a fleet: machines run at their own duty points): each unit draws
     that many constant-speed points once, speed and torque uniform in ``speed_range_rpm`` and
     ``torque_range_nm`` (``operating.profiles`` must be ``[constant]``), and records every
@@ -572,6 +583,7 @@ class UnitsConfig:
     healthy_states: int = 1            # further healthy states (monitored like the faulty ones)
     states_per_grade: int = 1          # faulty states drawn in each pitting grade's area range
     pit_growth: float = 1.25           # largest factor an existing pit's radius grows by per state
+    pit_nucleus: str = "lpstc_pitch"   # where pitting starts: lpstc_pitch | flank (PIT_NUCLEUS_ZONES)
     operating_points: int | None = None           # per-unit duty points drawn (None: the grid)
     speed_range_rpm: tuple[float, float] | None = None   # with operating_points
     torque_range_nm: tuple[float, float] | None = None   # with operating_points
@@ -581,6 +593,8 @@ class UnitsConfig:
             if getattr(self, name) < lo:
                 _fail(f"units.{name}", getattr(self, name), f"must be an integer >= {lo}")
         _num("units.pit_growth", self.pit_growth, 1.0, 4.0)
+        if self.pit_nucleus not in PIT_NUCLEUS_ZONES:
+            _fail("units.pit_nucleus", self.pit_nucleus, f"must be one of {', '.join(PIT_NUCLEUS_ZONES)}")
         drawn = (self.speed_range_rpm, self.torque_range_nm)
         if self.operating_points is None:
             if any(r is not None for r in drawn):
@@ -939,7 +953,9 @@ def _unit_specs(cfg: GenerateConfig, pair: GearPair, unit: int, first_index: int
     layouts = growing_pitted_tooth(pair, [st["area"] for st in faulty], radius,
                                    (float(faults.pit_depth_m[0]), depth_last), seed=int(rng.integers(2**31)),
                                    tooth=tooth, radius_jitter=float(faults.pit_radius_jitter),
-                                   growth=float(u.pit_growth))
+                                   growth=float(u.pit_growth),
+                                   nucleus_x_range_m=(single_contact_dedendum_x_range_m(pair)
+                                                      if u.pit_nucleus == "lpstc_pitch" else None))
     layout_of = {st["state"]: lay for st, lay in zip(faulty, layouts)}
     constant = {
         "unit_id": f"u{unit:04d}", "gear_pair": pair.name, "dynamics": cfg.dynamics.preset,

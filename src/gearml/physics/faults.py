@@ -31,6 +31,7 @@ __all__ = [
     "active_flank_x_range_m",
     "flank_x_at_radius_m",
     "growing_pitted_tooth",
+    "single_contact_dedendum_x_range_m",
     "pitted_area_fraction",
     "random_pitted_tooth",
     "validate_faults",
@@ -113,6 +114,23 @@ def active_flank_x_range_m(pair: GearPair) -> tuple[float, float]:
     p = pair.pinion
     return (float(flank_x_at_radius_m(p, contact_start_radius_m(pair))),
             float(flank_x_at_radius_m(p, p.addendum_radius_m)))
+
+
+def single_contact_dedendum_x_range_m(pair: GearPair) -> tuple[float, float]:
+    """(x at the inner point of single-tooth contact, x at the pitch circle) of the pinion:
+    the dedendum part of the band where one tooth pair carries the whole load.
+
+    The inner point of single contact (ISO 6336-2's point B, the pinion's "lowest point of
+    single tooth contact") lies one base pitch before the end of contact on the line of
+    action, ``T1B = T1E - p_b``; there the pinion's contact stress is highest (ISO 6336-2
+    evaluates it there, factor Z_B), and below the pitch line its sliding is negative: the
+    dedendum near the pitch line is where pitting starts (the seed, Sec. 2: "The pitting is
+    prevalent at the root of the gear teeth"). Seed 19/48 pair: radii 29.73 to 30.40 mm
+    (active flank 28.64 to 33.60 mm)."""
+    p = pair.pinion
+    r_b = math.hypot(p.base_radius_m, pair.contact_end_m - pair.base_pitch_m)
+    lo, hi = sorted((r_b, p.pitch_radius_m))
+    return float(flank_x_at_radius_m(p, lo)), float(flank_x_at_radius_m(p, hi))
 
 
 def pitted_area_fraction(pair: GearPair, pits) -> float:
@@ -267,7 +285,8 @@ def _fits(x: float, z: float, r: float, placed, x0: float, x1: float, width: flo
 
 def growing_pitted_tooth(pair: GearPair, area_fractions, radius_m: float, depth_m, seed: int,
                          tooth: int = 0, radius_jitter: float = 0.25, growth: float = 1.25,
-                         max_tries: int = 20000) -> list[PittedTooth]:
+                         max_tries: int = 20000, nucleus_x_range_m: tuple[float, float] | None = None
+                         ) -> list[PittedTooth]:
     """The pit layouts of one tooth over its life: one :class:`PittedTooth` per entry of
     ``area_fractions`` (non-decreasing, each in (0, 1)), each met exactly.
 
@@ -280,8 +299,12 @@ def growing_pitted_tooth(pair: GearPair, area_fractions, radius_m: float, depth_
     state's (same centres, radii and depths never smaller) and the pitted area rises
     monotonically. ``depth_m = (first, last)``: the pit depth rises linearly with the area
     from the first to the last state (all pits of a state share it); a number keeps it fixed.
-    Raises ValueError when the flank cannot hold the area (random packing saturates near
-    50 %) or the fractions are not non-decreasing in (0, 1).
+    ``nucleus_x_range_m``: the tooth heights x (:func:`flank_x_at_radius_m`) where the
+    nucleus and any pit not next to an existing one are centred, for example
+    :func:`single_contact_dedendum_x_range_m`; None: anywhere on the active flank. Pits next
+    to existing ones may spread beyond it. Raises ValueError when the flank cannot hold the
+    area (random packing saturates near 50 %), the fractions are not non-decreasing in
+    (0, 1), or the nucleus range does not lie on the active flank.
     """
     fr = [float(a) for a in area_fractions]
     if not fr or any(not (0.0 < a < 1.0) for a in fr) or any(b < a for a, b in zip(fr, fr[1:])):
@@ -300,6 +323,10 @@ def growing_pitted_tooth(pair: GearPair, area_fractions, radius_m: float, depth_
     if 2 * radius_m * (1.0 + radius_jitter) > min(x1 - x0, width):
         raise ValueError(f"radius_m = {radius_m!r}: a pit this size does not fit on the active "
                          f"flank ({x1 - x0:.4g} m x {width:.4g} m)")
+    n0, n1 = (x0, x1) if nucleus_x_range_m is None else map(float, nucleus_x_range_m)
+    if not (x0 <= n0 < n1 <= x1):
+        raise ValueError(f"nucleus_x_range_m = {nucleus_x_range_m!r}: must be an increasing range on the "
+                         f"active flank, x in [{x0:.6g}, {x1:.6g}] m")
     placed: list[list[float]] = []      # [x, z, r] of every pit so far
     states = []
     for k, frac in enumerate(fr):
@@ -322,7 +349,7 @@ def growing_pitted_tooth(pair: GearPair, area_fractions, radius_m: float, depth_
                     dist = (pr + r) * (1.0 + 0.1 * rng.uniform())
                     x, z = px + dist * math.cos(theta), pz + dist * math.sin(theta)
                 else:                                   # the nucleus, or a new site on the flank
-                    x, z = rng.uniform(x0 + r, x1 - r), rng.uniform(r, width - r)
+                    x, z = rng.uniform(max(n0, x0 + r), min(n1, x1 - r)), rng.uniform(r, width - r)
                 if _fits(x, z, r, placed, x0, x1, width):
                     placed.append([x, z, r])
                     area += math.pi * r * r
