@@ -121,7 +121,29 @@ def _detection(ds, units, tsa_angle: str, t0: float, subspace=None) -> None:
             if 0 < yy.sum() < len(yy):
                 out[f"{col}_auroc_snr{snr:g}"] = roc_auc_score(yy, g[col].fillna(-np.inf))
     print(f"{len(d)} monitored recordings ({int(y.sum())} pitted)")
+    _slight_by_radius(ds, d)
     print("RESULT " + " ".join(f"{k}={v:.3f}" for k, v in out.items()) + f" wall_s={time.perf_counter() - t0:.0f}")
+
+
+def _slight_by_radius(ds, d) -> None:
+    """Where on the flank the slight pits that the statistics miss sit: each slight
+    recording's mean pit-centre radius (the manifest's pits, mm) beside its highest
+    statistic, against the healthy recordings' maximum (README, *Where the pitting starts*)."""
+    import json
+
+    col = "rel_mod_z_max" if "rel_mod_z_max" in d else "tooth_z_max"
+    pits = dict(zip(ds.manifest.recording_id, ds.manifest.pits_json))
+    slight = d[d.grade == 1].copy()
+    if slight.empty:
+        return
+    slight["radius_mm"] = [1e3 * float(np.mean([p[2] for p in json.loads(pits[r])])) for r in slight.recording_id]
+    top = d[d.grade == 0][col].max()
+    print(f"slight pits: mean pit-centre radius and {col} (healthy maximum {top:.1f}):")
+    for lo, hi in ((0.0, 31.0), (31.0, 31.5), (31.5, np.inf)):
+        g = slight[(slight.radius_mm >= lo) & (slight.radius_mm < hi)][col]
+        if len(g):
+            print(f"  {lo:4.1f}-{hi:4.1f} mm: {len(g):3d} recordings, {col} {g.min():.1f} .. {g.max():.1f}, "
+                  f"{int((g <= top).sum())} at or below the healthy maximum")
 
 
 if __name__ == "__main__":
