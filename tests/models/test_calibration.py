@@ -9,7 +9,8 @@ import torch
 from sklearn.metrics import roc_auc_score
 
 from gearml.models.boosting import BoostingConfig, BoostingFamily
-from gearml.models.calibration import LogitScore, ScoreMap, calibrated_classifier, recording_weights, score_map
+from gearml.models.calibration import (LogitScore, ScoreMap, calibrated_classifier, choose_calibration,
+                                      recording_weights, resolve_calibration, score_map)
 from gearml.models.cnn import CNNConfig, CNNFamily, DetectCalibration
 from gearml.models.evaluation import task_labels
 from gearml.models.family import Split
@@ -96,6 +97,86 @@ def test_a_missing_class_and_unknown_methods_name_the_setting():
         calibrated_classifier(LogitScore().fit(z, [0, 1]), z, [0, 0, 1, 1], "beta")
     with pytest.raises(ValueError, match=r"model\.calibration = 'platt'"):
         ScoreMap("platt")
+
+
+# --- auto: the map chosen out of fold on the validation units -------------------------
+
+def _units(z, y, per_unit=40):
+    """Rows in units of ``per_unit`` recordings (one row each)."""
+    n = len(z)
+    return pd.DataFrame({"unit_id": np.arange(n) // per_unit, "recording_id": [f"r{i}" for i in range(n)]})
+
+
+def _choose(z, y, **kw):
+    rows = _units(z, y)
+    return choose_calibration(LogitScore().fit(z[:, None], y), z[:, None], y, rows.unit_id, rows.recording_id, **kw)
+
+
+def test_auto_keeps_a_calibrated_score_and_fixes_a_wrong_temperature():
+    """Labels drawn from sigmoid(z): the raw probability is right, so whichever map is chosen
+    calibrates new rows to the sampling floor (the true probabilities' own ECE); from
+    sigmoid(z / 3): the raw one is far off (ECE about 0.16) and a map is chosen that brings
+    it near the floor (with 3000 rows the isotonic steps score as well as the sigmoid)."""
+    rng = np.random.default_rng(3)
+    z = rng.normal(0.0, 3.0, 3000)
+    right = (rng.random(z.size) < 1.0 / (1.0 + np.exp(-z))).astype(int)
+    c = _choose(z, right)
+    assert c.setting == "auto" and c.n_folds == 5 and set(c.cv_ece) == {"none", "sigmoid", "isotonic"}
+    assert c.cv_ece[c.method] == min(c.cv_ece.values())
+    zn = rng.normal(0.0, 3.0, 4000)
+    p_true = 1.0 / (1.0 + np.exp(-zn))
+    yn = (rng.random(zn.size) < p_true).astype(int)
+    p = (p_true if c.method == "none" else calibrated_classifier(
+        LogitScore().fit(z[:, None], right), z[:, None], right, c.method).predict_proba(zn[:, None])[:, 1])
+    assert expected_calibration_error(yn, p) < expected_calibration_error(yn, p_true) + 0.01
+    z3, y3, _ = _overconfident(3000, seed=4)
+    c3 = _choose(z3, y3)
+    assert c3.cv_ece["none"] > 0.1 and c3.method != "none"
+    assert c3.cv_ece["sigmoid"] < 0.04 and c3.cv_ece[c3.method] < 0.04
+
+
+def test_auto_takes_isotonic_where_the_true_map_is_no_sigmoid():
+    """A step: P(faulty) = 0.1 below z = 0 and 0.9 above, whatever |z| -- no logistic of z
+    fits it, the isotonic steps do (with enough rows)."""
+    rng = np.random.default_rng(5)
+    z = rng.normal(0.0, 3.0, 4000)
+    y = (rng.random(z.size) < np.where(z > 0, 0.9, 0.1)).astype(int)
+    c = _choose(z, y)
+    assert c.method == "isotonic" and c.cv_ece["isotonic"] < c.cv_ece["sigmoid"] - 0.02
+
+
+def test_auto_folds_hold_whole_units():
+    """No unit's rows are both fitted on and scored: a map that memorised a unit would win
+    otherwise. Spy on the rows each fold's calibrator is fitted on."""
+    rng = np.random.default_rng(6)
+    z = rng.normal(0.0, 2.0, 400)
+    y = (rng.random(z.size) < 1.0 / (1.0 + np.exp(-z))).astype(int)
+    rows = _units(z, y, per_unit=40)
+    seen = []
+
+    class Spy(LogitScore):
+        def predict_proba(self, X):
+            seen.append(np.asarray(X)[:, 0].copy())
+            return super().predict_proba(X)
+
+    choose_calibration(Spy().fit(z[:, None], y), z[:, None], y, rows.unit_id, rows.recording_id,
+                       candidates=("none",))
+    unit_of = dict(zip(z, rows.unit_id))
+    held_out = [set(unit_of[v] for v in part) for part in seen]
+    assert len(held_out) == 5 and sum(len(h) for h in held_out) == 10
+    assert all(not (a & b) for i, a in enumerate(held_out) for b in held_out[i + 1:])
+
+
+def test_auto_needs_two_units_and_a_plain_setting_is_itself():
+    z = np.linspace(-2, 2, 20)[:, None]
+    y = np.tile([0, 1], 10)
+    one = pd.DataFrame({"unit_id": np.zeros(20, int), "recording_id": [f"r{i}" for i in range(20)]})
+    with pytest.raises(ValueError, match=r"model\.calibration = 'auto': the validation split has 1 unit"):
+        resolve_calibration("auto", LogitScore().fit(z, y), z, y, one)
+    c = resolve_calibration("sigmoid", LogitScore().fit(z, y), z, y, one)
+    assert (c.method, c.setting, c.cv_ece) == ("sigmoid", "sigmoid", {})
+    with pytest.raises(ValueError, match=r"model\.calibration = 'beta'"):
+        resolve_calibration("beta", LogitScore().fit(z, y), z, y, one)
 
 
 # --- the families -------------------------------------------------------------------
@@ -212,3 +293,22 @@ def test_a_logged_cnn_detector_returns_the_calibrated_probability_on_the_cpu(tmp
     grader = mlflow.pyfunc.load_model(infos["grade"].model_uri, model_config={"device": "cpu"})
     np.testing.assert_allclose(np.asarray(grader.predict(np.ascontiguousarray(test.inputs))),
                                fam.predict(test.inputs).grade_proba, atol=1e-5)
+
+
+@pytest.mark.parametrize("family", ["boosting", "cnn"])
+def test_auto_in_a_family_fits_the_map_it_chose(family):
+    """calibrate(val, 'auto') resolves to one map (calibration_choice_) and the family then
+    predicts exactly what calibrating with that map directly gives."""
+    if family == "boosting":
+        train, val, test = _boosting_splits()
+        make = lambda: BoostingFamily(BoostingConfig(n_estimators=20), seed=0, n_jobs=1).fit(train, val, 2)
+    else:
+        train, val, test = _cnn_splits()
+        cfg = CNNConfig(channels=(4, 8), epochs=3, batch_size=16, num_threads=1, standardize=False)
+        make = lambda: CNNFamily(cfg, seed=0).fit(train, val, 2)
+    fam = make().calibrate(val, "auto")
+    c = fam.calibration_choice_
+    assert c.setting == "auto" and c.method in ("none", "sigmoid", "isotonic") and c.n_folds >= 2
+    direct = make().calibrate(val, c.method)
+    assert direct.calibration_choice_.setting == c.method and not direct.calibration_choice_.cv_ece
+    np.testing.assert_allclose(fam.predict(test.inputs).p_faulty, direct.predict(test.inputs).p_faulty, atol=1e-6)

@@ -36,7 +36,7 @@ def test_calibration_is_on_by_default_and_typed(compose):
         assert TrainConfig.from_dict(compose("train", [f"model={model}"])).calibration == "sigmoid"
     for exp in ("demo_units", "demo_units_cnn"):
         assert TrainConfig.from_dict(compose("train", [f"experiment={exp}"])).calibration == "sigmoid"
-    with pytest.raises(TrainConfigError, match=r"^model\.calibration = 'platt': must be none, sigmoid or isotonic"):
+    with pytest.raises(TrainConfigError, match=r"^model\.calibration = 'platt': must be none, sigmoid, isotonic or auto"):
         TrainConfig.from_dict(compose("train", ["model.calibration=platt"]))
 
 
@@ -87,6 +87,25 @@ def test_the_calibrator_sees_the_validation_recordings_only(compose, root, monke
     sk = mlflow.sklearn.load_model(str(model_dir))
     assert isinstance(sk, CalibratedClassifierCV) and sk.method == "sigmoid"
     assert isinstance(sk.estimator.estimator, HistGradientBoostingClassifier)
+
+
+def test_auto_calibration_logs_its_choice_and_the_card_names_the_map(compose, root):
+    """model.calibration=auto: the run tags the setting and the map chosen, logs each
+    candidate's out-of-fold ECE on the validation recordings, and the card (what predict
+    reads) holds the map, never 'auto'."""
+    import mlflow
+    from gearml.models.card import CALIBRATIONS, ModelCard
+    from gearml.training.run import train
+    res = train(_cfg(compose, root, "model=hgb", "model.calibration=auto"))
+    run = mlflow.MlflowClient(res["tracking_uri"]).get_run(res["run_id"])
+    chosen = run.data.tags["calibration.method"]
+    assert run.data.tags["calibration"] == "auto" and chosen in CALIBRATIONS
+    assert res["calibration"] == chosen and res["calibration_setting"] == "auto"
+    cv = {k[len("val_cv_ece_"):]: v for k, v in run.data.metrics.items() if k.startswith("val_cv_ece_")}
+    assert "none" in cv and cv[chosen] == min(cv.values())
+    model_dir = Path(mlflow.artifacts.download_artifacts(f"runs:/{res['run_id']}/detector",
+                                                         tracking_uri=res["tracking_uri"]))
+    assert ModelCard.read(model_dir / "extra_files" / "feature_config.json").calibration == chosen
 
 
 def test_without_calibration_raw_and_calibrated_metrics_agree(compose, root):

@@ -23,7 +23,7 @@ from sklearn.inspection import permutation_importance
 from sklearn.utils.class_weight import compute_sample_weight
 
 from gearml.common.checks import choice
-from gearml.models.calibration import calibrated_classifier, recording_weights
+from gearml.models.calibration import CalibrationChoice, calibrated_classifier, recording_weights, resolve_calibration
 from gearml.models.evaluation import feature_columns
 from gearml.models.family import Predictions, Split, pip_requirements
 from gearml.plots.ml import importance_figure
@@ -161,16 +161,21 @@ class BoostingFamily:
         self.area_ = make_regressor(kind, **kw).fit(X, y.area)
         self.n_grades_ = n_grades
         self.calibrated_, self.calibration_ = None, "none"
+        self.calibration_choice_ = CalibrationChoice("none", "none")
         return self
 
     def calibrate(self, val: Split, method: str) -> BoostingFamily:
         """Calibrate the detector's P(faulty) on ``val`` (:mod:`gearml.models.calibration`):
         ``predict`` and the logged detector then give the calibrated probability. The score
         calibrated is the detector's ``decision_function`` (log-odds) for hgb, its P(faulty)
-        for lightgbm and xgboost (which have none). ``method`` none: the raw detector."""
+        for lightgbm and xgboost (which have none). ``method`` none: the raw detector; auto:
+        the map with the lowest out-of-fold ECE on the validation units
+        (:func:`~gearml.models.calibration.resolve_calibration`, kept in ``calibration_choice_``)."""
+        X, w = val.inputs[self.columns_], recording_weights(val.rows.recording_id)
+        self.calibration_choice_ = resolve_calibration(method, self.detector_, X, val.labels.detect, val.rows, w)
+        method = self.calibration_choice_.method
         self.calibrated_ = None if method == "none" else calibrated_classifier(
-            self.detector_, val.inputs[self.columns_], val.labels.detect, method,
-            sample_weight=recording_weights(val.rows.recording_id))
+            self.detector_, X, val.labels.detect, method, sample_weight=w)
         self.calibration_ = method
         return self
 

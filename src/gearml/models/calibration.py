@@ -21,6 +21,13 @@ Methods (``model.calibration``, :data:`CALIBRATIONS`):
   but it needs more rows; its flat steps can tie recordings the raw score told apart
   (a small AUROC change).
 - ``none``: the raw P(faulty).
+- ``auto`` (a setting, not a map: :data:`CALIBRATION_SETTINGS`): the one of the three whose
+  out-of-fold ECE on the validation units is lowest (:func:`choose_calibration`: folds of
+  whole units, each method fitted on the other folds and scored on the held-out one; ties go
+  to the simpler map, none < sigmoid < isotonic), then fitted on every validation row. The
+  sample-size rule above is a rule of thumb; with a thousand or more validation recordings
+  (the fleet) the data can say which map calibrates new units better, without looking at
+  the test units. The card records the map chosen; the run logs the out-of-fold ECEs.
 
 Both are scikit-learn's :class:`~sklearn.calibration.CalibratedClassifierCV` around a
 :class:`~sklearn.frozen.FrozenEstimator` (the fitted detector is never refitted) and fit
@@ -36,7 +43,7 @@ null``, the default) and approximately otherwise.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -44,10 +51,19 @@ from scipy.special import expit
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.calibration import CalibratedClassifierCV
 from sklearn.frozen import FrozenEstimator
+from sklearn.model_selection import GroupKFold
 
 from gearml.models.card import CALIBRATIONS
+from gearml.models.metrics import expected_calibration_error
 
-__all__ = ["CALIBRATIONS", "LogitScore", "ScoreMap", "calibrated_classifier", "recording_weights", "score_map"]
+__all__ = ["CALIBRATIONS", "CALIBRATION_SETTINGS", "CalibrationChoice", "LogitScore", "ScoreMap",
+           "calibrated_classifier", "choose_calibration", "recording_weights", "resolve_calibration",
+           "score_map"]
+
+#: what ``model.calibration`` may say: one of the maps, or ``auto`` (chosen on the validation units)
+CALIBRATION_SETTINGS = (*CALIBRATIONS, "auto")
+#: folds of whole validation units for ``auto`` (fewer when there are fewer units)
+AUTO_FOLDS = 5
 
 
 def recording_weights(recording_id) -> np.ndarray:
@@ -80,6 +96,79 @@ def calibrated_classifier(estimator, X, y, method: str, sample_weight=None) -> C
         # the weights are meant for the calibrator only: the frozen estimator is not refitted
         warnings.filterwarnings("ignore", message=".*sample weights will only be used for the calibration")
         return cal.fit(X, y, sample_weight=sample_weight)
+
+
+@dataclass(frozen=True)
+class CalibrationChoice:
+    """Which calibration map a detector carries and why: ``method`` (one of
+    :data:`CALIBRATIONS`), ``setting`` (the ``model.calibration`` it came from: the method
+    itself, or ``auto``) and, for ``auto``, ``cv_ece`` (the out-of-fold per-recording ECE of
+    each candidate on the validation units, NaN where a fold lacked a class) over
+    ``n_folds`` folds of whole units."""
+
+    method: str
+    setting: str
+    cv_ece: dict[str, float] = field(default_factory=dict)
+    n_folds: int = 0
+
+
+def _take(X, idx):
+    """Rows ``idx`` of a DataFrame or an array."""
+    return X.iloc[idx] if hasattr(X, "iloc") else np.asarray(X)[idx]
+
+
+def _recording_ece(y, p, recording_id) -> float:
+    """ECE over recordings (the mean P(faulty) of each recording's windows), as the run scores it."""
+    df = pd.DataFrame({"r": np.asarray(recording_id), "y": np.asarray(y, int), "p": np.asarray(p, float)})
+    g = df.groupby("r", sort=False).agg(y=("y", "max"), p=("p", "mean"))
+    return expected_calibration_error(g.y.to_numpy(), g.p.to_numpy())
+
+
+def choose_calibration(estimator, X, y, groups, recording_id, sample_weight=None,
+                       candidates=CALIBRATIONS, n_folds: int = AUTO_FOLDS) -> CalibrationChoice:
+    """The calibration map of :data:`CALIBRATIONS` whose out-of-fold ECE on ``(X, y)`` (the
+    validation rows) is lowest. The rows are dealt into ``min(n_folds, units)`` folds of whole
+    ``groups`` (units: a map is judged on units it was not fitted on, as the test units will
+    judge it); each candidate is fitted by :func:`calibrated_classifier` on the other folds
+    (``none``: the raw ``predict_proba``) and predicts the held-out fold; the pooled
+    out-of-fold probabilities are scored per recording (``recording_id``). A candidate that
+    cannot be fitted on some fold (a class missing there) scores NaN and is not chosen; ties
+    go to the earlier candidate (the simpler map). Raises ValueError for fewer than 2 groups."""
+    y = np.asarray(y).astype(int)
+    groups = np.asarray(groups)
+    n_groups = len(np.unique(groups))
+    if n_groups < 2:
+        raise ValueError(f"model.calibration = 'auto': the validation split has {n_groups} unit(s); "
+                         "choosing a map out of fold needs at least 2 (set model.calibration to a map)")
+    w = None if sample_weight is None else np.asarray(sample_weight, float)
+    folds = list(GroupKFold(n_splits=min(n_folds, n_groups)).split(np.zeros(len(y)), y, groups))
+    cv = {}
+    for m in candidates:
+        p = np.full(len(y), np.nan)
+        for tr, te in folds:
+            if m == "none":
+                p[te] = estimator.predict_proba(_take(X, te))[:, 1]
+                continue
+            if np.unique(y[tr]).size < 2:
+                break
+            cal = calibrated_classifier(estimator, _take(X, tr), y[tr], m, None if w is None else w[tr])
+            p[te] = cal.predict_proba(_take(X, te))[:, 1]
+        cv[m] = _recording_ece(y, p, recording_id) if np.isfinite(p).all() else float("nan")
+    finite = [m for m in candidates if np.isfinite(cv[m])]
+    best = min(finite, key=lambda m: (cv[m], candidates.index(m)))
+    return CalibrationChoice(best, "auto", cv, len(folds))
+
+
+def resolve_calibration(setting: str, estimator, X, y, rows: pd.DataFrame, sample_weight=None) -> CalibrationChoice:
+    """The map a ``model.calibration`` setting stands for on these validation rows: the
+    setting itself, or for ``auto`` :func:`choose_calibration` with the rows' units as folds
+    (``unit_id``; designs without units: each recording its own group)."""
+    if setting not in CALIBRATION_SETTINGS:
+        raise ValueError(f"model.calibration = {setting!r}: must be one of {list(CALIBRATION_SETTINGS)}")
+    if setting != "auto":
+        return CalibrationChoice(setting, setting)
+    groups = rows["unit_id"] if "unit_id" in rows else rows["recording_id"]
+    return choose_calibration(estimator, X, y, groups.to_numpy(), rows["recording_id"].to_numpy(), sample_weight)
 
 
 class LogitScore(ClassifierMixin, BaseEstimator):

@@ -38,7 +38,8 @@ from torch import nn
 from tqdm.auto import tqdm
 
 from gearml.common.checks import choice
-from gearml.models.calibration import LogitScore, ScoreMap, calibrated_classifier, recording_weights, score_map
+from gearml.models.calibration import (CalibrationChoice, LogitScore, ScoreMap, calibrated_classifier, recording_weights,
+                                       resolve_calibration, score_map)
 from gearml.models.family import Predictions, Split, pip_requirements
 from gearml.plots.ml import examples_figure, learning_curve_figure
 
@@ -511,20 +512,24 @@ class CNNFamily:
             val=(val.inputs, val.labels.detect, np.maximum(val.labels.grade, 0), val.labels.area),
             on_epoch=on_epoch, progress=progress)
         self.calibration_ = DetectCalibration(ScoreMap("none"))
+        self.calibration_choice_ = CalibrationChoice("none", "none")
         return self
 
     def calibrate(self, val: Split, method: str) -> CNNFamily:
         """Calibrate P(faulty) on ``val`` (:mod:`gearml.models.calibration`): the score is
         the detection logit, fitted by the same scikit-learn code as a boosting detector
         (:class:`~gearml.models.calibration.LogitScore`), then carried as a
-        :class:`DetectCalibration` by ``predict`` and the logged detector."""
+        :class:`DetectCalibration` by ``predict`` and the logged detector. auto: the map
+        with the lowest out-of-fold ECE on the validation units (``calibration_choice_``)."""
+        z = self.estimator_.detect_logits(val.inputs)[:, None]
+        y, w = val.labels.detect, recording_weights(val.rows.recording_id)
+        score = LogitScore().fit(z, y)
+        self.calibration_choice_ = resolve_calibration(method, score, z, y, val.rows, w)
+        method = self.calibration_choice_.method
         if method == "none":
             self.calibration_ = DetectCalibration(ScoreMap("none"))
             return self
-        z = self.estimator_.detect_logits(val.inputs)[:, None]
-        y = val.labels.detect
-        cal = calibrated_classifier(LogitScore().fit(z, y), z, y, method,
-                                    sample_weight=recording_weights(val.rows.recording_id))
+        cal = calibrated_classifier(score, z, y, method, sample_weight=w)
         self.calibration_ = DetectCalibration(score_map(cal))
         return self
 

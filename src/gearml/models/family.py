@@ -68,6 +68,9 @@ class ModelFamily(Protocol):
     name: ClassVar[str]          # the model.family value that selects it
     input_kind: ClassVar[str]    # one of INPUT_KINDS
     device: str                  # the torch device it trains on ("cpu" for a CPU-only family)
+    #: after :meth:`fit` / :meth:`calibrate`: the calibration map the detector carries
+    #: (:class:`gearml.models.calibration.CalibrationChoice`; ``auto`` resolved)
+    calibration_choice_: Any
 
     @classmethod
     def from_config(cls, model: dict, seed: int, num_threads: int, device: str = "cpu") -> ModelFamily:
@@ -84,9 +87,11 @@ class ModelFamily(Protocol):
 
     def calibrate(self, val: Split, method: str) -> ModelFamily:
         """Fit the ``method`` calibration of P(faulty) (``model.calibration``, one of
-        :data:`gearml.models.card.CALIBRATIONS`) on ``val`` -- the validation split, never
-        the test one. From then on ``predict`` and the logged detector return the calibrated
-        probability; ``none`` restores the raw one."""
+        :data:`gearml.models.card.CALIBRATIONS`, or ``auto``: the one with the lowest
+        out-of-fold ECE on the validation units, :func:`gearml.models.calibration.resolve_calibration`)
+        on ``val`` -- the validation split, never the test one -- and keep the choice in
+        ``calibration_choice_``. From then on ``predict`` and the logged detector return the
+        calibrated probability; ``none`` restores the raw one."""
         ...
 
     def predict(self, inputs) -> Predictions:

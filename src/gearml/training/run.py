@@ -40,7 +40,8 @@ from gearml.features.config import FeatureConfig
 from gearml.physics.geometry import gear_pair_preset
 from gearml.features.modulation import ModulationSubspace
 from gearml.training.modulation import fit_recordings, fit_subspace
-from gearml.models.card import CALIBRATIONS, CARD_FILE, TASKS, ConformalSummary, ModelCard, operating_ranges
+from gearml.models.calibration import CALIBRATION_SETTINGS
+from gearml.models.card import CARD_FILE, TASKS, ConformalSummary, ModelCard, operating_ranges
 from gearml.models.conformal import (CONFORMAL_FILE, NOISE_COLUMN, ConformalConfig, ConformalEvaluation,
                                      ConformalPredictor, evaluate_conformal, grade_area_estimate, grade_area_spread)
 from gearml.models import metrics as M
@@ -104,9 +105,9 @@ class TrainConfig:
             raise TrainConfigError(f"model.family = {family!r}: must be {' or '.join(sorted(FAMILIES))}")
         if not isinstance(self.model.get("name"), str):
             raise TrainConfigError(f"model.name = {self.model.get('name')!r}: must be a string")
-        if self.model.get("calibration") not in CALIBRATIONS:
+        if self.model.get("calibration") not in CALIBRATION_SETTINGS:
             raise TrainConfigError(f"model.calibration = {self.model.get('calibration')!r}: must be "
-                                   f"{', '.join(CALIBRATIONS[:-1])} or {CALIBRATIONS[-1]}")
+                                   f"{', '.join(CALIBRATION_SETTINGS[:-1])} or {CALIBRATION_SETTINGS[-1]}")
 
     @classmethod
     def from_dict(cls, d: dict) -> TrainConfig:
@@ -126,7 +127,8 @@ class TrainConfig:
     @property
     def calibration(self) -> str:
         """``model.calibration``: the post-hoc calibration of P(faulty) fitted on the
-        validation split (:data:`gearml.models.card.CALIBRATIONS`; every family has it)."""
+        validation split (:data:`gearml.models.calibration.CALIBRATION_SETTINGS`: a map, or
+        ``auto``, chosen on the validation units; every family has it)."""
         return self.model["calibration"]
 
 
@@ -165,9 +167,10 @@ def _split(rows: pd.DataFrame, inputs, name: str, grades) -> Split:
 
 
 def _card(cfg: TrainConfig, ds, grades: list[int], grade_names: list[str], threshold: float,
-          monitoring: str, train_manifest, conformal: ConformalSummary | None = None,
+          monitoring: str, train_manifest, calibration: str, conformal: ConformalSummary | None = None,
           modulation: ModulationSubspace | None = None) -> ModelCard:
-    """What a user of the logged models needs to rebuild their inputs from recordings."""
+    """What a user of the logged models needs to rebuild their inputs from recordings;
+    ``calibration`` is the map the detector carries (``auto`` resolved)."""
     return ModelCard(
         family=cfg.model_family, model=cfg.model_name, features=cfg.features,
         grades=tuple(grades), grade_names=tuple(grade_names),
@@ -178,7 +181,7 @@ def _card(cfg: TrainConfig, ds, grades: list[int], grade_names: list[str], thres
         # predict windows longer files by this when features.window_s is null
         recording_duration_s=float(ds.manifest["duration_s"].iloc[0]),
         dataset_hash=ds.card["content_hash"], task="detect", detect_threshold=threshold,
-        monitoring=monitoring, calibration=cfg.calibration,
+        monitoring=monitoring, calibration=calibration,
         # the training split's operating range: predict warns on recordings outside it
         training_ranges=operating_ranges(train_manifest), conformal=conformal,
         modulation=modulation.to_dict() if modulation is not None else None)
@@ -293,6 +296,10 @@ def train(raw: dict) -> dict:
             family.calibrate(parts["val"], cfg.calibration)      # validation rows only
         except ValueError as exc:
             raise TrainConfigError(str(exc)) from None
+        choice = family.calibration_choice_               # auto resolved to a map
+        mlflow.set_tag("calibration.method", choice.method)
+        if choice.cv_ece:
+            mlflow.log_metrics({f"val_cv_ece_{m}": v for m, v in choice.cv_ece.items() if np.isfinite(v)})
         pred_val = family.predict(parts["val"].inputs)
         # on the calibrated probabilities: the threshold the card and the logged model share
         threshold = choose_threshold(parts["val"].rows, pred_val.p_faulty)
@@ -310,7 +317,8 @@ def train(raw: dict) -> dict:
         conformal = _fit_conformal(cfg.conformal, family, parts, pred, _grade_area_fraction(ds, grades))
         with tempfile.TemporaryDirectory() as tmp:
             card = _card(cfg, ds, grades, grade_names, threshold, "baseline" if feats.baseline else "cold",
-                         manifest[split == "train"], conformal.summary if conformal else None, subspace)
+                         manifest[split == "train"], choice.method, conformal.summary if conformal else None,
+                         subspace)
             infos = family.log_models(parts["test"].inputs,
                                       _card_files(card, Path(tmp), conformal.predictor if conformal else None))
 
@@ -350,7 +358,8 @@ def train(raw: dict) -> dict:
         results = {"run_id": run.info.run_id, "experiment": cfg.logger.experiment,
                    "metrics": metrics, "val_metrics": val_metrics, "registered": registered,
                    "alias": cfg.logger.alias, "alias_moved": aliases, "tracking_uri": uri,
-                   "calibration": cfg.calibration, "device": family.device,
+                   "calibration": choice.method, "calibration_setting": cfg.calibration,
+                   "calibration_cv_ece": choice.cv_ece, "device": family.device,
                    "conformal": conformal.summary if conformal else None,
                    "wall_s": time.perf_counter() - t0}
     _print_summary(results, run_name)
@@ -549,7 +558,10 @@ def _print_summary(res: dict, run_name: str) -> None:
     print(f"\n{run_name}  (test split, per recording)")
     print(f"  model                 detection {line('test_')} | area MAE {m['test_area_area_mae']:.3f}")
     print(f"                        detection ECE {m['test_detect_ece_raw']:.3f} raw -> "
-          f"{m['test_detect_ece']:.3f} calibrated ({res['calibration']})")
+          f"{m['test_detect_ece']:.3f} calibrated ({res['calibration']}"
+          + (", chosen on the validation units by out-of-fold ECE: "
+             + ", ".join(f"{k} {v:.3f}" for k, v in res["calibration_cv_ece"].items())
+             if res.get("calibration_cv_ece") else "") + ")")
     c = res.get("conformal")
     if c is not None:
         print(f"  conformal {c.coverage:.0%} ({c.split}: {c.n_recordings} recordings"
