@@ -9,7 +9,7 @@ import torch
 from sklearn.metrics import roc_auc_score
 
 from gearml.models.boosting import BoostingConfig, BoostingFamily
-from gearml.models.calibration import (LogitScore, ScoreMap, calibrated_classifier, choose_calibration,
+from gearml.models.calibration import (LogitScore, ScoreMap, calibrated_classifier, centred_isotonic, choose_calibration,
                                       recording_weights, resolve_calibration, score_map)
 from gearml.models.cnn import CNNConfig, CNNFamily, DetectCalibration
 from gearml.models.evaluation import task_labels
@@ -53,6 +53,32 @@ def test_calibration_removes_a_wrong_temperature_and_keeps_the_ranking(method):
         assert auc == auc_raw
     else:                      # non-decreasing steps: ties can only cost a little
         assert abs(auc - auc_raw) < 0.005
+
+
+def test_centred_isotonic_puts_one_knot_mid_block_and_rises_strictly_between_knots():
+    """Oron & Flournoy's centring of a PAV fit: the same block values, one knot at the
+    middle of each block's score range, strictly rising between the first and last knot
+    (so no recordings are tied there), clipped outside; a single block stays constant."""
+    from sklearn.isotonic import IsotonicRegression
+    z, y, _ = _overconfident(600, seed=2)
+    iso = IsotonicRegression(y_min=0.0, y_max=1.0, out_of_bounds="clip").fit(z, y)
+    c = centred_isotonic(iso)
+    values = np.unique(iso.y_thresholds_)
+    np.testing.assert_array_equal(c.y_thresholds_, values)
+    assert np.all(np.diff(c.X_thresholds_) > 0) and np.all(np.diff(c.y_thresholds_) > 0)
+    for xc, v in zip(c.X_thresholds_, values):       # each knot inside its own block
+        block = iso.X_thresholds_[iso.y_thresholds_ == v]
+        assert block.min() <= xc <= block.max() and xc == pytest.approx((block.min() + block.max()) / 2)
+    s = np.sort(np.random.default_rng(0).uniform(c.X_thresholds_[0], c.X_thresholds_[-1], 500))
+    assert np.all(np.diff(c.predict(s)) > 0)
+    assert len(np.unique(iso.predict(s))) < 0.2 * s.size       # the plain steps tie most of them
+    np.testing.assert_allclose(c.predict([z.min() - 5, z.max() + 5]), [values[0], values[-1]])
+    one = centred_isotonic(IsotonicRegression(out_of_bounds="clip").fit([0.0, 1.0, 2.0], [0.4, 0.4, 0.4]))
+    np.testing.assert_allclose(one.predict([-1.0, 1.0, 5.0]), 0.4)
+    # the family's isotonic map is the centred one
+    m = score_map(_fit("isotonic", n=600, seed=2))
+    np.testing.assert_allclose(m.x, c.X_thresholds_)
+    np.testing.assert_allclose(m.y, c.y_thresholds_)
 
 
 def test_sigmoid_finds_the_inverse_temperature():
@@ -121,8 +147,9 @@ def test_auto_keeps_a_calibrated_score_and_fixes_a_wrong_temperature():
     z = rng.normal(0.0, 3.0, 3000)
     right = (rng.random(z.size) < 1.0 / (1.0 + np.exp(-z))).astype(int)
     c = _choose(z, right)
-    assert c.setting == "auto" and c.n_folds == 5 and set(c.cv_ece) == {"none", "sigmoid", "isotonic"}
-    assert c.cv_ece[c.method] == min(c.cv_ece.values())
+    assert c.setting == "auto" and c.n_folds == 5
+    assert set(c.cv_brier) == set(c.cv_ece) == {"none", "sigmoid", "isotonic"}
+    assert c.cv_brier[c.method] == min(c.cv_brier.values())
     zn = rng.normal(0.0, 3.0, 4000)
     p_true = 1.0 / (1.0 + np.exp(-zn))
     yn = (rng.random(zn.size) < p_true).astype(int)
@@ -143,6 +170,7 @@ def test_auto_takes_isotonic_where_the_true_map_is_no_sigmoid():
     y = (rng.random(z.size) < np.where(z > 0, 0.9, 0.1)).astype(int)
     c = _choose(z, y)
     assert c.method == "isotonic" and c.cv_ece["isotonic"] < c.cv_ece["sigmoid"] - 0.02
+    assert c.cv_brier["isotonic"] < c.cv_brier["sigmoid"]
 
 
 def test_auto_folds_hold_whole_units():
@@ -174,7 +202,7 @@ def test_auto_needs_two_units_and_a_plain_setting_is_itself():
     with pytest.raises(ValueError, match=r"model\.calibration = 'auto': the validation split has 1 unit"):
         resolve_calibration("auto", LogitScore().fit(z, y), z, y, one)
     c = resolve_calibration("sigmoid", LogitScore().fit(z, y), z, y, one)
-    assert (c.method, c.setting, c.cv_ece) == ("sigmoid", "sigmoid", {})
+    assert (c.method, c.setting, c.cv_brier, c.cv_ece) == ("sigmoid", "sigmoid", {}, {})
     with pytest.raises(ValueError, match=r"model\.calibration = 'beta'"):
         resolve_calibration("beta", LogitScore().fit(z, y), z, y, one)
 
@@ -310,5 +338,5 @@ def test_auto_in_a_family_fits_the_map_it_chose(family):
     c = fam.calibration_choice_
     assert c.setting == "auto" and c.method in ("none", "sigmoid", "isotonic") and c.n_folds >= 2
     direct = make().calibrate(val, c.method)
-    assert direct.calibration_choice_.setting == c.method and not direct.calibration_choice_.cv_ece
+    assert direct.calibration_choice_.setting == c.method and not direct.calibration_choice_.cv_brier
     np.testing.assert_allclose(fam.predict(test.inputs).p_faulty, direct.predict(test.inputs).p_faulty, atol=1e-6)

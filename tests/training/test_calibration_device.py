@@ -91,7 +91,7 @@ def test_the_calibrator_sees_the_validation_recordings_only(compose, root, monke
 
 def test_auto_calibration_logs_its_choice_and_the_card_names_the_map(compose, root):
     """model.calibration=auto: the run tags the setting and the map chosen, logs each
-    candidate's out-of-fold ECE on the validation recordings, and the card (what predict
+    candidate's out-of-fold Brier score and ECE on the validation recordings, and the card (what predict
     reads) holds the map, never 'auto'."""
     import mlflow
     from gearml.models.card import CALIBRATIONS, ModelCard
@@ -101,8 +101,8 @@ def test_auto_calibration_logs_its_choice_and_the_card_names_the_map(compose, ro
     chosen = run.data.tags["calibration.method"]
     assert run.data.tags["calibration"] == "auto" and chosen in CALIBRATIONS
     assert res["calibration"] == chosen and res["calibration_setting"] == "auto"
-    cv = {k[len("val_cv_ece_"):]: v for k, v in run.data.metrics.items() if k.startswith("val_cv_ece_")}
-    assert "none" in cv and cv[chosen] == min(cv.values())
+    cv = {k[len("val_cv_brier_"):]: v for k, v in run.data.metrics.items() if k.startswith("val_cv_brier_")}
+    assert "none" in cv and cv[chosen] == min(cv.values()) and "val_cv_ece_none" in run.data.metrics
     model_dir = Path(mlflow.artifacts.download_artifacts(f"runs:/{res['run_id']}/detector",
                                                          tracking_uri=res["tracking_uri"]))
     assert ModelCard.read(model_dir / "extra_files" / "feature_config.json").calibration == chosen

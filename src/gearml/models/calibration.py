@@ -17,17 +17,27 @@ Methods (``model.calibration``, :data:`CALIBRATIONS`):
   Niculescu-Mizil & Caruana both find isotonic regression over-fits below about a
   thousand calibration samples, where the sigmoid does as well or better.
 - ``isotonic``: the non-decreasing step function of the score with the least squared
-  error (pool-adjacent-violators), interpolated linearly between steps. No shape assumed,
-  but it needs more rows; its flat steps can tie recordings the raw score told apart
-  (a small AUROC change).
+  error (pool-adjacent-violators), in its *centred* form (centred isotonic regression,
+  Oron & Flournoy 2017, "Centered isotonic regression: point and interval estimation for
+  dose-response studies", Statistics in Biopharmaceutical Research 9(3)): each pooled block
+  becomes one knot at the middle of its score range with the block's fraction faulty, and
+  the map interpolates linearly between knots. No shape assumed, but it needs more rows.
+  Plain PAV steps are flat over each block and tie recordings the raw score told apart
+  (on the fleet's 2,160 test recordings AUROC 0.852 against 0.862 with the sigmoid); the
+  centred map rises strictly between the first and the last knot, so ties are left only
+  below the first and above the last one.
 - ``none``: the raw P(faulty).
 - ``auto`` (a setting, not a map: :data:`CALIBRATION_SETTINGS`): the one of the three whose
-  out-of-fold ECE on the validation units is lowest (:func:`choose_calibration`: folds of
-  whole units, each method fitted on the other folds and scored on the held-out one; ties go
-  to the simpler map, none < sigmoid < isotonic), then fitted on every validation row. The
-  sample-size rule above is a rule of thumb; with a thousand or more validation recordings
-  (the fleet) the data can say which map calibrates new units better, without looking at
-  the test units. The card records the map chosen; the run logs the out-of-fold ECEs.
+  out-of-fold Brier score on the validation units is lowest (:func:`choose_calibration`:
+  folds of whole units, each method fitted on the other folds and scored on the held-out
+  one; ties go to the simpler map, none < sigmoid < isotonic), then fitted on every
+  validation row. The sample-size rule above is a rule of thumb; with a thousand or more
+  validation recordings (the fleet) the data can say which map calibrates new units better,
+  without looking at the test units. The Brier score, not the ECE, chooses: it is a proper
+  scoring rule (its expectation is lowest for the true probabilities), while the binned ECE
+  is not, and between samples of a thousand or so it scatters by about its own size (a
+  fitted map can score below the true probabilities). The card records the map chosen; the
+  run logs both out-of-fold scores of each candidate.
 
 Both are scikit-learn's :class:`~sklearn.calibration.CalibratedClassifierCV` around a
 :class:`~sklearn.frozen.FrozenEstimator` (the fitted detector is never refitted) and fit
@@ -51,13 +61,14 @@ from scipy.special import expit
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.calibration import CalibratedClassifierCV
 from sklearn.frozen import FrozenEstimator
+from sklearn.isotonic import IsotonicRegression
 from sklearn.model_selection import GroupKFold
 
 from gearml.models.card import CALIBRATIONS
 from gearml.models.metrics import expected_calibration_error
 
 __all__ = ["CALIBRATIONS", "CALIBRATION_SETTINGS", "CalibrationChoice", "LogitScore", "ScoreMap",
-           "calibrated_classifier", "choose_calibration", "recording_weights", "resolve_calibration",
+           "calibrated_classifier", "centred_isotonic", "choose_calibration", "recording_weights", "resolve_calibration",
            "score_map"]
 
 #: what ``model.calibration`` may say: one of the maps, or ``auto`` (chosen on the validation units)
@@ -95,19 +106,39 @@ def calibrated_classifier(estimator, X, y, method: str, sample_weight=None) -> C
     with warnings.catch_warnings():
         # the weights are meant for the calibrator only: the frozen estimator is not refitted
         warnings.filterwarnings("ignore", message=".*sample weights will only be used for the calibration")
-        return cal.fit(X, y, sample_weight=sample_weight)
+        cal.fit(X, y, sample_weight=sample_weight)
+    if method == "isotonic":
+        for fitted in cal.calibrated_classifiers_:
+            fitted.calibrators = [centred_isotonic(c) for c in fitted.calibrators]
+    return cal
+
+
+def centred_isotonic(iso: IsotonicRegression) -> IsotonicRegression:
+    """The centred form of a fitted isotonic regression (module docstring): one knot per
+    pooled block, at the middle of the block's kept end points (scikit-learn keeps the
+    first and the last score of each constant block), with the block's value; the knots'
+    values rise strictly, so an isotonic fit through them is the piecewise-linear map
+    through them (clipped outside, as ``iso``)."""
+    x, v = np.asarray(iso.X_thresholds_, float), np.asarray(iso.y_thresholds_, float)
+    start = np.r_[True, v[1:] != v[:-1]]                 # the first knot of each block
+    block = np.cumsum(start) - 1
+    centres = np.bincount(block, weights=x) / np.bincount(block)
+    return IsotonicRegression(y_min=iso.y_min, y_max=iso.y_max, increasing=True,
+                              out_of_bounds="clip").fit(centres, v[start])
 
 
 @dataclass(frozen=True)
 class CalibrationChoice:
     """Which calibration map a detector carries and why: ``method`` (one of
     :data:`CALIBRATIONS`), ``setting`` (the ``model.calibration`` it came from: the method
-    itself, or ``auto``) and, for ``auto``, ``cv_ece`` (the out-of-fold per-recording ECE of
-    each candidate on the validation units, NaN where a fold lacked a class) over
-    ``n_folds`` folds of whole units."""
+    itself, or ``auto``) and, for ``auto``, ``cv_brier`` (what chose: the out-of-fold
+    per-recording Brier score of each candidate on the validation units, NaN where a fold
+    lacked a class) and ``cv_ece`` (the same predictions' ECE) over ``n_folds`` folds of
+    whole units."""
 
     method: str
     setting: str
+    cv_brier: dict[str, float] = field(default_factory=dict)
     cv_ece: dict[str, float] = field(default_factory=dict)
     n_folds: int = 0
 
@@ -117,21 +148,23 @@ def _take(X, idx):
     return X.iloc[idx] if hasattr(X, "iloc") else np.asarray(X)[idx]
 
 
-def _recording_ece(y, p, recording_id) -> float:
-    """ECE over recordings (the mean P(faulty) of each recording's windows), as the run scores it."""
+def _recording_scores(y, p, recording_id) -> tuple[float, float]:
+    """``(Brier score, ECE)`` over recordings (the mean P(faulty) of each recording's
+    windows, as the run scores them)."""
     df = pd.DataFrame({"r": np.asarray(recording_id), "y": np.asarray(y, int), "p": np.asarray(p, float)})
     g = df.groupby("r", sort=False).agg(y=("y", "max"), p=("p", "mean"))
-    return expected_calibration_error(g.y.to_numpy(), g.p.to_numpy())
+    return float(np.mean((g.p - g.y) ** 2)), expected_calibration_error(g.y.to_numpy(), g.p.to_numpy())
 
 
 def choose_calibration(estimator, X, y, groups, recording_id, sample_weight=None,
                        candidates=CALIBRATIONS, n_folds: int = AUTO_FOLDS) -> CalibrationChoice:
-    """The calibration map of :data:`CALIBRATIONS` whose out-of-fold ECE on ``(X, y)`` (the
-    validation rows) is lowest. The rows are dealt into ``min(n_folds, units)`` folds of whole
+    """The calibration map of :data:`CALIBRATIONS` whose out-of-fold Brier score on ``(X, y)``
+    (the validation rows) is lowest. The rows are dealt into ``min(n_folds, units)`` folds of whole
     ``groups`` (units: a map is judged on units it was not fitted on, as the test units will
     judge it); each candidate is fitted by :func:`calibrated_classifier` on the other folds
     (``none``: the raw ``predict_proba``) and predicts the held-out fold; the pooled
-    out-of-fold probabilities are scored per recording (``recording_id``). A candidate that
+    out-of-fold probabilities are scored per recording (``recording_id``; the ECE of the
+    same probabilities is kept beside it). A candidate that
     cannot be fitted on some fold (a class missing there) scores NaN and is not chosen; ties
     go to the earlier candidate (the simpler map). Raises ValueError for fewer than 2 groups."""
     y = np.asarray(y).astype(int)
@@ -142,7 +175,7 @@ def choose_calibration(estimator, X, y, groups, recording_id, sample_weight=None
                          "choosing a map out of fold needs at least 2 (set model.calibration to a map)")
     w = None if sample_weight is None else np.asarray(sample_weight, float)
     folds = list(GroupKFold(n_splits=min(n_folds, n_groups)).split(np.zeros(len(y)), y, groups))
-    cv = {}
+    brier, ece = {}, {}
     for m in candidates:
         p = np.full(len(y), np.nan)
         for tr, te in folds:
@@ -153,10 +186,11 @@ def choose_calibration(estimator, X, y, groups, recording_id, sample_weight=None
                 break
             cal = calibrated_classifier(estimator, _take(X, tr), y[tr], m, None if w is None else w[tr])
             p[te] = cal.predict_proba(_take(X, te))[:, 1]
-        cv[m] = _recording_ece(y, p, recording_id) if np.isfinite(p).all() else float("nan")
-    finite = [m for m in candidates if np.isfinite(cv[m])]
-    best = min(finite, key=lambda m: (cv[m], candidates.index(m)))
-    return CalibrationChoice(best, "auto", cv, len(folds))
+        brier[m], ece[m] = (_recording_scores(y, p, recording_id) if np.isfinite(p).all()
+                            else (float("nan"), float("nan")))
+    finite = [m for m in candidates if np.isfinite(brier[m])]
+    best = min(finite, key=lambda m: (brier[m], candidates.index(m)))
+    return CalibrationChoice(best, "auto", brier, ece, len(folds))
 
 
 def resolve_calibration(setting: str, estimator, X, y, rows: pd.DataFrame, sample_weight=None) -> CalibrationChoice:

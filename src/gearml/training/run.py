@@ -298,8 +298,8 @@ def train(raw: dict) -> dict:
             raise TrainConfigError(str(exc)) from None
         choice = family.calibration_choice_               # auto resolved to a map
         mlflow.set_tag("calibration.method", choice.method)
-        if choice.cv_ece:
-            mlflow.log_metrics({f"val_cv_ece_{m}": v for m, v in choice.cv_ece.items() if np.isfinite(v)})
+        for score, values in (("brier", choice.cv_brier), ("ece", choice.cv_ece)):
+            mlflow.log_metrics({f"val_cv_{score}_{m}": v for m, v in values.items() if np.isfinite(v)})
         pred_val = family.predict(parts["val"].inputs)
         # on the calibrated probabilities: the threshold the card and the logged model share
         threshold = choose_threshold(parts["val"].rows, pred_val.p_faulty)
@@ -359,7 +359,8 @@ def train(raw: dict) -> dict:
                    "metrics": metrics, "val_metrics": val_metrics, "registered": registered,
                    "alias": cfg.logger.alias, "alias_moved": aliases, "tracking_uri": uri,
                    "calibration": choice.method, "calibration_setting": cfg.calibration,
-                   "calibration_cv_ece": choice.cv_ece, "device": family.device,
+                   "calibration_cv_brier": choice.cv_brier, "calibration_cv_ece": choice.cv_ece,
+                   "device": family.device,
                    "conformal": conformal.summary if conformal else None,
                    "wall_s": time.perf_counter() - t0}
     _print_summary(results, run_name)
@@ -559,9 +560,10 @@ def _print_summary(res: dict, run_name: str) -> None:
     print(f"  model                 detection {line('test_')} | area MAE {m['test_area_area_mae']:.3f}")
     print(f"                        detection ECE {m['test_detect_ece_raw']:.3f} raw -> "
           f"{m['test_detect_ece']:.3f} calibrated ({res['calibration']}"
-          + (", chosen on the validation units by out-of-fold ECE: "
-             + ", ".join(f"{k} {v:.3f}" for k, v in res["calibration_cv_ece"].items())
-             if res.get("calibration_cv_ece") else "") + ")")
+          + (", chosen on the validation units by out-of-fold Brier score / ECE: "
+             + ", ".join(f"{k} {v:.4f} / {res['calibration_cv_ece'][k]:.3f}"
+                         for k, v in res["calibration_cv_brier"].items())
+             if res.get("calibration_cv_brier") else "") + ")")
     c = res.get("conformal")
     if c is not None:
         print(f"  conformal {c.coverage:.0%} ({c.split}: {c.n_recordings} recordings"
