@@ -11,3 +11,7 @@ features:
   # the learned matched-subspace statistic (gearml.features.modulation): +0.03 AUROC at 10
   # and 20 dB on the fleet's held-out units (README, "A learned matched-subspace detector")
   modulation: true
+model:
+  # 2,160 validation recordings: past the ~1,000 below which the sigmoid is the robust choice
+  # (gearml.models.calibration), so the centred isotonic map (README, "Calibration")
+  calibration: isotonic
