@@ -12,5 +12,5 @@ area_weight: 10.0
 standardize: true       # standardise each image (raw spectrograms carry the sensor gain)
 global_pool: avg        # avg | max (max: a fault confined to a few cells of the image)
 # P(faulty) calibrated on the validation split, inside the logged detector: none | sigmoid |
-# isotonic | auto (the map with the lowest out-of-fold ECE over folds of validation units)
+# isotonic | auto (the map with the lowest out-of-fold Brier score over folds of validation units)
 calibration: sigmoid

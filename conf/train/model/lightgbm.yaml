@@ -6,7 +6,7 @@ learning_rate: 0.05
 max_depth: null
 max_leaf_nodes: 31
 # P(faulty) calibrated on the validation split, inside the logged detector: none | sigmoid |
-# isotonic | auto (the map with the lowest out-of-fold ECE over folds of validation units)
+# isotonic | auto (the map with the lowest out-of-fold Brier score over folds of validation units)
 calibration: sigmoid
 # feature columns used: those starting with one of these prefixes, e.g. [rel_] for the
 # baseline-relative statistics only; null: every feature column
