@@ -11,6 +11,7 @@ progress: true
 output: null           # optional .parquet/.csv with the per-recording deflections
 run_to_run: true       # units designs: also the bound with the run-to-run nuisance (TSA oracle)
 tsa_angle: speed       # its TSA angle reference, as the features' tsa_angle
+grading_ceiling: true  # units designs: also grading from each pitted state's exact stiffness change
 data_root: data
 
 hydra:
@@ -26,4 +27,7 @@ hydra:
       nuisance and seed, no fault); against the dataset's white noise the matched filter on
       their difference is the optimal known-signal detector. Prints the bound on balanced
       accuracy per SNR x grade and pooled (one shared threshold). No model can beat it on
-      that data. Exit code 2 for an unknown dataset.
+      that data. On a units design also the baseline-relative bound, the grading bound
+      between neighbouring states, the run-to-run bound (run_to_run=true) and grading from
+      each pitted state's exact stiffness change (grading_ceiling=true: a pit reaches the
+      vibration only through it). Exit code 2 for an unknown dataset.

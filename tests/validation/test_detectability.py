@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy.special import ndtr
 
@@ -203,6 +204,7 @@ def test_units_dataset_prints_the_baseline_and_grading_bounds(ci_units_root, cap
     out = capsys.readouterr().out
     assert "baseline_auroc_bound" in table and "Grading bound" in out and "0->3" in out
     assert "run-to-run nuisance" in out and "run_to_run_auroc_bound" in out
+    assert "Grading from the exact stiffness change" in out
     row = table[(table.grade_name == "all") & (table.snr_db == "all")].iloc[0]
     # B = 2 baseline recordings: d_rel ~ d / sqrt(1.5), so the baseline bound is the lower
     assert row.baseline_auroc_bound <= row.auroc_bound
@@ -227,3 +229,56 @@ def test_run_to_run_oracle_recovers_the_signature_and_separates_severe_pits(ci_u
     table = run_to_run_table(pairs)
     assert table[(table.snr_db == "all") & (table.grade_name == "all")].run_to_run_auroc_bound.iloc[0] == 1.0
 
+
+
+# --- grading from the stiffness change ---------------------------------------------------
+
+def _growing_units(n_units, grades=((1, (0.03, 0.08)), (3, (0.18, 0.26))), states_per_grade=2, seed=0):
+    """A units manifest without simulation: each unit's pits grow through ``grades`` (as
+    ``generate design=units`` draws them: a radius, a last depth, areas uniform per grade)."""
+    import json
+    from gearml.physics.faults import growing_pitted_tooth, single_contact_dedendum_x_range_m
+    from gearml.physics.geometry import gear_pair_preset
+    pair = gear_pair_preset("seed_19_48")
+    rng = np.random.default_rng(seed)
+    rows = []
+    for u in range(n_units):
+        life = [(g, a) for g, rng_a in grades for a in np.sort(rng.uniform(*rng_a, states_per_grade))]
+        layouts = growing_pitted_tooth(pair, [a for _, a in life], float(rng.uniform(0.4e-3, 0.8e-3)),
+                                       (0.2e-3, float(rng.uniform(0.2e-3, 0.4e-3))), seed=int(rng.integers(2**31)),
+                                       tooth=int(rng.integers(19)),
+                                       nucleus_x_range_m=single_contact_dedendum_x_range_m(pair))
+        for state, ((g, a), lay) in enumerate(zip(life, layouts)):
+            rows.append({"unit_id": f"u{u:03d}", "state": state, "fault_type": "pitting", "grade": g,
+                         "pitted_area_fraction": a, "gear_pair": "seed_19_48",
+                         "pits_json": json.dumps([[p.radius_m, p.depth_m, p.center_radius_m, p.center_z_m]
+                                                  for p in lay.pits])})
+    return pd.DataFrame(rows)
+
+
+def test_a_pit_only_lowers_the_stiffness_and_more_pitting_lowers_it_more():
+    """Removing material can only soften the tooth: dk <= 0 wherever the pitted tooth meshes,
+    and a unit's growing pits (each state containing the last) lower the summed stiffness
+    state by state."""
+    from gearml.validation.detectability import stiffness_changes
+    rows, dk = stiffness_changes(_growing_units(6))
+    assert dk.shape == (len(rows), 112) and (dk <= 1e-12).all() and (dk.min(axis=1) < -1e-3).all()
+    for _, g in rows.groupby("unit_id"):
+        assert np.all(np.diff(dk[g.index].sum(axis=1)) < 0)
+
+
+def test_grading_ceiling_tells_grades_apart_by_stiffness_and_not_shuffled_labels():
+    """Slight and severe pits of unseen units are graded from dk almost without error (the
+    stiffness change says how much of the flank is gone); with the grades shuffled between
+    units the same learner is near chance, so the figure is the stiffness's, not the learner's."""
+    from gearml.validation.detectability import grading_ceiling
+    m = _growing_units(32)
+    c = grading_ceiling(m, folds=4)
+    assert (c.n_states, c.n_units, c.n_folds) == (128, 32, 4)
+    assert c.macro_f1 > 0.9 and c.area_mae < 0.02 and c.nn_error < 0.15
+    units = m.unit_id.unique()
+    flip = set(np.random.default_rng(1).choice(units, size=len(units) // 2, replace=False))
+    shuffled = m.assign(grade=np.where(m.unit_id.isin(flip), 4 - m.grade, m.grade))
+    assert grading_ceiling(shuffled, folds=4).macro_f1 < 0.75
+    with pytest.raises(ValueError, match="units design"):
+        grading_ceiling(m.drop(columns="unit_id"))

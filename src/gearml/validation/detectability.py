@@ -26,6 +26,17 @@ recordings under identical conditions, ``d = ||f_(k+1) - f_k|| / sigma`` (``f_k`
 recording's twin with the earlier state's pits); ``Phi(d / 2)`` bounds the accuracy of that
 pairwise decision, hence of grading between those neighbouring grades.
 
+**Grading from the stiffness change** (:func:`grading_ceiling`): in this simulator a pit
+reaches the vibration only through the mesh stiffness, and every other draw of a recording
+(housing, operating point, wobble, noise) is independent of the pits, so the grade reaches
+the vibration only through each state's stiffness change ``dk(theta)`` over the pitted
+tooth's engagement (the data-processing inequality: grade -> layout -> dk -> vibration). A
+grader given ``dk`` exactly, cross-validated over folds of whole units, measures what that
+allows; the 1-nearest-neighbour error ``R_NN`` beside it bounds the Bayes error from below,
+asymptotically ``R* >= R_NN / 2`` for small errors (Cover & Hart 1967, IEEE Trans. Inf.
+Theory 13(1)). What it leaves out, so it is a ceiling and not a target: the transfer path,
+the dynamics and the noise between the mesh and the accelerometer.
+
 A real detector knows neither the fault's waveform nor the nuisance parameters, so these
 figures are upper bounds (in expectation over the design's nuisance distribution): a
 target above them cannot be met by any model on that data, only by changing the data
@@ -54,9 +65,13 @@ from gearml.datasets.design import spec_faults, spec_input, spec_pair_and_dynami
 from gearml.datasets.store import open_dataset
 from gearml.features.baseline import tsa_spectrum
 from gearml.features.tsa import reference_marks, time_synchronous_average
+from gearml.physics.faults import Pit, PittedTooth
+from gearml.physics.geometry import gear_pair_preset
+from gearml.physics.stiffness import mesh_stiffness
 from gearml.signals.simulate import simulate_batch
 
-__all__ = ["baseline_relative_deflection", "grading_bound_table", "grading_deflections",
+__all__ = ["GradingCeiling", "baseline_relative_deflection", "grading_bound_table", "grading_ceiling",
+           "grading_deflections", "stiffness_changes",
            "run_to_run_pairs", "run_to_run_table", "DetectabilityConfig", "DetectabilityConfigError", "bound", "known_signal_auroc", "known_signal_balanced_accuracy", "known_signal_detection_probability",
            "pooled_balanced_accuracy_bound", "deflections", "bound_table", "noiseless_twins", "spec_from_manifest_row"]
 
@@ -227,6 +242,81 @@ def grading_bound_table(per_pair: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
+#: the stiffness change kept for grading: 1.75 mesh periods from the tooth's entry (the
+#: contact ratio is 1.6-1.7), every STIFFNESS_STRIDE-th of STIFFNESS_POINTS_PER_MESH a mesh
+STIFFNESS_SPAN_MESH_PERIODS, STIFFNESS_STRIDE, STIFFNESS_POINTS_PER_MESH = 1.75, 4, 256
+
+
+def stiffness_changes(manifest: pd.DataFrame) -> tuple[pd.DataFrame, np.ndarray]:
+    """``(rows, dk)``: one row per pitted ``(unit_id, state)`` of a units manifest (its pit
+    layout from ``pits_json``) and its stiffness change ``(k_pitted - k_healthy) / mean(k_healthy)``
+    over the pitted tooth's engagement (the pits moved to tooth 0: which tooth carries them
+    says nothing of the grade), :data:`STIFFNESS_SPAN_MESH_PERIODS` long. Raises ValueError
+    for a manifest without units or pitted rows."""
+    if "unit_id" not in manifest or "state" not in manifest:
+        raise ValueError("stiffness_changes needs a units design (rows with unit_id and state)")
+    rows = (manifest[manifest.fault_type == "pitting"].drop_duplicates(["unit_id", "state"])
+            .reset_index(drop=True))
+    if rows.empty:
+        raise ValueError("no pitted recordings: nothing to grade")
+    pair = gear_pair_preset(str(rows.gear_pair.iloc[0]))
+    healthy = mesh_stiffness(pair, points_per_mesh=STIFFNESS_POINTS_PER_MESH).stiffness_n_per_m
+    n = int(STIFFNESS_SPAN_MESH_PERIODS * STIFFNESS_POINTS_PER_MESH)
+
+    def change(pits_json: str) -> np.ndarray:
+        tooth = PittedTooth(0, tuple(Pit(*p) for p in json.loads(pits_json)))
+        k = mesh_stiffness(pair, (tooth,), points_per_mesh=STIFFNESS_POINTS_PER_MESH).stiffness_n_per_m
+        return ((k - healthy) / healthy.mean())[:n:STIFFNESS_STRIDE]
+
+    return rows, np.array([change(pj) for pj in rows.pits_json])
+
+
+@dataclass(frozen=True)
+class GradingCeiling:
+    """What grading from the exact stiffness change reaches (:func:`grading_ceiling`), over
+    the pitted grades, out of fold: ``macro_f1``, ``grade_mae``, ``area_mae`` (fraction of
+    the flank), ``nn_error`` (1-nearest-neighbour grade error), on ``n_states`` pitted states
+    of ``n_units`` units in ``n_folds`` folds of whole units; ``confusion`` (true x predicted)."""
+
+    macro_f1: float
+    grade_mae: float
+    area_mae: float
+    nn_error: float
+    n_states: int
+    n_units: int
+    n_folds: int
+    confusion: pd.DataFrame
+
+
+def grading_ceiling(manifest: pd.DataFrame, folds: int = 5, seed: int = 0) -> GradingCeiling:
+    """Grade and pitted area from each pitted state's stiffness change (:func:`stiffness_changes`;
+    module docstring): gradient-boosting classifier and regressor on ``dk`` with its sum and
+    minimum, and a 1-NN grader on ``dk``, each fitted and scored over ``min(folds, units)``
+    folds of whole units (a unit's states never both train and score)."""
+    from sklearn.ensemble import HistGradientBoostingClassifier, HistGradientBoostingRegressor
+    from sklearn.metrics import f1_score
+    from sklearn.model_selection import GroupKFold
+    from sklearn.neighbors import KNeighborsClassifier
+    rows, dk = stiffness_changes(manifest)
+    y, a, g = rows.grade.to_numpy(), rows.pitted_area_fraction.to_numpy(float), rows.unit_id.to_numpy()
+    n_units = len(np.unique(g))
+    if n_units < 2:
+        raise ValueError(f"grading_ceiling: {n_units} unit(s); folds of whole units need at least 2")
+    X = np.column_stack([dk, dk.sum(axis=1), dk.min(axis=1)])
+    pg, pa, pn = np.zeros_like(y), np.zeros_like(a), np.zeros_like(y)
+    k = min(folds, n_units)
+    for tr, te in GroupKFold(n_splits=k).split(X, y, g):
+        kw = dict(max_iter=300, learning_rate=0.05, random_state=seed)
+        pg[te] = HistGradientBoostingClassifier(**kw).fit(X[tr], y[tr]).predict(X[te])
+        pa[te] = HistGradientBoostingRegressor(**kw).fit(X[tr], a[tr]).predict(X[te])
+        pn[te] = KNeighborsClassifier(1).fit(dk[tr], y[tr]).predict(dk[te])
+    return GradingCeiling(
+        macro_f1=float(f1_score(y, pg, average="macro")), grade_mae=float(np.mean(np.abs(pg - y))),
+        area_mae=float(np.mean(np.abs(pa - a))), nn_error=float(np.mean(pn != y)),
+        n_states=len(rows), n_units=n_units, n_folds=k,
+        confusion=pd.crosstab(pd.Series(y, name="grade"), pd.Series(pg, name="predicted")))
+
+
 def _pinion_orders(acc, tach, rpm, fs_hz: float, tsa_angle: str) -> np.ndarray:
     """The pinion TSA of one recording as the baseline-relative features take it
     (:func:`gearml.features.tsa.reference_marks`, :func:`time_synchronous_average`), as its
@@ -373,6 +463,9 @@ class DetectabilityConfig:
     # the features' angle reference
     run_to_run: bool = True
     tsa_angle: Literal["speed", "tach"] = "speed"
+    # units designs: also grading from each pitted state's exact stiffness change (all units
+    # of the dataset, cross-validated by unit; grading_ceiling)
+    grading_ceiling: bool = True
     data_root: str = "data"              # where datasets live (interpolated into data.dataset)
 
     @classmethod
@@ -427,6 +520,13 @@ def bound(cfg: DetectabilityConfig, cwd: Path = Path(".")) -> pd.DataFrame:
                   "knows each pit's TSA signature, on the recordings themselves against their "
                   f"unit's baseline mean; {len(r2r)} pitted/healthy pairs of a unit and point):")
             print(run_to_run_table(r2r).to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+    if "unit_id" in ds.manifest and cfg.grading_ceiling and (ds.manifest.fault_type == "pitting").any():
+        c = grading_ceiling(ds.manifest)
+        print(f"\nGrading from the exact stiffness change (every unit of the dataset, {c.n_states} pitted "
+              f"states of {c.n_units} units, {c.n_folds} folds of whole units; a ceiling, up to this "
+              f"learner, for any grader working from the vibration): macro-F1 {c.macro_f1:.3f}, "
+              f"grade MAE {c.grade_mae:.3f}, area MAE {100 * c.area_mae:.2f} points; "
+              f"1-NN error {c.nn_error:.3f}")
     if cfg.output:
         out = Path(cfg.output)
         out = out if out.is_absolute() else cwd / out
