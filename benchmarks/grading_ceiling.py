@@ -33,7 +33,7 @@ import time
 from pathlib import Path
 
 from gearml.datasets.store import open_dataset
-from gearml.validation.detectability import grading_ceiling, stiffness_changes
+from gearml.validation.detectability import grading_from_stiffness, stiffness_changes
 
 
 def main(argv=None) -> int:
@@ -51,12 +51,12 @@ def main(argv=None) -> int:
         print(f"--dataset {str(path)!r}: not a units design (no unit_id column)", file=sys.stderr)
         return 2
     t0 = time.perf_counter()
-    stiffness_changes(ds.manifest)               # the tables alone, timed
+    rows, dk = stiffness_changes(ds.manifest)
     t1 = time.perf_counter()
-    c = grading_ceiling(ds.manifest, folds=args.folds)
+    c = grading_from_stiffness(rows, dk, folds=args.folds)
     t2 = time.perf_counter()
     print(f"{path.name}: {c.n_states} pitted states of {c.n_units} units; dk tables {t1 - t0:.0f} s, "
-          f"tables and {c.n_folds}-fold cross-validation by unit {t2 - t1:.0f} s")
+          f"{c.n_folds}-fold cross-validation by unit {t2 - t1:.0f} s")
     print(f"grading from the exact stiffness change (pitted grades): macro-F1 {c.macro_f1:.3f}, grade MAE "
           f"{c.grade_mae:.3f}, area MAE {100 * c.area_mae:.2f} points; 1-NN error {c.nn_error:.3f} "
           f"(Bayes error >= {c.nn_error / 2:.4f})")

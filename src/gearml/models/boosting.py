@@ -169,7 +169,7 @@ class BoostingFamily:
         ``predict`` and the logged detector then give the calibrated probability. The score
         calibrated is the detector's ``decision_function`` (log-odds) for hgb, its P(faulty)
         for lightgbm and xgboost (which have none). ``method`` none: the raw detector; auto:
-        the map with the lowest out-of-fold ECE on the validation units
+        the map with the lowest out-of-fold Brier score on the validation units
         (:func:`~gearml.models.calibration.resolve_calibration`, kept in ``calibration_choice_``)."""
         X, w = val.inputs[self.columns_], recording_weights(val.rows.recording_id)
         self.calibration_choice_ = resolve_calibration(method, self.detector_, X, val.labels.detect, val.rows, w)

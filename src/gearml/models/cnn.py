@@ -520,10 +520,12 @@ class CNNFamily:
         the detection logit, fitted by the same scikit-learn code as a boosting detector
         (:class:`~gearml.models.calibration.LogitScore`), then carried as a
         :class:`DetectCalibration` by ``predict`` and the logged detector. auto: the map
-        with the lowest out-of-fold ECE on the validation units (``calibration_choice_``)."""
-        z = self.estimator_.detect_logits(val.inputs)[:, None]
-        y, w = val.labels.detect, recording_weights(val.rows.recording_id)
-        score = LogitScore().fit(z, y)
+        with the lowest out-of-fold Brier score on the validation units (``calibration_choice_``)."""
+        score = z = y = w = None
+        if method != "none":             # none fits nothing: no pass over the validation images
+            z = self.estimator_.detect_logits(val.inputs)[:, None]
+            y, w = val.labels.detect, recording_weights(val.rows.recording_id)
+            score = LogitScore().fit(z, y)
         self.calibration_choice_ = resolve_calibration(method, score, z, y, val.rows, w)
         method = self.calibration_choice_.method
         if method == "none":

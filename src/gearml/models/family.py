@@ -88,7 +88,7 @@ class ModelFamily(Protocol):
     def calibrate(self, val: Split, method: str) -> ModelFamily:
         """Fit the ``method`` calibration of P(faulty) (``model.calibration``, one of
         :data:`gearml.models.card.CALIBRATIONS`, or ``auto``: the one with the lowest
-        out-of-fold ECE on the validation units, :func:`gearml.models.calibration.resolve_calibration`)
+        out-of-fold Brier score on the validation units, :func:`gearml.models.calibration.resolve_calibration`)
         on ``val`` -- the validation split, never the test one -- and keep the choice in
         ``calibration_choice_``. From then on ``predict`` and the logged detector return the
         calibrated probability; ``none`` restores the raw one."""

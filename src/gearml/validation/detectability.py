@@ -71,7 +71,7 @@ from gearml.physics.stiffness import mesh_stiffness
 from gearml.signals.simulate import simulate_batch
 
 __all__ = ["GradingCeiling", "baseline_relative_deflection", "grading_bound_table", "grading_ceiling",
-           "grading_deflections", "stiffness_changes",
+           "grading_deflections", "grading_from_stiffness", "stiffness_changes",
            "run_to_run_pairs", "run_to_run_table", "DetectabilityConfig", "DetectabilityConfigError", "bound", "known_signal_auroc", "known_signal_balanced_accuracy", "known_signal_detection_probability",
            "pooled_balanced_accuracy_bound", "deflections", "bound_table", "noiseless_twins", "spec_from_manifest_row"]
 
@@ -289,15 +289,20 @@ class GradingCeiling:
 
 
 def grading_ceiling(manifest: pd.DataFrame, folds: int = 5, seed: int = 0) -> GradingCeiling:
-    """Grade and pitted area from each pitted state's stiffness change (:func:`stiffness_changes`;
-    module docstring): gradient-boosting classifier and regressor on ``dk`` with its sum and
-    minimum, and a 1-NN grader on ``dk``, each fitted and scored over ``min(folds, units)``
-    folds of whole units (a unit's states never both train and score)."""
+    """Grade and pitted area from each pitted state's stiffness change (module docstring):
+    :func:`stiffness_changes` of ``manifest``, then :func:`grading_from_stiffness`."""
+    return grading_from_stiffness(*stiffness_changes(manifest), folds=folds, seed=seed)
+
+
+def grading_from_stiffness(rows: pd.DataFrame, dk: np.ndarray, folds: int = 5, seed: int = 0) -> GradingCeiling:
+    """The :class:`GradingCeiling` of :func:`stiffness_changes`' ``(rows, dk)``: gradient-boosting
+    classifier and regressor on ``dk`` with its sum and minimum, and a 1-NN grader on ``dk``,
+    each fitted and scored over ``min(folds, units)`` folds of whole units (a unit's states
+    never both train and score)."""
     from sklearn.ensemble import HistGradientBoostingClassifier, HistGradientBoostingRegressor
     from sklearn.metrics import f1_score
     from sklearn.model_selection import GroupKFold
     from sklearn.neighbors import KNeighborsClassifier
-    rows, dk = stiffness_changes(manifest)
     y, a, g = rows.grade.to_numpy(), rows.pitted_area_fraction.to_numpy(float), rows.unit_id.to_numpy()
     n_units = len(np.unique(g))
     if n_units < 2:
