@@ -71,13 +71,13 @@ def main() -> None:
     from gearml._app import compose_config
     from gearml.datasets.feature_cache import OPERATING_POINT, modulation_coefficient_table
     from gearml.datasets.store import open_dataset
-    from gearml.features.baseline import recording_tsas, tsa_baseline, tsa_spectrum, whitened_difference
+    from gearml.features.baseline import recording_tsas, tsa_baseline, whitened_difference
     from gearml.features.localization import tooth_windows
     from gearml.features.modulation import modulation_basis
     from gearml.physics.geometry import gear_pair_preset
     from gearml.training.modulation import fit_recordings, fit_subspace
     from gearml.training.run import RunContext, TrainConfig
-    from gearml.validation.detectability import noiseless_twins, spec_from_manifest_row
+    from gearml.validation.detectability import noiseless_signatures
 
     t0 = time.perf_counter()
     public, _ = RunContext.split(compose_config("train", [f"experiment={args.experiment}", *args.extra]))
@@ -112,15 +112,11 @@ def main() -> None:
                          "white": wd.white, "noise": wd.noise, "gain": wd.transfer_gain, "base": base.spectrum})
     table = pd.DataFrame(rows).set_index("recording_id")
     pitted = man[(man.fault_type == "pitting") & ~man.baseline.astype(bool)]
-    index = {rid: i for i, rid in enumerate(ds.manifest.recording_id)}
     sigs = {}
-    for s, f, h in noiseless_twins([(spec_from_manifest_row(r), ()) for r in pitted.to_dict("records")],
-                                   ds.card["config"]["dynamics"], 16, True, "noiseless twins"):
-        _, tach, rpm = channels(index[s["recording_id"]])
+    for s, full in noiseless_signatures(ds, pitted, ds.card["config"]["dynamics"], angle, 16, True, "noiseless twins"):
         x = table.loc[s["recording_id"]]
-        tf, th = pinion(f, tach, rpm), pinion(h, tach, rpm)
-        k = min(x.white.size + 1, tf.samples_per_rev // 2, th.samples_per_rev // 2)
-        full = tsa_spectrum(tf)[1:k] - tsa_spectrum(th)[1:k]
+        k = min(x.white.size + 1, full.size - 1)
+        full = full[1:k]
         sig = np.zeros(x.white.size, complex)
         sig[:k - 1] = full / np.sqrt(x.noise[:k - 1])
         sigs[s["recording_id"]] = sig

@@ -73,7 +73,7 @@ from gearml.signals.simulate import simulate_batch
 __all__ = ["GradingCeiling", "baseline_relative_deflection", "grading_bound_table", "grading_ceiling",
            "grading_deflections", "grading_from_stiffness", "stiffness_changes",
            "run_to_run_pairs", "run_to_run_table", "DetectabilityConfig", "DetectabilityConfigError", "bound", "known_signal_auroc", "known_signal_balanced_accuracy", "known_signal_detection_probability",
-           "pooled_balanced_accuracy_bound", "deflections", "bound_table", "noiseless_twins", "spec_from_manifest_row"]
+           "pooled_balanced_accuracy_bound", "deflections", "bound_table", "noiseless_signatures", "noiseless_twins", "spec_from_manifest_row"]
 
 
 def known_signal_detection_probability(deflection, false_alarm_rate):
@@ -332,6 +332,24 @@ def _pinion_orders(acc, tach, rpm, fs_hz: float, tsa_angle: str) -> np.ndarray:
                                                  pulses_per_rev=ppr))
 
 
+def noiseless_signatures(dataset, faulty: pd.DataFrame, dynamics: dict, tsa_angle: str = "speed",
+                         batch_size: int = 16, progress: bool = False, desc: str = "noiseless twins (TSA)"):
+    """Yield ``(spec, S)`` for every recording of ``faulty`` (manifest rows of ``dataset``):
+    its fault signature in the pinion TSA's order spectrum, ``S = TSA(f) - TSA(h)``
+    (:func:`_pinion_orders`), ``f`` the recording's noiseless simulation and ``h`` its healthy
+    twin (:func:`noiseless_twins`), both averaged on the *recording's own* tach and speed
+    channels so that ``S`` lines up order by order with the recording's TSA. The one source
+    of the exact signatures that the run-to-run bound, the localization oracle and
+    ``benchmarks/modulation_signatures.py`` use."""
+    fs, ch = dataset.fs_hz, list(dataset.channels)
+    index = {rid: i for i, rid in enumerate(dataset.manifest.recording_id)}
+    specs = [spec_from_manifest_row(r) for r in faulty.to_dict("records")]
+    for s, f, h in noiseless_twins([(s, ()) for s in specs], dynamics, batch_size, progress, desc):
+        sig = dataset.signals(index[s["recording_id"]])
+        tach, rpm = (np.asarray(sig[ch.index(c)], float) for c in ("tach_v", "speed_rpm"))
+        yield s, _pinion_orders(f, tach, rpm, fs, tsa_angle) - _pinion_orders(h, tach, rpm, fs, tsa_angle)
+
+
 def run_to_run_pairs(dataset, monitored: pd.DataFrame, dynamics: dict, tsa_angle: str = "speed",
                      batch_size: int = 16, progress: bool = False) -> pd.DataFrame:
     """The baseline-relative bound with the run-to-run nuisance in it: a clairvoyant matched
@@ -366,12 +384,8 @@ def run_to_run_pairs(dataset, monitored: pd.DataFrame, dynamics: dict, tsa_angle
         acc, tach, rpm = channels(rid)
         tsa[rid] = _pinion_orders(acc, tach, rpm, fs, tsa_angle)
     faulty = man[(man.fault_type != "healthy") & ~man.baseline.astype(bool)]
-    specs = [spec_from_manifest_row(r) for r in faulty.to_dict("records")]
     rows = []
-    twins = noiseless_twins([(s, ()) for s in specs], dynamics, batch_size, progress, "noiseless twins (TSA)")
-    for s, f, h in twins:
-        _, tach, rpm = channels(s["recording_id"])
-        sig = _pinion_orders(f, tach, rpm, fs, tsa_angle) - _pinion_orders(h, tach, rpm, fs, tsa_angle)
+    for s, sig in noiseless_signatures(dataset, faulty, dynamics, tsa_angle, batch_size, progress):
         same = man[(man.unit_id == s["unit_id"])
                    & np.logical_and.reduce([man[k] == s[k] for k in OPERATING_POINT])]
         base_ids = list(same.recording_id[same.baseline.astype(bool)])

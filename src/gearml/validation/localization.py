@@ -28,13 +28,13 @@ import numpy as np
 import pandas as pd
 
 from gearml.datasets.feature_cache import OPERATING_POINT
-from gearml.features.baseline import (baseline_statistics, recording_tsas, tsa_baseline, tsa_spectrum,
+from gearml.features.baseline import (baseline_statistics, recording_tsas, tsa_baseline,
                                       whitened_difference)
 from gearml.features.localization import locate_tooth
 from gearml.features.modulation import modulation_columns
 from gearml.features.tsa import tsa_signals
 from gearml.physics.geometry import gear_pair_preset
-from gearml.validation.detectability import noiseless_twins, spec_from_manifest_row
+from gearml.validation.detectability import noiseless_signatures
 
 __all__ = ["SQ_GEARS", "accuracy_table", "channel_agreement", "detection_scores", "localization_table",
            "residual_sector_tooth",
@@ -87,17 +87,12 @@ def _oracle_teeth(ds, pitted: pd.DataFrame, whitened: dict, dynamics: dict, tsa_
                   progress: bool) -> dict:
     """recording_id -> the tooth the signature-knowing matched filter names (module docstring)."""
     z = teeth[0]
-    specs = [spec_from_manifest_row(r) for r in pitted.to_dict("records") if r["recording_id"] in whitened]
-    index = {rid: i for i, rid in enumerate(ds.manifest.recording_id)}
-    ch = list(ds.channels)
     out = {}
-    for s, f, h in noiseless_twins([(s, ()) for s in specs], dynamics, 16, progress, "noiseless twins"):
-        sig = ds.signals(index[s["recording_id"]])
-        tach, rpm = (np.asarray(sig[ch.index(c)], float) for c in ("tach_v", "speed_rpm"))
-        tf, th = (recording_tsas(x, ds.fs_hz, teeth, tach_v=tach, rpm=rpm, tsa_angle=tsa_angle)[0] for x in (f, h))
+    for s, S in noiseless_signatures(ds, pitted[pitted.recording_id.isin(whitened)], dynamics, tsa_angle, 16,
+                                     progress, "noiseless twins"):
         white, noise = whitened[s["recording_id"]]
-        k = min(white.size + 1, tf.samples_per_rev // 2, th.samples_per_rev // 2)
-        S = (tsa_spectrum(tf)[1:k] - tsa_spectrum(th)[1:k]) / np.sqrt(noise[:k - 1])
+        k = min(white.size + 1, S.size - 1)
+        S = S[1:k] / np.sqrt(noise[:k - 1])
         orders = np.arange(1, k)
         t = int(s["faulty_tooth"])
         stat = [float(np.real(np.vdot(S * np.exp(-2j * np.pi * orders * (j - t) / z), white[:k - 1])))
@@ -252,7 +247,7 @@ def detection_scores(ds, units=None, tsa_angle: str = "speed", progress: bool = 
     beside the plain-sector statistic of the baseline features (``rel_band_sector_z_max``),
     with grade and SNR; for AUROC per SNR (is the phased, transfer-weighted tooth window a
     better detection statistic than the plain sectors?); with a learned ``subspace`` also
-    its matched-subspace statistic ``rel_mod_z_max``."""
+    its matched-subspace statistic ``rel_mod_z_max`` and matched filter ``rel_mf_z_max``."""
     m = ds.manifest
     pair = gear_pair_preset(str(m.gear_pair.iloc[0]))
     teeth = (pair.pinion.teeth, pair.wheel.teeth)
