@@ -54,7 +54,7 @@ from gearml.features.tsa import TSAResult, reference_marks, time_synchronous_ave
 
 __all__ = ["BASELINE_COLUMNS", "BASELINE_KEYS", "TSABaseline", "WhitenedDifference", "baseline_columns",
            "baseline_statistics", "recording_tsas", "tsa_baseline", "tsa_noise_power", "tsa_spectrum",
-           "whitened_difference"]
+           "whitened_difference", "window_energy_z"]
 
 #: keys of :func:`baseline_statistics`, in order
 BASELINE_KEYS = ("rel_z", "rel_mesh_z", "rel_nonmesh_z", "rel_sector_z_max", "rel_sector_argmax",
@@ -128,25 +128,51 @@ def _z(ratio: np.ndarray) -> float:
     return float(np.sum(ratio - 1.0) / math.sqrt(ratio.size)) if ratio.size else float("nan")
 
 
+def window_energy_z(white, noise_power, gain, windows, n_windows: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(z, energy)``: the energy z-score of each of ``n_windows`` angle windows of
+    ``irfft(gain * white)``, and that weighted signal's energy at each angle.
+
+    ``white``, ``noise_power``, ``gain``: rfft-layout arrays of one length (``n // 2 + 1``
+    for a grid of ``n`` angles a revolution): the whitened spectrum, the noise power each bin
+    carries in it (1 where a whitened order is kept, 0 where it is left out) and the weight
+    of each bin; ``windows``: (n,) window index of each angle (-1: in none). Under the noise
+    alone a window's energy has mean ``m c(0)`` and variance ``2 m Σ c(τ)²`` (``m`` its
+    samples, ``c`` the autocovariance of the weighted noise; Gaussian, ``m`` well above its
+    correlation length). All NaN where the weighted noise has no power. The one energy
+    detector of the sector statistics here and of
+    :func:`gearml.features.localization.tooth_energy_z`."""
+    white, noise_power, gain = (np.asarray(a) for a in (white, noise_power, gain))
+    windows = np.asarray(windows, int)
+    n = windows.size
+    w = np.fft.irfft(gain * white, n=n)
+    # E[w_t w_t+tau] = (2/n²) Σ_j g_j² P_j cos(2π j tau / n) = irfft(g² P) / n
+    c = np.fft.irfft(gain ** 2 * noise_power, n=n) / n
+    energy = w ** 2
+    inside = windows >= 0
+    e = np.bincount(windows[inside], weights=energy[inside], minlength=n_windows)
+    count = np.bincount(windows[inside], minlength=n_windows).astype(float)
+    if c[0] <= 0:
+        return np.full(n_windows, np.nan), energy
+    return (e - count * c[0]) / np.sqrt(2.0 * count * np.sum(c ** 2)), energy
+
+
 def _sector_z(white: np.ndarray, gain: np.ndarray, z: int) -> tuple[float, int]:
-    """Largest of the Z angular sectors' energy z-scores of ``irfft(gain * white)`` (orders
-    1 .. k-1 of unit noise power) and its sector: the energy has mean ``n c(0)`` and variance
-    ``2 n Σ c(τ)²`` with ``c`` the autocovariance of the gained noise (Gaussian, n >> its
-    correlation length)."""
+    """Largest of the Z equal angular sectors' energy z-scores (:func:`window_energy_z`) of
+    ``irfft(gain * white)`` (orders 1 .. k-1 of unit noise power, on a grid of ``n = 2k``
+    angles: none of them the grid's Nyquist order) and its sector; the last ``n mod Z``
+    angles are in no sector."""
     k = white.size + 1
-    n = 2 * k                                  # no kept order is the grid's Nyquist order
-    spec = np.zeros(k + 1, complex)
-    spec[1:k] = gain * white
-    w = np.fft.irfft(spec, n=n)
-    power = np.zeros(k + 1)
-    power[1:k] = gain ** 2
-    # E[w_t w_t+tau] = (2/n²) Σ_j g_j² cos(2π j tau / n) = irfft(g²) / n
-    c = np.fft.irfft(power, n=n) / n
+    n = 2 * k
     n_sec = n // z
-    if n_sec < 1 or c[0] <= 0:
+    if n_sec < 1:
         return float("nan"), -1
-    e = np.sum(w[: n_sec * z].reshape(z, n_sec) ** 2, axis=1)
-    sz = (e - n_sec * c[0]) / np.sqrt(2.0 * n_sec * np.sum(c ** 2))
+    full, g, p = np.zeros(k + 1, complex), np.zeros(k + 1), np.zeros(k + 1)
+    full[1:k], g[1:k], p[1:k] = white, gain, 1.0
+    windows = np.full(n, -1)
+    windows[: n_sec * z] = np.repeat(np.arange(z), n_sec)
+    sz, _ = window_energy_z(full, p, g, windows, z)
+    if not np.all(np.isfinite(sz)):
+        return float("nan"), -1
     best = int(np.argmax(sz))
     return float(sz[best]), best
 

@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gearml.common.checks import positive_int, require
-from gearml.features.baseline import TSABaseline, whitened_difference
+from gearml.features.baseline import TSABaseline, whitened_difference, window_energy_z
 from gearml.features.modulation import ModulationSubspace, modulation_tooth_z
 from gearml.features.tsa import TSAResult, whitened_residual
 
@@ -108,16 +108,7 @@ def tooth_energy_z(white, noise_power, gain, n: int, teeth: int,
     gain = np.asarray(gain, float)
     require(white.shape == noise_power.shape == gain.shape == (n // 2 + 1,), "", "white", white.shape,
             f"white, noise_power and gain must have n // 2 + 1 = {n // 2 + 1} bins")
-    w = np.fft.irfft(gain * white, n=n)
-    # E[w_t w_t+tau] = (2/n²) Σ_j g_j² P_j cos(2π j tau / n) = irfft(g² P) / n
-    c = np.fft.irfft(gain ** 2 * noise_power, n=n) / n
-    win = tooth_windows(n, teeth, start_mesh_periods)
-    energy = w ** 2
-    e = np.bincount(win, weights=energy, minlength=teeth)
-    count = np.bincount(win, minlength=teeth).astype(float)
-    if c[0] <= 0:
-        return np.full(teeth, np.nan), energy
-    return (e - count * c[0]) / np.sqrt(2.0 * count * np.sum(c ** 2)), energy
+    return window_energy_z(white, noise_power, gain, tooth_windows(n, teeth, start_mesh_periods), teeth)
 
 
 def _centroid_deg(energy: np.ndarray, tooth: int, teeth: int, start: float) -> float:
