@@ -16,7 +16,8 @@ and grade, writes the per-recording table to
 the baseline-relative method for moderate-and-worse pits at >= 10 dB and slight pits at
 20 dB: the issue's goals). ``--detection`` instead scores the localizer as a detector: AUROC
 per SNR of the highest tooth score over every monitored recording of the split, beside the
-plain-sector statistic ``rel_band_sector_z_max`` and the learned subspace's ``rel_mod_z_max``
+plain-sector statistic ``rel_band_sector_z_max``, the learned subspace's ``rel_mod_z_max`` and its
+mean direction's one-sided matched filter ``rel_mf_z_max``
 (:func:`gearml.validation.localization.detection_scores`).
 """
 
@@ -113,7 +114,7 @@ def _detection(ds, units, tsa_angle: str, t0: float, subspace=None) -> None:
     d = detection_scores(ds, units, tsa_angle, progress=True, subspace=subspace)
     y = (d.grade > 0).to_numpy()
     out = {}
-    for col in ("tooth_z_max", "rel_band_sector_z_max", "rel_mod_z_max"):
+    for col in ("tooth_z_max", "rel_band_sector_z_max", "rel_mod_z_max", "rel_mf_z_max"):
         if col not in d:
             continue
         for snr, g in d.groupby(d.snr_db.fillna(np.inf)):

@@ -7,7 +7,7 @@ import pytest
 
 from gearml.features.modulation import (BUMP_CENTRES_MESH_PERIODS, BUMP_WIDTH_MESH_PERIODS, N_BUMPS,
                                         ModulationSubspace, modulation_basis, modulation_coefficients,
-                                        modulation_statistics, modulation_tooth_z)
+                                        modulation_statistics, modulation_tooth_mf, modulation_tooth_z)
 
 Z = 19
 K = 400                       # orders 1 .. K-1 kept; angle grid n = 2K
@@ -33,6 +33,17 @@ def _am_signature(spec, tooth: int, amplitude: float, centre: float = 0.9, width
     rel = (u - tooth + Z / 2) % Z - Z / 2
     a = amplitude * np.exp(-0.5 * ((rel - centre) / width) ** 2)
     return (np.fft.rfft(a * h) / n)[1:K]
+
+
+def _am_fitted(rng, centres: tuple[float, float]):
+    """``(spec, noise, B, subspace)``: a mesh spectrum in unit noise, its templates, and a
+    subspace fitted on noise-free AM signatures at teeth 0, 3, 5, 8 centred uniformly in
+    ``centres`` mesh periods after each engagement."""
+    spec = _mesh_spectrum(rng)
+    noise = np.ones(K - 1)
+    B = modulation_basis(spec, noise, Z)
+    fit = [modulation_coefficients(_am_signature(spec, t, 1.0, rng.uniform(*centres)), B[t]) for t in (0, 3, 5, 8)]
+    return spec, noise, B, ModulationSubspace.fit(fit, dims=2)
 
 
 def _white_noise(rng, size):
@@ -76,11 +87,7 @@ def test_an_amplitude_modulation_on_one_tooth_is_found_on_that_tooth():
     on noise-free coefficient vectors of the same shape at other teeth names tooth 11 with
     a z-score far above the healthy range, and the full detector on the noise alone does not."""
     rng = np.random.default_rng(2)
-    spec = _mesh_spectrum(rng)
-    noise = np.ones(K - 1)
-    B = modulation_basis(spec, noise, Z)
-    fit = [modulation_coefficients(_am_signature(spec, t, 1.0, rng.uniform(0.7, 1.1)), B[t]) for t in (0, 3, 5, 8)]
-    sub = ModulationSubspace.fit(fit, dims=2)
+    spec, noise, B, sub = _am_fitted(rng, (0.7, 1.1))
     s = _am_signature(spec, 11, 1.0)
     scale = 6.0 / np.linalg.norm(s)          # a matched-filter deflection of 6·sqrt(2)
     st = modulation_statistics(scale * s + _white_noise(rng, K - 1), spec, noise, Z, sub)
@@ -125,3 +132,60 @@ def test_modulation_functions_are_the_bumps_weighted_by_the_directions():
     np.testing.assert_allclose(f[0, 0], gauss(BUMP_CENTRES_MESH_PERIODS[3]), atol=1e-12)
     np.testing.assert_allclose(f[1, 1], gauss(BUMP_CENTRES_MESH_PERIODS[5]), atol=1e-12)
     assert np.all(f[0, 1] == 0) and np.all(f[1, 0] == 0)
+
+
+def test_healthy_matched_filter_statistics_are_standard_normal():
+    """Unit-power complex noise: every tooth's one-sided matched filter sqrt(2)<w, s>/||s|| is
+    N(0, 1) (over 400 noise draws: mean 0, variance 1, and symmetric about 0)."""
+    rng = np.random.default_rng(4)
+    spec = _mesh_spectrum(rng)
+    noise = np.ones(K - 1)
+    sub = ModulationSubspace.fit(rng.standard_normal((50, 2 * N_BUMPS)) + 1.0, dims=2)
+    t = np.array([modulation_tooth_mf(_white_noise(rng, K - 1), spec, noise, Z, sub) for _ in range(400)])
+    assert t.shape == (400, Z) and np.all(np.isfinite(t))
+    assert abs(t.mean()) < 0.03 and abs(t.var() - 1.0) < 0.06 and abs(np.mean(t > 0) - 0.5) < 0.02
+
+
+def test_the_matched_filter_finds_the_tooth_and_knows_the_sign():
+    """A pit-like AM at tooth 11 whose coefficients lie along the fitted mean direction: its
+    statistic there is the closed-form deflection sqrt(2) ||s|| (noise-free), the largest of
+    the teeth; the same modulation with the opposite sign -- not what a pit does -- gives a
+    negative statistic (the one-sided test does not fire), where the energy detector, blind
+    to the sign, fires on both."""
+    rng = np.random.default_rng(5)
+    spec, noise, B, sub = _am_fitted(rng, (0.8, 1.0))
+    assert sub.mean_resultant_length > 0.9
+    s = B[11] @ np.asarray(sub.mean_direction)
+    s = (s[:K - 1] + 1j * s[K - 1:]) * (4.0 / np.linalg.norm(s))       # ||s|| = 4
+    t = modulation_tooth_mf(s, spec, noise, Z, sub)
+    assert int(np.argmax(t)) == 11 and t[11] == pytest.approx(4.0 * np.sqrt(2.0), rel=1e-9)
+    w = _white_noise(rng, K - 1)
+    up, down = (modulation_statistics(sign * s + w, spec, noise, Z, sub) for sign in (1.0, -1.0))
+    assert up["rel_mf_tooth"] == 11 and up["rel_mf_z_max"] > 3.5
+    assert modulation_tooth_mf(-s + w, spec, noise, Z, sub)[11] < 0
+    assert up["rel_mod_z_max"] > 5 and down["rel_mod_z_max"] > 5
+
+
+def test_the_mean_direction_is_fitted_saved_and_optional():
+    """All rows along one direction (any positive scale): the mean direction is it, with
+    resultant length 1; saved and read back exactly; a subspace saved before the field existed
+    reads back without it, gives NaN matched-filter columns and keeps its old dict (and so its
+    feature-cache key); a mean direction that is not a unit vector is refused."""
+    rng = np.random.default_rng(6)
+    d = rng.standard_normal(2 * N_BUMPS)
+    d /= np.linalg.norm(d)
+    sub = ModulationSubspace.fit(d[None, :] * rng.uniform(0.5, 2.0, (30, 1)) + 1e-9 * rng.standard_normal((30, 16)))
+    np.testing.assert_allclose(sub.mean_direction, d, atol=1e-6)
+    assert sub.mean_resultant_length == pytest.approx(1.0, abs=1e-6)
+    assert ModulationSubspace.from_dict(sub.to_dict()) == sub
+    old = {k: v for k, v in sub.to_dict().items() if k not in ("mean_direction", "mean_resultant_length")}
+    legacy = ModulationSubspace.from_dict(old)
+    assert legacy.mean_direction is None and legacy.to_dict() == old
+    spec = _mesh_spectrum(rng)
+    st = modulation_statistics(_white_noise(rng, K - 1), spec, np.ones(K - 1), Z, legacy)
+    assert np.isnan(st["rel_mf_z_max"]) and st["rel_mf_tooth"] == -1 and np.isfinite(st["rel_mod_z_max"])
+    with pytest.raises(ValueError, match="mean_direction"):
+        ModulationSubspace(sub.directions, sub.variance_fraction, 30, mean_direction=tuple(2 * d),
+                           mean_resultant_length=1.0)
+    with pytest.raises(ValueError, match="mean direction"):
+        ModulationSubspace.fit(np.vstack([d, -d]))

@@ -32,7 +32,22 @@ difference ``w`` projected on the span of that tooth's ``p`` learned templates,
     ``E_k = w^T P_k w``,  ``2 E_k ~ χ²_p`` for a healthy recording,
 
 reported as the z-score ``(2 E_k - p) / sqrt(2 p)`` (:func:`modulation_tooth_z`), the largest
-over the teeth naming the tooth. Everything is in the whitened domain of
+over the teeth naming the tooth.
+
+The subspace detector is blind to the sign of the modulation, but a pit's is not arbitrary: a
+pit only lowers the stiffness, and the training vectors' mean (each at unit length) keeps a
+resultant length of about 0.45 (``demo_units`` at 20 dB; 0 for directions with no preferred
+sign). So the subspace also keeps that mean direction ``mu``
+(:attr:`ModulationSubspace.mean_direction`), and the one-sided matched filter on it,
+
+    ``T_k = sqrt(2) <w, s_k> / ||s_k||``,  ``s_k = B_k mu``,  ``T_k ~ N(0, 1)`` healthy,
+
+is a second statistic (:func:`modulation_tooth_mf`, ``rel_mf_z_max`` the largest over the
+teeth): a known-sign linear detector pays for one dimension and no square, where the energy
+detector pays for ``p`` and the square of the noise, so it wins on the small pits where the
+signature is weak (measured on ``demo_units`` at 20 dB, folds of whole units, each statistic
+alone: AUROC 0.876 against 0.846 for the 2-direction energy; slight pits 0.660 / 0.659,
+moderate 0.892 / 0.810). Everything is in the whitened domain of
 :func:`gearml.features.baseline.whitened_difference` (order ``j`` divided by the healthy
 spread's ``sqrt(N_j)``; real and imaginary parts of each order of unit complex power are
 the real coordinates, each of variance 1/2).
@@ -56,7 +71,7 @@ from gearml.features.baseline import whitened_difference
 __all__ = ["BUMP_CENTRES_MESH_PERIODS", "BUMP_WIDTH_MESH_PERIODS", "MODULATION_KEYS", "N_BUMPS",
            "ModulationSubspace", "modulation_basis", "modulation_coefficients", "modulation_functions",
            "modulation_columns", "modulation_statistics",
-           "modulation_tooth_z"]
+           "modulation_tooth_mf", "modulation_tooth_z"]
 
 #: Gaussian bumps spanning the modulation functions a(u), φ(u): their number, centres (mesh
 #: periods after the tooth's engagement) and standard deviation (mesh periods)
@@ -64,7 +79,7 @@ N_BUMPS = 8
 BUMP_CENTRES_MESH_PERIODS = tuple(float(c) for c in np.linspace(0.0, 2.0, N_BUMPS))
 BUMP_WIDTH_MESH_PERIODS = 0.25
 #: keys of :func:`modulation_statistics`
-MODULATION_KEYS = ("rel_mod_z_max", "rel_mod_tooth")
+MODULATION_KEYS = ("rel_mod_z_max", "rel_mod_tooth", "rel_mf_z_max", "rel_mf_tooth")
 
 
 def _mesh_waveform(spectrum: np.ndarray, k: int, teeth: int) -> tuple[np.ndarray, np.ndarray]:
@@ -132,7 +147,11 @@ class ModulationSubspace:
     ``directions``: (p, 2 N_BUMPS) orthonormal rows, in the coefficient order of
     :func:`modulation_basis` (AM and PM of each bump in turn); ``variance_fraction``: the
     share of the training vectors' variance each holds; ``n_fitted``: how many unit-norm
-    coefficient vectors they were fitted on (training units' pitted recordings).
+    coefficient vectors they were fitted on (training units' pitted recordings);
+    ``mean_direction``: their mean, scaled to unit length (the one-sided matched filter's
+    template, module docstring), and ``mean_resultant_length`` the mean's length before that
+    (1: every vector the same, about 0 for no preferred sign). Both None in a subspace saved
+    before they existed (its ``rel_mf_*`` columns are then NaN).
     """
 
     directions: tuple[tuple[float, ...], ...]
@@ -140,6 +159,8 @@ class ModulationSubspace:
     n_fitted: int
     n_bumps: int = N_BUMPS
     bump_width_mesh_periods: float = BUMP_WIDTH_MESH_PERIODS
+    mean_direction: tuple[float, ...] | None = None
+    mean_resultant_length: float | None = None
 
     def __post_init__(self):
         d = np.asarray(self.directions, float)
@@ -154,6 +175,14 @@ class ModulationSubspace:
                 len(self.variance_fraction), f"must hold one value per direction ({d.shape[0]})")
         require(int(self.n_fitted) >= d.shape[0], "ModulationSubspace", "n_fitted", self.n_fitted,
                 "must be at least the number of directions")
+        require((self.mean_direction is None) == (self.mean_resultant_length is None), "ModulationSubspace",
+                "mean_direction", "given without mean_resultant_length or the reverse", "must be given together")
+        if self.mean_direction is not None:
+            mu = np.asarray(self.mean_direction, float)
+            require(mu.shape == (2 * self.n_bumps,) and abs(float(np.linalg.norm(mu)) - 1.0) < 1e-6,
+                    "ModulationSubspace", "mean_direction", mu.shape, f"must be a unit vector of {2 * self.n_bumps}")
+            require(0.0 < float(self.mean_resultant_length) <= 1.0 + 1e-9, "ModulationSubspace",
+                    "mean_resultant_length", self.mean_resultant_length, "must be in (0, 1]")
 
     @property
     def dims(self) -> int:
@@ -179,19 +208,30 @@ class ModulationSubspace:
                 f"must hold at least dims = {dims} non-zero rows")
         _, sv, vt = np.linalg.svd(c, full_matrices=False)
         frac = sv ** 2 / np.sum(sv ** 2)
+        mean = c.mean(axis=0)
+        length = float(np.linalg.norm(mean))
+        require(length > 1e-9, "ModulationSubspace.fit", "coefficients", "mean of the unit vectors is 0",
+                "must have a mean direction")
         return cls(tuple(tuple(float(v) for v in row) for row in vt[:dims]),
-                   tuple(float(f) for f in frac[:dims]), int(c.shape[0]))
+                   tuple(float(f) for f in frac[:dims]), int(c.shape[0]),
+                   mean_direction=tuple(float(v) for v in mean / length), mean_resultant_length=min(length, 1.0))
 
     def to_dict(self) -> dict:
-        return {"directions": [list(r) for r in self.directions], "variance_fraction": list(self.variance_fraction),
-                "n_fitted": self.n_fitted, "n_bumps": self.n_bumps,
-                "bump_width_mesh_periods": self.bump_width_mesh_periods}
+        d = {"directions": [list(r) for r in self.directions], "variance_fraction": list(self.variance_fraction),
+             "n_fitted": self.n_fitted, "n_bumps": self.n_bumps,
+             "bump_width_mesh_periods": self.bump_width_mesh_periods}
+        if self.mean_direction is not None:     # absent keys keep older subspaces' cache keys
+            d.update(mean_direction=list(self.mean_direction), mean_resultant_length=self.mean_resultant_length)
+        return d
 
     @classmethod
     def from_dict(cls, d: dict) -> ModulationSubspace:
+        mu = d.get("mean_direction")
         return cls(tuple(tuple(float(v) for v in r) for r in d["directions"]),
                    tuple(float(v) for v in d["variance_fraction"]), int(d["n_fitted"]),
-                   int(d.get("n_bumps", N_BUMPS)), float(d.get("bump_width_mesh_periods", BUMP_WIDTH_MESH_PERIODS)))
+                   int(d.get("n_bumps", N_BUMPS)), float(d.get("bump_width_mesh_periods", BUMP_WIDTH_MESH_PERIODS)),
+                   None if mu is None else tuple(float(v) for v in mu),
+                   None if mu is None else float(d["mean_resultant_length"]))
 
 
 def modulation_functions(subspace: ModulationSubspace, u_mesh_periods) -> np.ndarray:
@@ -224,14 +264,42 @@ def modulation_tooth_z(white, baseline_spectrum, noise, teeth: int, subspace: Mo
     return z
 
 
+def modulation_tooth_mf(white, baseline_spectrum, noise, teeth: int, subspace: ModulationSubspace) -> np.ndarray:
+    """(Z,) one-sided matched-filter statistics ``sqrt(2) <w, s_k> / ||s_k||`` of every pinion
+    tooth on the subspace's :attr:`~ModulationSubspace.mean_direction` (module docstring):
+    N(0, 1) for a healthy recording, large and positive where the tooth's modulation has a
+    pit's sign. NaN for a tooth without a template (a baseline without mesh content)."""
+    require(subspace.mean_direction is not None, "ModulationSubspace", "mean_direction", None,
+            "is needed by the matched filter (refit the subspace)")
+    s = modulation_basis(baseline_spectrum, noise, teeth) @ np.asarray(subspace.mean_direction, float)  # (Z, 2(k-1))
+    w = _stack(white)
+    require(w.size == s.shape[1], "", "white", np.asarray(white).shape,
+            f"must have noise.size = {s.shape[1] // 2} orders")
+    norm = np.linalg.norm(s, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # whitened coordinates have variance 1/2 each: sqrt(2) makes the statistic unit-variance
+        t = math.sqrt(2.0) * (s @ w) / norm
+    return np.where(norm > 1e-12 * max(1.0, float(np.max(norm, initial=0.0))), t, np.nan)
+
+
+def _largest(values: np.ndarray, key: str, tooth_key: str) -> dict:
+    if not np.any(np.isfinite(values)):
+        return {key: float("nan"), tooth_key: -1.0}
+    best = int(np.nanargmax(values))
+    return {key: float(values[best]), tooth_key: float(best)}
+
+
 def modulation_statistics(white, baseline_spectrum, noise, teeth: int, subspace: ModulationSubspace) -> dict:
     """:data:`MODULATION_KEYS`: the largest tooth z-score of :func:`modulation_tooth_z` and
-    that tooth (NaN and -1 where no tooth has a template)."""
-    z = modulation_tooth_z(white, baseline_spectrum, noise, teeth, subspace)
-    if not np.any(np.isfinite(z)):
-        return {"rel_mod_z_max": float("nan"), "rel_mod_tooth": -1.0}
-    best = int(np.nanargmax(z))
-    return {"rel_mod_z_max": float(z[best]), "rel_mod_tooth": float(best)}
+    of :func:`modulation_tooth_mf`, each with its tooth (NaN and -1 where no tooth has a
+    template, and for the matched filter where the subspace has no mean direction)."""
+    out = _largest(modulation_tooth_z(white, baseline_spectrum, noise, teeth, subspace), "rel_mod_z_max", "rel_mod_tooth")
+    if subspace.mean_direction is None:
+        out.update(rel_mf_z_max=float("nan"), rel_mf_tooth=-1.0)
+    else:
+        out.update(_largest(modulation_tooth_mf(white, baseline_spectrum, noise, teeth, subspace),
+                            "rel_mf_z_max", "rel_mf_tooth"))
+    return out
 
 
 def modulation_columns(pinion_tsa, pinion_baseline, teeth: int, subspace: ModulationSubspace) -> dict:
@@ -242,6 +310,6 @@ def modulation_columns(pinion_tsa, pinion_baseline, teeth: int, subspace: Modula
     NaN and -1 where either is None. The one code path of the training features and of
     ``gearml.predict``, so their inputs are the same."""
     if pinion_tsa is None or pinion_baseline is None:
-        return {"rel_mod_z_max": float("nan"), "rel_mod_tooth": -1.0}
+        return {"rel_mod_z_max": float("nan"), "rel_mod_tooth": -1.0, "rel_mf_z_max": float("nan"), "rel_mf_tooth": -1.0}
     wd = whitened_difference(pinion_tsa, pinion_baseline, teeth)
     return modulation_statistics(wd.white, pinion_baseline.spectrum, wd.noise, teeth, subspace)

@@ -273,17 +273,24 @@ def indicator_auroc_figure(table: pd.DataFrame) -> Figure:
 def modulation_subspace_figure(subspace, contact_ratio: float | None = None) -> Figure:
     """The learned modulation subspace (:class:`gearml.features.modulation.ModulationSubspace`):
     each direction's amplitude and phase modulation against the pinion angle after the
-    tooth's engagement (mesh periods), with its share of the training vectors' variance;
-    the tooth's contact (``contact_ratio`` mesh periods) shaded when given."""
-    from gearml.features.modulation import modulation_functions
+    tooth's engagement (mesh periods), with its share of the training vectors' variance, and
+    the mean direction of the one-sided matched filter where the subspace has one; the
+    tooth's contact (``contact_ratio`` mesh periods) shaded when given."""
+    from gearml.features.modulation import ModulationSubspace, modulation_functions
     u = np.linspace(-0.5, 2.5, 301)
     f = modulation_functions(subspace, u)
+    mean = None
+    if subspace.mean_direction is not None:
+        mean = modulation_functions(ModulationSubspace((subspace.mean_direction,), (1.0,), subspace.n_fitted), u)[0]
     fig = _fig(7.0, 4.6)
     axes = fig.subplots(2, 1, sharex=True)
     for ax, row, what in zip(axes, (0, 1), ("amplitude modulation a(u) (relative)",
                                             "phase modulation φ(u) (mesh periods)")):
         for i in range(subspace.dims):
             ax.plot(u, f[i, row], lw=1.4, label=f"direction {i + 1} ({subspace.variance_fraction[i]:.0%} of variance)")
+        if mean is not None:
+            ax.plot(u, mean[row], lw=1.2, ls="--", color="k",
+                    label=f"mean direction: matched filter (resultant length {subspace.mean_resultant_length:.2f})")
         if contact_ratio is not None:
             ax.axvspan(0.0, contact_ratio, color="0.9", zorder=0,
                        label=f"tooth in contact (contact ratio {contact_ratio:.2f})")

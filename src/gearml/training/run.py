@@ -266,6 +266,8 @@ def train(raw: dict) -> dict:
             mlflow.log_params({"modulation.n_fitted": subspace.n_fitted, "modulation.dims": subspace.dims})
             mlflow.log_metrics({f"modulation_variance_fraction_{i}": v
                                 for i, v in enumerate(subspace.variance_fraction)})
+            if subspace.mean_resultant_length is not None:
+                mlflow.log_metric("modulation_mean_resultant_length", subspace.mean_resultant_length)
             mlflow.log_dict(subspace.to_dict(), "modulation_subspace.json")
             from gearml.plots.ml import modulation_subspace_figure
             mlflow.log_figure(modulation_subspace_figure(subspace, _contact_ratio(ds)), "plots/modulation_subspace.png")
