@@ -11,8 +11,9 @@ signature itself, ``S = TSA(f) - TSA(h)`` of the recording's noiseless twin pair
 * where the signature's energy lies: the median fraction inside its tooth's window
   (:func:`gearml.features.localization.tooth_windows`), and the median fraction the
   modulation templates of :func:`gearml.features.modulation.modulation_basis` (16, from the
-  noisy baseline) and the 2 learned directions (fitted on the training units as
-  ``train features.modulation=true`` fits them) hold;
+  noisy baseline), the 2 learned directions (fitted on the training units as
+  ``train features.modulation=true`` fits them) and their mean direction (the one-sided
+  matched filter's template, ``rel_mf_z_max``) hold;
 * AUROC per SNR (pooled over the units, healthy recordings of the same unit and point
   scored with each pitted recording's signature) of: the *oracle* matched filter that knows
   each signature (largest over the teeth of ``Re <S turned to tooth j, w> / ||S||``), the
@@ -133,7 +134,8 @@ def main() -> None:
         full = modulation_basis(x.base, x.noise, z, [x.tooth])[0]
         shares.append({"recording_id": rid, "snr_db": x.snr_db, "grade": x.grade,
                        "deflection": float(np.linalg.norm(sig)), "in_window": float(e[tooth_windows(2 * k, z) == x.tooth].sum() / e.sum()),
-                       "templates_16": _capture(full, s_real), "learned_2": _capture(full @ sub.matrix, s_real)})
+                       "templates_16": _capture(full, s_real), "learned_2": _capture(full @ sub.matrix, s_real),
+                       "mean_1": _capture(full @ np.asarray(sub.mean_direction)[:, None], s_real)})
         mag = np.abs(sig) / np.abs(sig).max()
         for kind, y in [("faulty", x)] + [("healthy", h) for _, h in healthy.iterrows()]:
             scores.append({"snr_db": x.snr_db, "faulty": kind == "faulty", "oracle": _mf(y.white, sig, z),
@@ -142,7 +144,7 @@ def main() -> None:
     sh, sc = pd.DataFrame(shares), pd.DataFrame(scores)
     print(f"{args.experiment}: {args.units} test units, {len(sh)} pitted recordings; learned directions "
           + " / ".join(f"{v:.3f}" for v in sub.variance_fraction) + f" of {sub.n_fitted} training vectors")
-    cols = ["in_window", "templates_16", "learned_2"]
+    cols = ["in_window", "templates_16", "learned_2", "mean_1"]
     print("median fraction of the whitened signature's energy:")
     print(sh.groupby("snr_db")[cols].median().round(3).to_string())
     print("per grade (all SNRs), with the median whitened deflection ||S||:")
@@ -151,7 +153,7 @@ def main() -> None:
     if len(weak):
         print(f"signatures with ||S|| < 6 ({len(weak)}; the hard ones): median fractions "
               + ", ".join(f"{c} {weak[c].median():.3f}" for c in cols))
-    out = {k: float(sh[k].median()) for k in ("in_window", "templates_16", "learned_2")}
+    out = {k: float(sh[k].median()) for k in cols}
     print("AUROC per SNR (pooled; healthy recordings scored with each signature of their unit and point):")
     for snr, g in sc.groupby("snr_db"):
         line = {m: roc_auc_score(g.faulty, g[m]) for m in ("oracle", "magnitude", "window")}

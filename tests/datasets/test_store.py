@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from gearml.common.atomic import atomic_save_npy, atomic_write_json, atomic_write_parquet
-from gearml.datasets.store import CHANNELS, Dataset, content_hash, open_dataset, shard_name
+from gearml.datasets.store import CHANNELS, Dataset, content_hash, open_dataset, open_units_dataset, shard_name
 
 
 def _fake_dataset(root, shards=((2, 3, 64), (1, 3, 64)), card=None, seed=0):
@@ -83,6 +83,20 @@ def test_open_dataset_reads_memory_mapped_shards_in_manifest_order(tmp_path):
     # a card without channels: the simulator's three
     atomic_write_json(tmp_path / "dataset.json", {"content_hash": "x"})
     assert open_dataset(tmp_path).channels == CHANNELS
+
+
+def test_open_units_dataset_names_the_dataset_and_the_missing_column(tmp_path):
+    """A dataset without units (no unit_id, then no baseline column) is refused with its
+    folder, the column and what needs it; one with both opens."""
+    _fake_dataset(tmp_path)
+    with pytest.raises(ValueError, match=rf"dataset {tmp_path}: manifest has no column 'unit_id': grading"):
+        open_units_dataset(tmp_path, "grading")
+    man = pd.read_parquet(tmp_path / "manifest.parquet").assign(unit_id=0)
+    atomic_write_parquet(tmp_path / "manifest.parquet", man)
+    with pytest.raises(ValueError, match="no column 'baseline'"):
+        open_units_dataset(tmp_path)
+    atomic_write_parquet(tmp_path / "manifest.parquet", man.assign(baseline=False))
+    assert len(open_units_dataset(tmp_path)) == len(man)
 
 
 def test_open_dataset_names_a_missing_or_incomplete_folder(tmp_path):

@@ -37,7 +37,7 @@ import pandas as pd
 from gearml.common.atomic import atomic_save_npy, atomic_write_json, atomic_write_parquet
 from gearml.common.config import to_dict
 from gearml.datasets.executors import ExecutorConfig, run_tasks
-from gearml.datasets.store import Dataset
+from gearml.datasets.store import Dataset, require_units_design
 from gearml.features.baseline import (BASELINE_COLUMNS, baseline_columns, recording_tsas, tsa_baseline,
                                       whitened_difference)
 from gearml.features.config import FeatureConfig
@@ -363,7 +363,7 @@ def baseline_table(dataset: Dataset, cfg: FeatureConfig | dict | None = None, n_
     :data:`OPERATING_POINT` are used, never a later state: a model given these columns sees
     the unit's healthy start and the recording itself, nothing else.
     """
-    man = _units_manifest(dataset, "baseline-relative features")
+    man = require_units_design(dataset, "baseline-relative features")
     feats, settings = _resolve(cfg)
     key = feature_key(dataset, {"tsa_angle": settings["tsa_angle"]}, "baseline")
     path = dataset.root / "features" / key / "baseline.parquet"
@@ -378,15 +378,6 @@ def baseline_table(dataset: Dataset, cfg: FeatureConfig | dict | None = None, n_
     atomic_write_parquet(path, table)
     atomic_write_json(path.with_name("feature_config.json"), {"kind": "baseline", "config": settings})
     return table
-
-
-def _units_manifest(dataset: Dataset, what: str) -> pd.DataFrame:
-    man = dataset.manifest
-    for col in ("unit_id", "baseline"):
-        if col not in man.columns:
-            raise ValueError(f"dataset {dataset.root}: manifest has no column {col!r}: {what} "
-                             "need a units design (generate design=units)")
-    return man
 
 
 def _unit_jobs(dataset: Dataset, man: pd.DataFrame, feats: FeatureConfig, *extra) -> list[tuple]:
@@ -404,7 +395,7 @@ def modulation_coefficient_table(dataset: Dataset, recording_ids, cfg: FeatureCo
     their labelled ``faulty_tooth``, each against its unit's baseline at its operating point:
     what :meth:`~gearml.features.modulation.ModulationSubspace.fit` learns from (cached,
     keyed also by the recordings asked for)."""
-    man = _units_manifest(dataset, "modulation coefficients")
+    man = require_units_design(dataset, "modulation coefficients")
     ids = set(recording_ids)
     sel = man[man.recording_id.isin(ids)]
     if sel.empty:
@@ -436,7 +427,7 @@ def modulation_table(dataset: Dataset, subspace: ModulationSubspace, cfg: Featur
     """The learned matched-subspace statistics (:data:`MODULATION_KEYS`) of every monitored
     recording of a units design against its own unit's baseline at its operating point, as
     :func:`baseline_table` compares (cached, keyed also by the ``subspace``)."""
-    man = _units_manifest(dataset, "modulation statistics")
+    man = require_units_design(dataset, "modulation statistics")
     feats, settings = _resolve(cfg)
     key = feature_key(dataset, {"tsa_angle": settings["tsa_angle"], "subspace": subspace.to_dict()}, "modulation")
     path = dataset.root / "features" / key / "modulation.parquet"

@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-__all__ = ["CHANNELS", "Dataset", "content_hash", "open_dataset", "shard_name"]
+__all__ = ["CHANNELS", "Dataset", "content_hash", "open_dataset", "open_units_dataset", "require_units_design",
+           "shard_name"]
 
 CHANNELS = ("acceleration_m_s2", "tach_v", "speed_rpm")
 
@@ -93,3 +94,21 @@ def open_dataset(path) -> Dataset:
     card = json.loads(card_path.read_text())
     manifest = pd.read_parquet(root / "manifest.parquet")
     return Dataset(root, manifest, card)
+
+
+def require_units_design(dataset: Dataset, what: str) -> pd.DataFrame:
+    """``dataset``'s manifest, or ValueError naming the dataset and the missing column when it
+    is not a units design (``unit_id`` and ``baseline``): ``what`` needs one."""
+    man = dataset.manifest
+    for col in ("unit_id", "baseline"):
+        if col not in man.columns:
+            raise ValueError(f"dataset {dataset.root}: manifest has no column {col!r}: {what} "
+                             "need a units design (generate design=units)")
+    return man
+
+
+def open_units_dataset(path, what: str = "gearboxes over their life") -> Dataset:
+    """:func:`open_dataset`, for a units design only (:func:`require_units_design`)."""
+    ds = open_dataset(path)
+    require_units_design(ds, what)
+    return ds
