@@ -5,11 +5,15 @@
 On the full-size design's cached feature tables (scalar, baseline-relative, modulation: run
 ``python -m gearml.train experiment=fleet`` once to build them), the test units of
 ``train experiment=fleet`` (``assign_unit_splits``: 0.15 / 0.15, seed 0), per recording and
-SNR level: AUROC of ``rel_mod_z_max`` alone (the obvious alternative: no model) against
-HistGradientBoosting (the train config's settings, no calibration: AUROC does not need it)
-trained on the training units with (a) every feature the fleet run uses, (b) the
-baseline-relative ones only, (c) ``rel_mod_z_max`` and the noise level. Ends with one RESULT
-line (10 dB figures).
+SNR level: AUROC of each learned statistic alone (``rel_mod_z_max``, ``rel_mf_z_max`` and
+their cold counterparts ``tsa_mod_z_max``, ``tsa_mf_z_max``; and the cold sector energy
+``tsa_sector_band_z_max``: the obvious alternative, no model) against HistGradientBoosting
+(the train config's settings, no calibration: AUROC does not need it) trained on the
+training units with (a) every feature the fleet run uses, (b) the baseline-relative ones
+only, (c) ``rel_mod_z_max`` and the noise level, (d) both learned statistics and the noise
+level, (e) all four and the noise level; each on the validation units too (the data a
+choice between them may be made on). The newest cache of each kind is read. Ends with one
+RESULT line (10 dB figures).
 """
 
 from __future__ import annotations
@@ -38,7 +42,7 @@ def _table(root: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
         found = sorted(feats.glob(f"{kind}-*/{kind}.parquet"))
         if not found:
             raise SystemExit(f"{feats}: no cached {kind} table; run python -m gearml.train experiment=fleet first")
-        parts.append(pd.read_parquet(found[-1]))
+        parts.append(pd.read_parquet(max(found, key=lambda p: p.stat().st_mtime)))
     df = parts[0]
     for p in parts[1:]:
         df = df.merge(p.drop(columns=["n_baseline"], errors="ignore"), on="recording_id")
@@ -62,24 +66,38 @@ def main() -> None:
     feats = feature_columns(df.drop(columns=["baseline"]))
     df = df[~df["baseline"].astype(bool)].copy()
     df["split"] = df["recording_id"].map(split_of)
-    tr, te = df[df["split"] == "train"], df[df["split"] == "test"]
+    tr = df[df["split"] == "train"]
+    parts = {name: df[df["split"] == name] for name in ("val", "test")}
     y_tr = (tr["grade"] > 0).to_numpy(int)
-    y_te = (te["grade"] > 0).to_numpy(int)
-    snr = te["snr_db"].to_numpy(float)
     rel = [c for c in feats if c.startswith("rel_")] + ["tsa_noise_db"]
-    print(f"{len(tr)} training / {len(te)} test recordings (monitored), {len(feats)} features")
-    rows = {"rel_mod_z_max alone (no model)": _per_snr(y_te, te["rel_mod_z_max"].to_numpy(), snr)}
-    for name, cols in (("hgb, every feature", feats), ("hgb, baseline-relative only", rel),
-                       ("hgb, rel_mod_z_max + noise", ["rel_mod_z_max", "tsa_noise_db"])):
+    print(f"{len(tr)} training / {len(parts['val'])} validation / {len(parts['test'])} test recordings (monitored), "
+          f"{len(feats)} features")
+
+    def scored(score_of) -> dict:
+        return {name: _per_snr((p["grade"] > 0).to_numpy(int), score_of(p), p["snr_db"].to_numpy(float))
+                for name, p in parts.items()}
+
+    rows = {f"{c} alone (no model)": scored(lambda p, c=c: p[c].fillna(-np.inf).to_numpy())
+            for c in ("rel_mod_z_max", "rel_mf_z_max", "tsa_mod_z_max", "tsa_mf_z_max", "tsa_sector_band_z_max")
+            if c in df}
+    variants = [("hgb, every feature", feats), ("hgb, baseline-relative only", rel),
+                ("hgb, rel_mod_z_max + noise", ["rel_mod_z_max", "tsa_noise_db"])]
+    if "rel_mf_z_max" in df:
+        variants.append(("hgb, both statistics + noise", ["rel_mod_z_max", "rel_mf_z_max", "tsa_noise_db"]))
+    if "tsa_mf_z_max" in df:
+        variants.append(("hgb, the four learned statistics + noise",
+                         ["rel_mod_z_max", "rel_mf_z_max", "tsa_mod_z_max", "tsa_mf_z_max", "tsa_noise_db"]))
+    for name, cols in variants:
         m = HistGradientBoostingClassifier(max_iter=300, learning_rate=0.05, max_leaf_nodes=31,
                                            random_state=0).fit(tr[cols], y_tr)
-        rows[f"{name} ({len(cols)})"] = _per_snr(y_te, m.predict_proba(te[cols])[:, 1], snr)
-    levels = sorted(next(iter(rows.values())))
-    print("AUROC per recording, test units: " + " | ".join(f"{s:g} dB" for s in levels))
-    for name, per in rows.items():
-        print(f"  {name:40s} " + " | ".join(f"{per[s]:.3f}" for s in levels))
-    alone = rows["rel_mod_z_max alone (no model)"][10.0]
-    best = max(v[10.0] for k, v in rows.items() if k.startswith("hgb"))
+        rows[f"{name} ({len(cols)})"] = scored(lambda p, m=m, cols=cols: m.predict_proba(p[cols])[:, 1])
+    levels = sorted(next(iter(rows.values()))["test"])
+    for part in ("test", "val"):
+        print(f"AUROC per recording, {part} units: " + " | ".join(f"{s:g} dB" for s in levels))
+        for name, per in rows.items():
+            print(f"  {name:40s} " + " | ".join(f"{per[part][s]:.3f}" for s in levels))
+    alone = rows["rel_mod_z_max alone (no model)"]["test"][10.0]
+    best = max(v["test"][10.0] for k, v in rows.items() if k.startswith("hgb"))
     print(f"RESULT auroc_10db_statistic_alone={alone:.3f} auroc_10db_best_hgb={best:.3f} "
           f"ratio_best_hgb_over_statistic={best / alone:.3f} wall_s={time.perf_counter() - t0:.0f}")
 

@@ -114,7 +114,7 @@ def _detection(ds, units, tsa_angle: str, t0: float, subspace=None) -> None:
     d = detection_scores(ds, units, tsa_angle, progress=True, subspace=subspace)
     y = (d.grade > 0).to_numpy()
     out = {}
-    for col in ("tooth_z_max", "rel_band_sector_z_max", "rel_mod_z_max", "rel_mf_z_max"):
+    for col in ("tooth_z_max", "rel_band_sector_z_max", "rel_mod_z_max", "rel_mf_z_max", "tsa_mod_z_max", "tsa_mf_z_max"):
         if col not in d:
             continue
         for snr, g in d.groupby(d.snr_db.fillna(np.inf)):

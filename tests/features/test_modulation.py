@@ -189,3 +189,38 @@ def test_the_mean_direction_is_fitted_saved_and_optional():
                            mean_resultant_length=1.0)
     with pytest.raises(ValueError, match="mean direction"):
         ModulationSubspace.fit(np.vstack([d, -d]))
+
+
+def _tsa_result(rng, wave, revolutions: int, noise_rms: float):
+    """A TSAResult of ``revolutions`` copies of ``wave`` (one revolution) in white noise."""
+    from gearml.features.tsa import TSAResult
+    n = wave.size
+    revs = wave[None, :] + noise_rms * rng.standard_normal((revolutions, n))
+    return TSAResult(revs.mean(axis=0), np.arange(n) * 2 * np.pi / n, revolutions, n,
+                     np.arange(revolutions + 1, dtype=float), revs)
+
+
+def test_cold_statistics_need_no_baseline_and_find_the_tooth():
+    """No baseline: a perfect gear's mesh-periodic TSA in noise scores like noise (the cold
+    z-scores over 100 draws have mean about 0), the same TSA with a pit-like AM on tooth 11
+    names tooth 11 with both cold statistics far above that; modulation_columns gives the cold
+    columns without a baseline and NaN rel_ columns."""
+    from gearml.features.modulation import cold_modulation_statistics, modulation_columns
+    rng = np.random.default_rng(7)
+    spec, noise, B, sub = _am_fitted(rng, (0.8, 1.0))
+    n = 2 * K
+    H = np.zeros(K + 1, complex)
+    H[:K] = spec[:K]
+    h = np.fft.irfft(H, n=n) * n
+    healthy = [cold_modulation_statistics(_tsa_result(rng, h, 40, 0.05), Z, sub) for _ in range(100)]
+    z_h = np.array([c["tsa_mod_z_max"] for c in healthy])
+    mf_h = np.array([c["tsa_mf_z_max"] for c in healthy])
+    u = np.arange(n) * Z / n
+    rel = (u - 11 + Z / 2) % Z - Z / 2
+    pitted = h * (1.0 + 0.02 * np.exp(-0.5 * ((rel - 0.9) / 0.3) ** 2))
+    st = modulation_columns(_tsa_result(rng, pitted, 40, 0.05), None, Z, sub)
+    assert st["tsa_mod_tooth"] == 11 and st["tsa_mf_tooth"] == 11
+    assert st["tsa_mod_z_max"] > np.max(z_h) + 10 and st["tsa_mf_z_max"] > np.max(mf_h) + 5
+    assert np.isnan(st["rel_mod_z_max"]) and st["rel_mf_tooth"] == -1
+    # the max of 19 standardised scores of noise: centred a little above 0, never huge
+    assert 0.0 < np.median(mf_h) < 3.0 and np.max(z_h) < 10.0

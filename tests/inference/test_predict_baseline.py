@@ -71,12 +71,14 @@ def test_files_of_a_held_out_unit_score_as_in_training(units_model, tmp_path):
 def test_the_learned_modulation_statistic_is_an_input_rebuilt_from_the_card(units_model):
     """features.modulation: the subspace fitted on the training units' severe recordings only
     (2 units here), carried in the card with its mean direction, and its rel_mod_z_max and the
-    matched filter's rel_mf_z_max among the detector's inputs (the teeth they name are not)."""
+    matched filter's rel_mf_z_max, and their cold counterparts tsa_mod_z_max and tsa_mf_z_max,
+    among the detector's inputs (the teeth they name are not)."""
     from gearml.models.card import ModelCard
     root, res, ds, _ = units_model
     det = mlflow.pyfunc.load_model(f"models:/gearml-detector/{res['registered']['gearml-detector']}")
     cols = [c.name for c in det.metadata.get_input_schema().inputs]
-    assert {"rel_mod_z_max", "rel_mf_z_max"} <= set(cols) and not {"rel_mod_tooth", "rel_mf_tooth"} & set(cols)
+    assert {"rel_mod_z_max", "rel_mf_z_max", "tsa_mod_z_max", "tsa_mf_z_max"} <= set(cols)
+    assert not {"rel_mod_tooth", "rel_mf_tooth", "tsa_mod_tooth", "tsa_mf_tooth"} & set(cols)
     card = ModelCard.read(Path(mlflow.artifacts.download_artifacts(
         f"models:/gearml-detector/{res['registered']['gearml-detector']}")) / "extra_files" / "feature_config.json")
     run = mlflow.MlflowClient(res["tracking_uri"]).get_run(res["run_id"])

@@ -429,7 +429,9 @@ def modulation_table(dataset: Dataset, subspace: ModulationSubspace, cfg: Featur
     :func:`baseline_table` compares (cached, keyed also by the ``subspace``)."""
     man = require_units_design(dataset, "modulation statistics")
     feats, settings = _resolve(cfg)
-    key = feature_key(dataset, {"tsa_angle": settings["tsa_angle"], "subspace": subspace.to_dict()}, "modulation")
+    # the columns are in the key: a cache written before a statistic was added is not read for it
+    key = feature_key(dataset, {"tsa_angle": settings["tsa_angle"], "subspace": subspace.to_dict(),
+                                "columns": list(MODULATION_KEYS)}, "modulation")
     path = dataset.root / "features" / key / "modulation.parquet"
     if path.is_file():
         return pd.read_parquet(path)

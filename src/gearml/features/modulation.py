@@ -52,6 +52,19 @@ moderate 0.892 / 0.810). Everything is in the whitened domain of
 spread's ``sqrt(N_j)``; real and imaginary parts of each order of unit complex power are
 the real coordinates, each of variance 1/2).
 
+*Cold*: the same templates need no baseline where the gear is perfect. A healthy perfect
+gear's TSA is mesh-periodic, so its non-mesh orders hold only noise, and the recording's own
+mesh orders are its mesh waveform ``h``: :func:`cold_modulation_statistics` runs both
+statistics (``tsa_mod_z_max``, ``tsa_mf_z_max``) on the recording's TSA residual
+(:func:`gearml.features.tsa.residual_spectrum`: non-mesh orders over the revolution-to-
+revolution noise left in each), the templates cut to those orders, with the subspace learned
+from the baseline-relative coefficients. Measured on ``demo_units`` at 20 dB (40 units, folds
+of whole units, each statistic alone): AUROC 0.962 for the cold matched filter and 0.952 for
+the cold subspace energy, against 0.953 for the cold transfer-weighted sector energy
+``tsa_sector_band_z_max`` (slight pits 0.861 / 0.821 / 0.822). Like every cold statistic here it
+calls a real gear's own pitch and profile deviations a fault (issue #14); with the unit's
+baseline the ``rel_`` statistics do not.
+
 Conventions: ``w`` and ``noise`` are that module's orders 1 .. k-1; the angle grid has
 ``n = 2k`` samples a revolution; ``h`` keeps only the baseline spectrum's mesh orders
 ``m Z < k`` (the part a tooth modulates; the shaft orders of a 3-recording mean are mostly
@@ -67,10 +80,11 @@ import numpy as np
 
 from gearml.common.checks import positive_int, require
 from gearml.features.baseline import whitened_difference
+from gearml.features.tsa import residual_spectrum
 
 __all__ = ["BUMP_CENTRES_MESH_PERIODS", "BUMP_WIDTH_MESH_PERIODS", "MODULATION_KEYS", "N_BUMPS",
            "ModulationSubspace", "modulation_basis", "modulation_coefficients", "modulation_functions",
-           "modulation_columns", "modulation_statistics",
+           "cold_modulation_statistics", "modulation_columns", "modulation_statistics",
            "modulation_tooth_mf", "modulation_tooth_z"]
 
 #: Gaussian bumps spanning the modulation functions a(u), φ(u): their number, centres (mesh
@@ -79,7 +93,8 @@ N_BUMPS = 8
 BUMP_CENTRES_MESH_PERIODS = tuple(float(c) for c in np.linspace(0.0, 2.0, N_BUMPS))
 BUMP_WIDTH_MESH_PERIODS = 0.25
 #: keys of :func:`modulation_statistics`
-MODULATION_KEYS = ("rel_mod_z_max", "rel_mod_tooth", "rel_mf_z_max", "rel_mf_tooth")
+MODULATION_KEYS = ("rel_mod_z_max", "rel_mod_tooth", "rel_mf_z_max", "rel_mf_tooth",
+                   "tsa_mod_z_max", "tsa_mod_tooth", "tsa_mf_z_max", "tsa_mf_tooth")
 
 
 def _mesh_waveform(spectrum: np.ndarray, k: int, teeth: int) -> tuple[np.ndarray, np.ndarray]:
@@ -246,10 +261,23 @@ def modulation_functions(subspace: ModulationSubspace, u_mesh_periods) -> np.nda
     return np.einsum("plk,lu->pku", d, bumps)
 
 
-def modulation_tooth_z(white, baseline_spectrum, noise, teeth: int, subspace: ModulationSubspace) -> np.ndarray:
+def _kept(basis: np.ndarray, keep) -> np.ndarray:
+    """``basis`` (teeth x 2(k-1) x columns) with the orders outside ``keep`` ((k-1,) bool, or
+    None: all) set to 0 in both its real and its imaginary half."""
+    if keep is None:
+        return basis
+    keep = np.asarray(keep, bool)
+    require(2 * keep.size == basis.shape[1], "", "keep", keep.shape, f"must have one entry per order ({basis.shape[1] // 2})")
+    return basis * np.concatenate([keep, keep])[None, :, None]
+
+
+def modulation_tooth_z(white, baseline_spectrum, noise, teeth: int, subspace: ModulationSubspace,
+                       keep=None) -> np.ndarray:
     """(Z,) matched-subspace z-scores ``(2 E_k - p) / sqrt(2 p)`` of every pinion tooth
-    (module docstring): about N(0, 1)-like (a standardised χ²_p) for a healthy recording."""
-    basis = modulation_basis(baseline_spectrum, noise, teeth) @ subspace.matrix     # (Z, 2(k-1), p)
+    (module docstring): about N(0, 1)-like (a standardised χ²_p) for a healthy recording.
+    ``keep``: (k-1,) bool, the orders ``white`` holds (None: all); the templates are cut to
+    them (the cold residual has no mesh orders)."""
+    basis = _kept(modulation_basis(baseline_spectrum, noise, teeth), keep) @ subspace.matrix   # (Z, 2(k-1), p)
     w = _stack(white)
     require(w.size == basis.shape[1], "", "white", np.asarray(white).shape,
             f"must have noise.size = {basis.shape[1] // 2} orders")
@@ -264,14 +292,17 @@ def modulation_tooth_z(white, baseline_spectrum, noise, teeth: int, subspace: Mo
     return z
 
 
-def modulation_tooth_mf(white, baseline_spectrum, noise, teeth: int, subspace: ModulationSubspace) -> np.ndarray:
+def modulation_tooth_mf(white, baseline_spectrum, noise, teeth: int, subspace: ModulationSubspace,
+                        keep=None) -> np.ndarray:
     """(Z,) one-sided matched-filter statistics ``sqrt(2) <w, s_k> / ||s_k||`` of every pinion
     tooth on the subspace's :attr:`~ModulationSubspace.mean_direction` (module docstring):
     N(0, 1) for a healthy recording, large and positive where the tooth's modulation has a
-    pit's sign. NaN for a tooth without a template (a baseline without mesh content)."""
+    pit's sign. NaN for a tooth without a template (a baseline without mesh content).
+    ``keep`` as in :func:`modulation_tooth_z`."""
     require(subspace.mean_direction is not None, "ModulationSubspace", "mean_direction", None,
             "is needed by the matched filter (refit the subspace)")
-    s = modulation_basis(baseline_spectrum, noise, teeth) @ np.asarray(subspace.mean_direction, float)  # (Z, 2(k-1))
+    mu = np.asarray(subspace.mean_direction, float)[:, None]
+    s = (_kept(modulation_basis(baseline_spectrum, noise, teeth), keep) @ mu)[..., 0]              # (Z, 2(k-1))
     w = _stack(white)
     require(w.size == s.shape[1], "", "white", np.asarray(white).shape,
             f"must have noise.size = {s.shape[1] // 2} orders")
@@ -289,17 +320,39 @@ def _largest(values: np.ndarray, key: str, tooth_key: str) -> dict:
     return {key: float(values[best]), tooth_key: float(best)}
 
 
-def modulation_statistics(white, baseline_spectrum, noise, teeth: int, subspace: ModulationSubspace) -> dict:
-    """:data:`MODULATION_KEYS`: the largest tooth z-score of :func:`modulation_tooth_z` and
-    of :func:`modulation_tooth_mf`, each with its tooth (NaN and -1 where no tooth has a
-    template, and for the matched filter where the subspace has no mean direction)."""
-    out = _largest(modulation_tooth_z(white, baseline_spectrum, noise, teeth, subspace), "rel_mod_z_max", "rel_mod_tooth")
+def _nan_columns(prefix: str) -> dict:
+    return {f"{prefix}mod_z_max": float("nan"), f"{prefix}mod_tooth": -1.0,
+            f"{prefix}mf_z_max": float("nan"), f"{prefix}mf_tooth": -1.0}
+
+
+def modulation_statistics(white, baseline_spectrum, noise, teeth: int, subspace: ModulationSubspace,
+                          keep=None, prefix: str = "rel_") -> dict:
+    """``<prefix>mod_z_max`` / ``_tooth`` and ``<prefix>mf_z_max`` / ``_tooth``: the largest
+    tooth z-score of :func:`modulation_tooth_z` and of :func:`modulation_tooth_mf`, each with
+    its tooth (NaN and -1 where no tooth has a template, and for the matched filter where the
+    subspace has no mean direction). ``keep`` as in :func:`modulation_tooth_z`."""
+    out = _largest(modulation_tooth_z(white, baseline_spectrum, noise, teeth, subspace, keep),
+                   f"{prefix}mod_z_max", f"{prefix}mod_tooth")
     if subspace.mean_direction is None:
-        out.update(rel_mf_z_max=float("nan"), rel_mf_tooth=-1.0)
+        out.update({f"{prefix}mf_z_max": float("nan"), f"{prefix}mf_tooth": -1.0})
     else:
-        out.update(_largest(modulation_tooth_mf(white, baseline_spectrum, noise, teeth, subspace),
-                            "rel_mf_z_max", "rel_mf_tooth"))
+        out.update(_largest(modulation_tooth_mf(white, baseline_spectrum, noise, teeth, subspace, keep),
+                            f"{prefix}mf_z_max", f"{prefix}mf_tooth"))
     return out
+
+
+def cold_modulation_statistics(pinion_tsa, teeth: int, subspace: ModulationSubspace) -> dict:
+    """The same two statistics with no baseline (``tsa_mod_*``, ``tsa_mf_*``), on the
+    recording's own TSA residual (module docstring, *Cold*): NaN and -1 where the TSA's noise
+    cannot be estimated."""
+    spec = residual_spectrum(pinion_tsa, teeth)
+    if spec is None:
+        return _nan_columns("tsa_")
+    k = spec.spectrum.size - 1                         # orders 1 .. k-1 (Nyquist excluded)
+    keep = spec.nonmesh[1:k]
+    noise = spec.noise[1:k]
+    white = np.where(keep, spec.spectrum[1:k] / np.sqrt(noise), 0.0)
+    return modulation_statistics(white, spec.spectrum, noise, teeth, subspace, keep, prefix="tsa_")
 
 
 def modulation_columns(pinion_tsa, pinion_baseline, teeth: int, subspace: ModulationSubspace) -> dict:
@@ -307,9 +360,13 @@ def modulation_columns(pinion_tsa, pinion_baseline, teeth: int, subspace: Modula
     (:class:`~gearml.features.tsa.TSAResult`) against its unit's pinion
     :class:`~gearml.features.baseline.TSABaseline` at its operating point, through
     :func:`~gearml.features.baseline.whitened_difference` and :func:`modulation_statistics`;
-    NaN and -1 where either is None. The one code path of the training features and of
-    ``gearml.predict``, so their inputs are the same."""
-    if pinion_tsa is None or pinion_baseline is None:
-        return {"rel_mod_z_max": float("nan"), "rel_mod_tooth": -1.0, "rel_mf_z_max": float("nan"), "rel_mf_tooth": -1.0}
+    and the cold statistics of :func:`cold_modulation_statistics` on the TSA alone; NaN and -1
+    where the TSA (every column) or the baseline (the ``rel_`` ones) is None. The one code path
+    of the training features and of ``gearml.predict``, so their inputs are the same."""
+    if pinion_tsa is None:
+        return {**_nan_columns("rel_"), **_nan_columns("tsa_")}
+    out = cold_modulation_statistics(pinion_tsa, teeth, subspace)
+    if pinion_baseline is None:
+        return {**_nan_columns("rel_"), **out}
     wd = whitened_difference(pinion_tsa, pinion_baseline, teeth)
-    return modulation_statistics(wd.white, pinion_baseline.spectrum, wd.noise, teeth, subspace)
+    return {**modulation_statistics(wd.white, pinion_baseline.spectrum, wd.noise, teeth, subspace), **out}

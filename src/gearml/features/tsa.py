@@ -78,7 +78,9 @@ __all__ = [
     "tooth_sector_statistics",
     "tsa_residual_image",
     "TSASignals",
+    "ResidualSpectrum",
     "WhitenedResidual",
+    "residual_spectrum",
     "whitened_residual",
     "envelope_spectrum",
     "fm4",
@@ -527,6 +529,28 @@ def _tsa_noise_spectrum(result: TSAResult, z: int):
     if not np.any(noise[nonmesh] > 0):
         return None
     return Y, np.where(noise > 0, noise, np.min(noise[noise > 0])), nonmesh
+
+
+class ResidualSpectrum(NamedTuple):
+    """The TSA's order spectrum and the noise power left in each order
+    (:func:`residual_spectrum`), in :func:`gearml.features.baseline.tsa_spectrum`'s scaling."""
+
+    spectrum: np.ndarray   #: (spr // 2 + 1,) complex ``rfft(tsa) / spr``
+    noise: np.ndarray      #: (spr // 2 + 1,) revolution-to-revolution scatter of each order / M (same scaling)
+    nonmesh: np.ndarray    #: (spr // 2 + 1,) bool: the orders a perfect gear leaves to noise (not 0, mesh, Nyquist)
+
+
+def residual_spectrum(result: TSAResult, teeth: int) -> ResidualSpectrum | None:
+    """The TSA's spectrum, its noise per order and the non-mesh mask (the inputs of
+    :func:`whitened_residual` before the division); None when the noise cannot be estimated
+    (fewer than 2 revolutions, fewer than 2 samples a tooth, no noise)."""
+    z = positive_int("", "teeth", teeth, 1)
+    spec = _tsa_noise_spectrum(result, z)
+    if spec is None:
+        return None
+    Y, noise, nonmesh = spec
+    spr = result.samples_per_rev
+    return ResidualSpectrum(Y / spr, noise / spr ** 2, nonmesh)
 
 
 class WhitenedResidual(NamedTuple):

@@ -24,7 +24,7 @@ __all__ = ["NON_FEATURE_COLUMNS", "ONSET_FALSE_ALARM_RATE", "baseline_metrics", 
 
 # a sector index (which tooth) is a location, not evidence of a fault
 NON_FEATURE_COLUMNS = set(LABEL_COLUMNS) | {"window", "split", "rel_sector_argmax", "rel_wheel_sector_argmax",
-                                               "rel_mod_tooth", "rel_mf_tooth"}
+                                               "rel_mod_tooth", "rel_mf_tooth", "tsa_mod_tooth", "tsa_mf_tooth"}
 
 
 def feature_columns(table: pd.DataFrame) -> list[str]:
