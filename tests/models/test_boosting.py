@@ -74,3 +74,36 @@ def test_settings_reach_the_estimator(kind):
         else:
             assert (p["n_estimators"], p["max_depth"], p["max_leaves"], p["n_jobs"]) == (11, 6, 5, 1)
         assert make(kind, max_depth=3).get_params()["max_depth"] == 3
+
+
+def _family_split(n, rng):
+    from gearml.models.evaluation import task_labels
+    from gearml.models.family import Split
+    faulty = np.arange(n) % 2 == 1
+    rows = pd.DataFrame({
+        "recording_id": [f"r{i}" for i in range(n)], "window": 0,
+        "fault_type": np.where(faulty, "pitting", "healthy"), "grade": np.where(faulty, 3, 0),
+        "grade_name": np.where(faulty, "severe", "healthy"), "pitted_area_fraction": np.where(faulty, 0.2, 0.0),
+        "rel_mf_z_max": rng.normal(0.0, 1.0, n) + 2.0 * faulty, "tsa_rms": rng.normal(1.0, 0.2, n),
+        "time_kurtosis": rng.normal(3.0, 0.1, n)})
+    return Split(rows, rows, task_labels(rows, [0, 3]))
+
+
+def test_the_detector_can_have_its_own_columns():
+    """model.detector_columns: the detector sees only the columns with those prefixes (and
+    predicts from them), the grader and area regressor every model column; from the config
+    dict too; prefixes that match no model column are refused, naming the key."""
+    from gearml.models.boosting import BoostingConfig, BoostingFamily
+    rng = np.random.default_rng(0)
+    train, val = _family_split(200, rng), _family_split(80, rng)
+    fam = BoostingFamily.from_config({"kind": "hgb", "n_estimators": 20, "learning_rate": 0.1, "max_depth": None,
+                                      "max_leaf_nodes": 8, "columns": None, "detector_columns": ["rel_mf_"]},
+                                     seed=0, num_threads=1).fit(train, val, 2)
+    assert fam.detector_columns_ == ["rel_mf_z_max"] and list(fam.detector_.feature_names_in_) == ["rel_mf_z_max"]
+    assert set(fam.grader_.feature_names_in_) == {"rel_mf_z_max", "tsa_rms", "time_kurtosis"}
+    p = fam.calibrate(val, "none").predict(val.inputs).p_faulty
+    np.testing.assert_array_equal(p, fam.detector_.predict_proba(val.inputs[["rel_mf_z_max"]])[:, 1])
+    with pytest.raises(ValueError, match=r"model.detector_columns = \['wheel_'\]: none of the model's columns"):
+        BoostingFamily(BoostingConfig(n_estimators=5, detector_columns=("wheel_",)), n_jobs=1).fit(train, val, 2)
+    with pytest.raises(ValueError, match=r"model.detector_columns = \[\]: must be a non-empty list"):
+        BoostingConfig(detector_columns=())

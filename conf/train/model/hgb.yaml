@@ -11,3 +11,6 @@ calibration: sigmoid
 # feature columns used: those starting with one of these prefixes, e.g. [rel_] for the
 # baseline-relative statistics only; null: every feature column
 columns: null
+# the detector's own columns, the same prefix rule within `columns` (null: the detector uses
+# `columns` too), e.g. [rel_mf_, tsa_mf_] for the matched filters alone
+detector_columns: null

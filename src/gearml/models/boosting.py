@@ -90,11 +90,17 @@ class BoostingConfig:
     # column). A few self-calibrated statistics generalise to new units where a hundred
     # raw levels let a small training set be memorised.
     columns: tuple[str, ...] | None = None
+    # the detector's own columns, the same prefix rule applied to ``columns``' set (None: the
+    # detector uses ``columns`` too). Detection can rest on a few self-calibrated statistics
+    # while grading needs the levels (README, *A learned matched-subspace detector*).
+    detector_columns: tuple[str, ...] | None = None
 
     def __post_init__(self):
         choice("model", "kind", self.kind, BOOSTING_KINDS, f"choose one of {list(BOOSTING_KINDS)}")
-        if self.columns is not None and (not self.columns or not all(isinstance(c, str) and c for c in self.columns)):
-            raise ValueError(f"model.columns = {list(self.columns)!r}: must be a non-empty list of column prefixes or null")
+        for key in ("columns", "detector_columns"):
+            v = getattr(self, key)
+            if v is not None and (not v or not all(isinstance(c, str) and c for c in v)):
+                raise ValueError(f"model.{key} = {list(v)!r}: must be a non-empty list of column prefixes or null")
 
     def estimator_kw(self, seed: int, n_jobs: int) -> dict:
         return dict(seed=seed, n_estimators=self.n_estimators, learning_rate=self.learning_rate,
@@ -133,12 +139,13 @@ class BoostingFamily:
         if device not in ("auto", "cpu"):
             raise ValueError(f"trainer.device = {device!r}: the boosting family trains on the CPU only "
                              "(trainer.device=cpu or auto)")
-        md, cols = model.get("max_depth"), model.get("columns")
+        md, cols, det = model.get("max_depth"), model.get("columns"), model.get("detector_columns")
         return cls(BoostingConfig(kind=str(model["kind"]), n_estimators=int(model["n_estimators"]),
                                   learning_rate=float(model["learning_rate"]),
                                   max_depth=None if md is None else int(md),
                                   max_leaf_nodes=int(model["max_leaf_nodes"]),
-                                  columns=None if cols is None else tuple(str(c) for c in cols)),
+                                  columns=None if cols is None else tuple(str(c) for c in cols),
+                                  detector_columns=None if det is None else tuple(str(c) for c in det)),
                    seed=int(seed), n_jobs=int(num_threads))
 
     def fit(self, train: Split, val: Split, n_grades: int, *, on_epoch=None, progress: bool = False):
@@ -152,9 +159,14 @@ class BoostingFamily:
         if not self.columns_:
             raise ValueError(f"model.columns = {list(prefixes)!r}: no feature column starts with any of them "
                              f"(columns: {feature_columns(X)[:8]} ...)")
-        X = X[self.columns_]
+        det = self.config.detector_columns
+        self.detector_columns_ = self.columns_ if det is None else [c for c in self.columns_ if c.startswith(det)]
+        if not self.detector_columns_:
+            raise ValueError(f"model.detector_columns = {list(det)!r}: none of the model's columns starts with "
+                             f"any of them (columns: {self.columns_[:8]} ...)")
         self.detector_ = make_classifier(kind, **kw).fit(
-            X, y.detect, sample_weight=compute_sample_weight("balanced", y.detect))
+            X[self.detector_columns_], y.detect, sample_weight=compute_sample_weight("balanced", y.detect))
+        X = X[self.columns_]
         gm = y.grade >= 0
         self.grader_ = make_classifier(kind, **kw).fit(
             X[gm], y.grade[gm], sample_weight=compute_sample_weight("balanced", y.grade[gm]))
@@ -171,7 +183,7 @@ class BoostingFamily:
         for lightgbm and xgboost (which have none). ``method`` none: the raw detector; auto:
         the map with the lowest out-of-fold Brier score on the validation units
         (:func:`~gearml.models.calibration.resolve_calibration`, kept in ``calibration_choice_``)."""
-        X, w = val.inputs[self.columns_], recording_weights(val.rows.recording_id)
+        X, w = val.inputs[self.detector_columns_], recording_weights(val.rows.recording_id)
         self.calibration_choice_ = resolve_calibration(method, self.detector_, X, val.labels.detect, val.rows, w)
         method = self.calibration_choice_.method
         self.calibrated_ = None if method == "none" else calibrated_classifier(
@@ -189,16 +201,17 @@ class BoostingFamily:
         pg = np.zeros((len(inputs), self.n_grades_))
         # the grader knows only the grades it saw in training: place them among all grades
         pg[:, np.asarray(self.grader_.classes_, int)] = self.grader_.predict_proba(X)
-        return Predictions(self.detect_model_.predict_proba(X)[:, 1], pg, self.area_.predict(X))
+        p = self.detect_model_.predict_proba(inputs[self.detector_columns_])[:, 1]
+        return Predictions(p, pg, self.area_.predict(X))
 
     def importances(self, split: Split) -> pd.DataFrame | None:
         """Permutation importance of the detector on ``split`` (works for every kind)."""
         y = split.labels.detect
         if len(np.unique(y)) < 2:
             return None
-        r = permutation_importance(self.detector_, split.inputs[self.columns_], y, n_repeats=3,
+        r = permutation_importance(self.detector_, split.inputs[self.detector_columns_], y, n_repeats=3,
                                    random_state=self.seed, scoring="balanced_accuracy")
-        return pd.DataFrame({"feature": self.columns_, "importance": r.importances_mean}
+        return pd.DataFrame({"feature": self.detector_columns_, "importance": r.importances_mean}
                             ).sort_values("importance", ascending=False)
 
     def log_diagnostics(self, val: Split, test: Split, test_pred: Predictions, grade_names) -> None:
@@ -217,9 +230,9 @@ class BoostingFamily:
             mlflow.log_artifact(str(path), "tables")
 
     def log_models(self, test_inputs: pd.DataFrame, extra_files: dict[str, list[str]]) -> dict:
-        example = test_inputs[self.columns_].head(3)
-        return {"detect": self._log(self.detect_model_, "detector", example, extra_files["detect"]),
-                "grade": self._log(self.grader_, "grader", example, extra_files["grade"])}
+        detect, grade = (test_inputs[c].head(3) for c in (self.detector_columns_, self.columns_))
+        return {"detect": self._log(self.detect_model_, "detector", detect, extra_files["detect"]),
+                "grade": self._log(self.grader_, "grader", grade, extra_files["grade"])}
 
     def _log(self, est, name: str, example: pd.DataFrame, extra_files: list[str]):
         import mlflow   # lazy, as above
