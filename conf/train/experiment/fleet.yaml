@@ -8,8 +8,10 @@ defaults:
 features:
   tsa_angle: speed
   baseline: true
-  # the learned matched-subspace statistic (gearml.features.modulation): +0.03 AUROC at 10
-  # and 20 dB on the fleet's held-out units (README, "A learned matched-subspace detector")
+  # the learned matched-subspace statistics (gearml.features.modulation): rel_mod_z_max, the
+  # one-sided matched filter rel_mf_z_max and their cold counterparts tsa_mod_z_max and
+  # tsa_mf_z_max; held-out AUROC at 10 / 20 dB 0.723 / 0.934 with the first (session 12),
+  # 0.776 / 0.944 with all four (session 13; README, "A learned matched-subspace detector")
   modulation: true
 model:
   # 2,160 validation recordings: past the ~1,000 below which the sigmoid is the robust choice
