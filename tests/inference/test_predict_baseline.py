@@ -11,9 +11,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from gearml.datasets.store import open_dataset
 from gearml.inference.predict import PredictConfigError, predict
-from predict_setup import _cfg
+from predict_setup import _cfg, units_model_files
 
 
 @pytest.fixture(scope="module")
@@ -23,25 +22,10 @@ def units_model(ci_units_root, tmp_path_factory):
     300 rpm), and each unit's
     recordings written as NPZ files (accel, tach, speed channels): ``<root>/files/<unit>/
     {baseline,monitored}/<recording_id>.npz``."""
-    from gearml._app import compose_config
-    from gearml.training.run import train
     root = tmp_path_factory.mktemp("units_predict")
-    shutil.copytree(ci_units_root, root, dirs_exist_ok=True)
-    cfg = compose_config("train", ["data=demo_units", "data.dataset=${data_root}/datasets/ci_units",
-                                   f"data_root={root}", f"logger.tracking_uri=sqlite:///{root}/mlflow.db",
-                                   "features.baseline=true", "features.modulation=true",
-                                   "features.tsa_angle=speed", "model.n_estimators=20", "trainer.progress=false"])
-    cfg["_cwd"] = str(root)
-    res = train(cfg)
-    ds = open_dataset(root / "datasets" / "ci_units")
-    for i, row in enumerate(ds.manifest.to_dict("records")):
-        x = ds.signals(i)
-        d = root / "files" / row["unit_id"] / ("baseline" if row["baseline"] else "monitored")
-        d.mkdir(parents=True, exist_ok=True)
-        np.savez(d / f"{row['recording_id']}.npz", accel=x[0], tach=x[1], speed=x[2], fs_hz=ds.fs_hz)
-    local = mlflow.artifacts.download_artifacts(run_id=res["run_id"], artifact_path="tables",
-                                                tracking_uri=res["tracking_uri"])
-    test_pred = pd.read_parquet(Path(local) / "test_predictions.parquet")
+    res, ds, test_pred = units_model_files(
+        ci_units_root, root, ["features.baseline=true", "features.modulation=true"],
+        lambda row: Path(row["unit_id"]) / ("baseline" if row["baseline"] else "monitored"))
     return root, res, ds, test_pred
 
 

@@ -46,19 +46,19 @@ def test_fit_subspace_needs_coefficients_and_says_why():
         fit_subspace(pd.DataFrame({"recording_id": ["a"], **cols}))
 
 
-def test_modulation_without_the_baseline_is_a_config_error(ci_units_root, tmp_path):
-    """features.modulation compares a recording with its unit's baseline: alone it is refused
-    with the reason (a TrainConfigError, exit 2 from the command line)."""
+def test_modulation_on_a_design_without_units_is_a_config_error(ci_root, tmp_path):
+    """features.modulation fits its subspace on training units' pitted recordings: on a
+    dataset that is not a units design it is refused with the reason (a TrainConfigError,
+    exit 2 from the command line), before any feature is computed."""
     import shutil
 
     from gearml._app import compose_config
     from gearml.training.run import TrainConfigError, train
     root = tmp_path / "root"
-    shutil.copytree(ci_units_root, root)
-    cfg = compose_config("train", ["data=demo_units", "data.dataset=${data_root}/datasets/ci_units",
-                                   f"data_root={root}", f"logger.tracking_uri=sqlite:///{root}/mlflow.db",
-                                   "features.modulation=true", "features.baseline=false",
-                                   "features.tsa_angle=speed", "trainer.progress=false"])
+    shutil.copytree(ci_root, root)
+    cfg = compose_config("train", ["experiment=train_ci", f"data_root={root}",
+                                   f"logger.tracking_uri=sqlite:///{root}/mlflow.db",
+                                   "features.modulation=true", "trainer.progress=false"])
     cfg["_cwd"] = str(root)
-    with pytest.raises(TrainConfigError, match="features.modulation = true needs features.baseline = true"):
+    with pytest.raises(TrainConfigError, match="features.modulation = true: dataset .* is not a units design"):
         train(cfg)

@@ -17,6 +17,9 @@ image:                 # CNN input: Kaiser(256, beta 5) STFT -> fixed-size dB im
 # true: add each recording's statistics against its own unit's healthy baseline (units
 # designs, boosting): the model then serves the baseline-relative task
 baseline: false
-# true (needs baseline: true): add the learned matched-subspace statistic of the tooth's mesh
-# modulation (gearml.features.modulation), fitted on the training units' pitted recordings
+# true (units designs): add the learned matched-subspace statistics of the tooth's mesh
+# modulation (gearml.features.modulation), fitted on the training units' pitted recordings:
+# with baseline: true against each unit's baseline (rel_mod_*, rel_mf_*) and on the recording's
+# own TSA residual (tsa_mod_*, tsa_mf_*); with baseline: false (a cold model) the tsa_ ones
+# only, the subspace fitted on the training recordings' own residuals
 modulation: false

@@ -41,7 +41,8 @@ from gearml.datasets.store import Dataset, require_units_design
 from gearml.features.baseline import (BASELINE_COLUMNS, baseline_columns, recording_tsas, tsa_baseline,
                                       whitened_difference)
 from gearml.features.config import FeatureConfig
-from gearml.features.modulation import (MODULATION_KEYS, ModulationSubspace, modulation_basis,
+from gearml.features.modulation import (COLD_MODULATION_KEYS, MODULATION_KEYS, ModulationSubspace,
+                                        cold_modulation_coefficients, cold_modulation_statistics, modulation_basis,
                                         modulation_coefficients, modulation_columns)
 from gearml.features.scalar import scalar_features
 from gearml.features.spectral import spectrogram_image
@@ -290,6 +291,39 @@ def _unit_modulation_coefficient_rows(root: str, rows: list[dict], feats: Featur
     return out
 
 
+def _own_tsas(root: str, rows: list[dict], feats: FeatureConfig, teeth: tuple[int, int], channels: list[str],
+              fs: float, ids):
+    """``(row, pinion TSA)`` of the recordings ``ids`` of one unit (``rows``), no baseline read."""
+    shards: dict[str, np.ndarray] = {}
+    for r in rows:
+        if r["recording_id"] in ids:
+            arr = shards.setdefault(r["shard"], np.load(Path(root) / r["shard"], mmap_mode="r"))
+            yield r, _recording_tsas(arr[r["shard_row"]], channels, fs, feats, teeth)[0]
+
+
+def _unit_cold_coefficient_rows(root: str, rows: list[dict], feats: FeatureConfig, teeth: tuple[int, int],
+                                channels: list[str], fs: float, ids) -> list[dict]:
+    """The cold modulation coefficients (``c0`` .. ``c15``,
+    :func:`gearml.features.modulation.cold_modulation_coefficients`) of the recordings ``ids``
+    of one unit at their labelled tooth (no columns where the TSA's noise cannot be estimated)."""
+    out = []
+    for r, tsa in _own_tsas(root, rows, feats, teeth, channels, fs, ids):
+        row = {"recording_id": r["recording_id"]}
+        c = cold_modulation_coefficients(tsa, teeth[0], int(r["faulty_tooth"])) if tsa is not None else None
+        if c is not None:
+            row.update({f"c{i}": float(v) for i, v in enumerate(c)})
+        out.append(row)
+    return out
+
+
+def _unit_cold_modulation_rows(root: str, rows: list[dict], feats: FeatureConfig, teeth: tuple[int, int],
+                               channels: list[str], fs: float, subspace: dict, ids) -> list[dict]:
+    """:data:`COLD_MODULATION_KEYS` of the recordings ``ids`` of one unit, from their own TSAs."""
+    sub = ModulationSubspace.from_dict(subspace)
+    return [{"recording_id": r["recording_id"], **cold_modulation_statistics(tsa, teeth[0], sub)}
+            for r, tsa in _own_tsas(root, rows, feats, teeth, channels, fs, ids)]
+
+
 def _unit_modulation_rows(root: str, rows: list[dict], feats: FeatureConfig, teeth: tuple[int, int],
                           channels: list[str], fs: float, subspace: dict, ids) -> list[dict]:
     """The matched-subspace statistics (:data:`MODULATION_KEYS`) of the recordings ``ids`` of
@@ -389,12 +423,14 @@ def _unit_jobs(dataset: Dataset, man: pd.DataFrame, feats: FeatureConfig, *extra
 
 def modulation_coefficient_table(dataset: Dataset, recording_ids, cfg: FeatureConfig | dict | None = None,
                                  n_jobs: int | None = -1, progress: bool = True,
-                                 executor: ExecutorConfig | None = None) -> pd.DataFrame:
+                                 executor: ExecutorConfig | None = None, cold: bool = False) -> pd.DataFrame:
     """The modulation coefficients (:func:`gearml.features.modulation.modulation_coefficients`,
     columns ``c0`` .. ``c15``) of the pitted recordings ``recording_ids`` of a units design at
-    their labelled ``faulty_tooth``, each against its unit's baseline at its operating point:
-    what :meth:`~gearml.features.modulation.ModulationSubspace.fit` learns from (cached,
-    keyed also by the recordings asked for)."""
+    their labelled ``faulty_tooth``, each against its unit's baseline at its operating point
+    (``cold``: of each recording's own TSA residual, no baseline:
+    :func:`~gearml.features.modulation.cold_modulation_coefficients`): what
+    :meth:`~gearml.features.modulation.ModulationSubspace.fit` learns from (cached, keyed also
+    by the recordings asked for)."""
     man = require_units_design(dataset, "modulation coefficients")
     ids = set(recording_ids)
     sel = man[man.recording_id.isin(ids)]
@@ -406,40 +442,43 @@ def modulation_coefficient_table(dataset: Dataset, recording_ids, cfg: FeatureCo
                          f"{int(bad.faulty_tooth.iloc[0])}: modulation coefficients need a pitted tooth")
     feats, settings = _resolve(cfg)
     asked = hashlib.sha256("\n".join(sorted(ids)).encode()).hexdigest()[:16]
-    key = feature_key(dataset, {"tsa_angle": settings["tsa_angle"], "recordings": asked}, "modulation_fit")
+    key = feature_key(dataset, {"tsa_angle": settings["tsa_angle"], "recordings": asked, **({"cold": True} if cold else {})},
+                      "modulation_fit")
     path = dataset.root / "features" / key / "modulation_fit.parquet"
     if path.is_file():
         return pd.read_parquet(path)
     units = man[man.unit_id.isin(set(sel.unit_id))]
     jobs = _unit_jobs(dataset, units, feats, ids)
-    parts = _map_shards(_unit_modulation_coefficient_rows, jobs, _executor(n_jobs, executor), "modulation coefficients",
-                        progress)
+    parts = _map_shards(_unit_cold_coefficient_rows if cold else _unit_modulation_coefficient_rows, jobs,
+                        _executor(n_jobs, executor), "modulation coefficients", progress)
     table = pd.DataFrame([r for part in parts for r in part])
     atomic_write_parquet(path, table)
     atomic_write_json(path.with_name("feature_config.json"),
-                      {"kind": "modulation_fit", "config": settings, "recordings": sorted(ids)})
+                      {"kind": "modulation_fit", "config": settings, "cold": cold, "recordings": sorted(ids)})
     return table
 
 
 def modulation_table(dataset: Dataset, subspace: ModulationSubspace, cfg: FeatureConfig | dict | None = None,
                      n_jobs: int | None = -1, progress: bool = True,
-                     executor: ExecutorConfig | None = None) -> pd.DataFrame:
+                     executor: ExecutorConfig | None = None, cold: bool = False) -> pd.DataFrame:
     """The learned matched-subspace statistics (:data:`MODULATION_KEYS`) of every monitored
     recording of a units design against its own unit's baseline at its operating point, as
-    :func:`baseline_table` compares (cached, keyed also by the ``subspace``)."""
+    :func:`baseline_table` compares (``cold``: only :data:`COLD_MODULATION_KEYS`, from each
+    recording's own TSA, no baseline read); cached, keyed also by the ``subspace``."""
     man = require_units_design(dataset, "modulation statistics")
     feats, settings = _resolve(cfg)
     # the columns are in the key: a cache written before a statistic was added is not read for it
+    columns = COLD_MODULATION_KEYS if cold else MODULATION_KEYS
     key = feature_key(dataset, {"tsa_angle": settings["tsa_angle"], "subspace": subspace.to_dict(),
-                                "columns": list(MODULATION_KEYS)}, "modulation")
+                                "columns": list(columns)}, "modulation")
     path = dataset.root / "features" / key / "modulation.parquet"
     if path.is_file():
         return pd.read_parquet(path)
     ids = set(man.recording_id[~man.baseline.astype(bool)])
     jobs = _unit_jobs(dataset, man, feats, subspace.to_dict(), ids)
-    parts = _map_shards(_unit_modulation_rows, jobs, _executor(n_jobs, executor), "modulation statistics",
-                        progress)
-    table = pd.DataFrame([r for part in parts for r in part], columns=["recording_id", *MODULATION_KEYS])
+    parts = _map_shards(_unit_cold_modulation_rows if cold else _unit_modulation_rows, jobs,
+                        _executor(n_jobs, executor), "modulation statistics", progress)
+    table = pd.DataFrame([r for part in parts for r in part], columns=["recording_id", *columns])
     atomic_write_parquet(path, table)
     atomic_write_json(path.with_name("feature_config.json"),
                       {"kind": "modulation", "config": settings, "subspace": subspace.to_dict()})

@@ -55,9 +55,10 @@ class FeatureConfig:
     # healthy baseline (gearml.features.baseline; units designs, boosting); the model then
     # serves the baseline-relative task (ModelCard.monitoring)
     baseline: bool = False
-    # true (with baseline): add the learned matched-subspace statistic of the tooth's mesh
-    # modulation (gearml.features.modulation: rel_mod_z_max), its subspace fitted on the
-    # training units' pitted recordings and carried in the model card
+    # true (units designs): add the learned matched-subspace statistics of the tooth's mesh
+    # modulation (gearml.features.modulation), the subspace fitted on the training units'
+    # pitted recordings and carried in the model card; with baseline the rel_ statistics and
+    # the cold tsa_ ones, without (a cold model) the tsa_ ones, fitted on own residuals
     modulation: bool = False
 
     @classmethod

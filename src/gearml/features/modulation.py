@@ -82,9 +82,9 @@ from gearml.common.checks import positive_int, require
 from gearml.features.baseline import whitened_difference
 from gearml.features.tsa import residual_spectrum
 
-__all__ = ["BUMP_CENTRES_MESH_PERIODS", "BUMP_WIDTH_MESH_PERIODS", "MODULATION_KEYS", "N_BUMPS",
+__all__ = ["BUMP_CENTRES_MESH_PERIODS", "BUMP_WIDTH_MESH_PERIODS", "COLD_MODULATION_KEYS", "MODULATION_KEYS", "N_BUMPS",
            "ModulationSubspace", "modulation_basis", "modulation_coefficients", "modulation_functions",
-           "cold_modulation_statistics", "modulation_columns", "modulation_statistics",
+           "cold_modulation_coefficients", "cold_modulation_statistics", "modulation_columns", "modulation_statistics",
            "modulation_tooth_mf", "modulation_tooth_z"]
 
 #: Gaussian bumps spanning the modulation functions a(u), φ(u): their number, centres (mesh
@@ -93,8 +93,8 @@ N_BUMPS = 8
 BUMP_CENTRES_MESH_PERIODS = tuple(float(c) for c in np.linspace(0.0, 2.0, N_BUMPS))
 BUMP_WIDTH_MESH_PERIODS = 0.25
 #: keys of :func:`modulation_statistics`
-MODULATION_KEYS = ("rel_mod_z_max", "rel_mod_tooth", "rel_mf_z_max", "rel_mf_tooth",
-                   "tsa_mod_z_max", "tsa_mod_tooth", "tsa_mf_z_max", "tsa_mf_tooth")
+COLD_MODULATION_KEYS = ("tsa_mod_z_max", "tsa_mod_tooth", "tsa_mf_z_max", "tsa_mf_tooth")
+MODULATION_KEYS = ("rel_mod_z_max", "rel_mod_tooth", "rel_mf_z_max", "rel_mf_tooth", *COLD_MODULATION_KEYS)
 
 
 def _mesh_waveform(spectrum: np.ndarray, k: int, teeth: int) -> tuple[np.ndarray, np.ndarray]:
@@ -341,18 +341,39 @@ def modulation_statistics(white, baseline_spectrum, noise, teeth: int, subspace:
     return out
 
 
-def cold_modulation_statistics(pinion_tsa, teeth: int, subspace: ModulationSubspace) -> dict:
-    """The same two statistics with no baseline (``tsa_mod_*``, ``tsa_mf_*``), on the
-    recording's own TSA residual (module docstring, *Cold*): NaN and -1 where the TSA's noise
-    cannot be estimated."""
-    spec = residual_spectrum(pinion_tsa, teeth)
+def _cold_inputs(pinion_tsa, teeth: int):
+    """``(white, spectrum, noise, keep)`` of the recording's own TSA residual (orders 1 .. k-1,
+    the Nyquist order left out), or None where its noise cannot be estimated."""
+    spec = None if pinion_tsa is None else residual_spectrum(pinion_tsa, teeth)
     if spec is None:
-        return _nan_columns("tsa_")
-    k = spec.spectrum.size - 1                         # orders 1 .. k-1 (Nyquist excluded)
+        return None
+    k = spec.spectrum.size - 1
     keep = spec.nonmesh[1:k]
     noise = spec.noise[1:k]
-    white = np.where(keep, spec.spectrum[1:k] / np.sqrt(noise), 0.0)
-    return modulation_statistics(white, spec.spectrum, noise, teeth, subspace, keep, prefix="tsa_")
+    return np.where(keep, spec.spectrum[1:k] / np.sqrt(noise), 0.0), spec.spectrum, noise, keep
+
+
+def cold_modulation_statistics(pinion_tsa, teeth: int, subspace: ModulationSubspace) -> dict:
+    """:data:`COLD_MODULATION_KEYS`: the same two statistics with no baseline, on the
+    recording's own TSA residual (module docstring, *Cold*); NaN and -1 where there is no TSA
+    (``pinion_tsa`` None) or its noise cannot be estimated."""
+    cold = _cold_inputs(pinion_tsa, teeth)
+    if cold is None:
+        return _nan_columns("tsa_")
+    white, spectrum, noise, keep = cold
+    return modulation_statistics(white, spectrum, noise, teeth, subspace, keep, prefix="tsa_")
+
+
+def cold_modulation_coefficients(pinion_tsa, teeth: int, tooth: int) -> np.ndarray | None:
+    """The modulation coefficients (``2 N_BUMPS``) of the recording's own TSA residual at
+    ``tooth``: what a subspace for a cold model (``features.modulation`` without
+    ``features.baseline``) is fitted on; None where the noise cannot be estimated."""
+    cold = _cold_inputs(pinion_tsa, teeth)
+    if cold is None:
+        return None
+    white, spectrum, noise, keep = cold
+    basis = _kept(modulation_basis(spectrum, noise, teeth, [int(tooth)]), keep)[0]
+    return modulation_coefficients(white, basis)
 
 
 def modulation_columns(pinion_tsa, pinion_baseline, teeth: int, subspace: ModulationSubspace) -> dict:
@@ -363,10 +384,8 @@ def modulation_columns(pinion_tsa, pinion_baseline, teeth: int, subspace: Modula
     and the cold statistics of :func:`cold_modulation_statistics` on the TSA alone; NaN and -1
     where the TSA (every column) or the baseline (the ``rel_`` ones) is None. The one code path
     of the training features and of ``gearml.predict``, so their inputs are the same."""
-    if pinion_tsa is None:
-        return {**_nan_columns("rel_"), **_nan_columns("tsa_")}
     out = cold_modulation_statistics(pinion_tsa, teeth, subspace)
-    if pinion_baseline is None:
+    if pinion_tsa is None or pinion_baseline is None:
         return {**_nan_columns("rel_"), **out}
     wd = whitened_difference(pinion_tsa, pinion_baseline, teeth)
     return {**modulation_statistics(wd.white, pinion_baseline.spectrum, wd.noise, teeth, subspace), **out}

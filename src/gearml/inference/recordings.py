@@ -27,7 +27,7 @@ import pandas as pd
 from gearml.common.config import without_runtime
 from gearml.datasets.feature_cache import iter_recording_images, recording_scalar_features
 from gearml.features.baseline import recording_tsas
-from gearml.features.modulation import ModulationSubspace
+from gearml.features.modulation import ModulationSubspace, cold_modulation_statistics
 from gearml.features.mesh_lines import MESH_LINE_MIN_DB, mesh_line_contrast
 from gearml.features.tach import rpm_from_tach
 from gearml.inference.localization import tooth_columns
@@ -342,6 +342,12 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
                 rel, shafts = baseline.columns(rec.path, tsas, teeth, speed_mean, torque, modulation)
                 base_info = {"n_baseline": rel.pop("n_baseline"), "baseline_speed_rpm": rel.pop("baseline_speed_rpm")}
                 for k, v in rel.items():
+                    inputs[k] = v
+            elif modulation is not None:
+                # a cold model with the learned statistics: the recording's own TSA residual
+                known = rpm_feat if rpm_feat is not rpm else None
+                tsas, _ = _recording_tsas(sig, teeth, feats.get("tsa_angle", "speed"), len(acc), known)
+                for k, v in cold_modulation_statistics(tsas[0], teeth[0], modulation).items():
                     inputs[k] = v
             proba = model.predict_proba(inputs)
             pg_all = grader.predict_proba(inputs) if grader is not None else None

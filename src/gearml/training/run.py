@@ -263,7 +263,8 @@ def train(raw: dict) -> dict:
                            "n_calibration_recordings": int((split == CALIBRATION).sum()),
                            "grades": json.dumps(dict(zip(grades, grade_names)))})
         if subspace is not None:      # the learned modulation subspace: fitted on training units only
-            mlflow.log_params({"modulation.n_fitted": subspace.n_fitted, "modulation.dims": subspace.dims})
+            mlflow.log_params({"modulation.n_fitted": subspace.n_fitted, "modulation.dims": subspace.dims,
+                               "modulation.fitted_on": "baseline difference" if feats.baseline else "own residual"})
             mlflow.log_metrics({f"modulation_variance_fraction_{i}": v
                                 for i, v in enumerate(subspace.variance_fraction)})
             if subspace.mean_resultant_length is not None:
@@ -490,16 +491,29 @@ def _model_table(ds, feats: FeatureConfig, trainer: TrainerConfig, executor=None
     """The scalar feature table the models see: one row per window, a units design's
     baseline recordings left out (they are each unit's reference, never scored), and with
     ``features.baseline`` the recording's baseline-relative statistics as more columns; with
-    ``features.modulation`` also the learned matched-subspace statistic, its subspace fitted
-    on the training units of ``split_of`` (returned, for the card; None without)."""
-    if feats.modulation and not feats.baseline:     # before any feature is computed
-        raise TrainConfigError("features.modulation = true needs features.baseline = true (the statistic "
-                               "compares a recording with its unit's baseline)")
+    ``features.modulation`` also the learned matched-subspace statistics, their subspace
+    fitted on the training units of ``split_of`` (returned, for the card; None without) --
+    without ``features.baseline`` (a cold model) on each recording's own TSA residual, so
+    neither the fit nor the scoring reads a baseline."""
+    if feats.modulation and "unit_id" not in ds.manifest:     # before any feature is computed
+        raise TrainConfigError(f"features.modulation = true: dataset {ds.root} is not a units design (the "
+                               "subspace is fitted on the training units' pitted recordings; generate design=units)")
     table = feature_table(ds, feats, n_jobs=trainer.n_jobs, progress=trainer.progress, executor=executor)
     base_ids = _baseline_ids(ds)
     if base_ids:
         table = table[~table.recording_id.isin(base_ids)].reset_index(drop=True)
     subspace = None
+    if feats.modulation and not feats.baseline:
+        try:
+            ids = fit_recordings(ds.manifest, split_of, seed)
+            coef = modulation_coefficient_table(ds, ids, feats, n_jobs=trainer.n_jobs, progress=trainer.progress,
+                                                executor=executor, cold=True)
+            subspace = fit_subspace(coef)
+            mod = modulation_table(ds, subspace, feats, n_jobs=trainer.n_jobs, progress=trainer.progress,
+                                   executor=executor, cold=True)
+        except ValueError as exc:
+            raise TrainConfigError(f"features.modulation = true: {exc}") from None
+        table = table.merge(mod, on="recording_id", how="left")
     if feats.baseline:
         try:
             rel = baseline_table(ds, feats, n_jobs=trainer.n_jobs, progress=trainer.progress,
