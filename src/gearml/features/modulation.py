@@ -57,8 +57,10 @@ gear's TSA is mesh-periodic, so its non-mesh orders hold only noise, and the rec
 mesh orders are its mesh waveform ``h``: :func:`cold_modulation_statistics` runs both
 statistics (``tsa_mod_z_max``, ``tsa_mf_z_max``) on the recording's TSA residual
 (:func:`gearml.features.tsa.residual_spectrum`: non-mesh orders over the revolution-to-
-revolution noise left in each), the templates cut to those orders, with the subspace learned
-from the baseline-relative coefficients. Measured on ``demo_units`` at 20 dB (40 units, folds
+revolution noise left in each), the templates cut to those orders, with the learned subspace:
+fitted on the baseline-relative coefficients in a baseline-relative model, and on the training
+recordings' own residuals (:func:`cold_modulation_coefficients`) in a cold one, which then needs
+no baseline at all. Measured on ``demo_units`` at 20 dB (40 units, folds
 of whole units, each statistic alone): AUROC 0.962 for the cold matched filter and 0.952 for
 the cold subspace energy, against 0.953 for the cold transfer-weighted sector energy
 ``tsa_sector_band_z_max`` (slight pits 0.861 / 0.821 / 0.822). Like every cold statistic here it
