@@ -486,6 +486,18 @@ def _baseline_ids(ds) -> set[str]:
     return set(man.recording_id[man.baseline.astype(bool)]) if "baseline" in man else set()
 
 
+def _learned_statistics(ds, feats: FeatureConfig, trainer: TrainerConfig, executor, split_of, seed: int,
+                        cold: bool) -> tuple[ModulationSubspace, pd.DataFrame]:
+    """The modulation subspace fitted on the training units' pitted recordings
+    (:func:`~gearml.training.modulation.fit_recordings`) and its statistics table: against each
+    unit's baseline, or (``cold``) on each recording's own TSA residual. ValueError as the
+    feature cache raises it."""
+    kw = dict(n_jobs=trainer.n_jobs, progress=trainer.progress, executor=executor, cold=cold)
+    ids = fit_recordings(ds.manifest, split_of, seed)
+    subspace = fit_subspace(modulation_coefficient_table(ds, ids, feats, **kw))
+    return subspace, modulation_table(ds, subspace, feats, **kw)
+
+
 def _model_table(ds, feats: FeatureConfig, trainer: TrainerConfig, executor=None, split_of=None,
                  seed: int = 0) -> tuple[pd.DataFrame, ModulationSubspace | None]:
     """The scalar feature table the models see: one row per window, a units design's
@@ -505,12 +517,7 @@ def _model_table(ds, feats: FeatureConfig, trainer: TrainerConfig, executor=None
     subspace = None
     if feats.modulation and not feats.baseline:
         try:
-            ids = fit_recordings(ds.manifest, split_of, seed)
-            coef = modulation_coefficient_table(ds, ids, feats, n_jobs=trainer.n_jobs, progress=trainer.progress,
-                                                executor=executor, cold=True)
-            subspace = fit_subspace(coef)
-            mod = modulation_table(ds, subspace, feats, n_jobs=trainer.n_jobs, progress=trainer.progress,
-                                   executor=executor, cold=True)
+            subspace, mod = _learned_statistics(ds, feats, trainer, executor, split_of, seed, cold=True)
         except ValueError as exc:
             raise TrainConfigError(f"features.modulation = true: {exc}") from None
         table = table.merge(mod, on="recording_id", how="left")
@@ -519,12 +526,7 @@ def _model_table(ds, feats: FeatureConfig, trainer: TrainerConfig, executor=None
             rel = baseline_table(ds, feats, n_jobs=trainer.n_jobs, progress=trainer.progress,
                                  executor=executor)
             if feats.modulation:
-                ids = fit_recordings(ds.manifest, split_of, seed)
-                coef = modulation_coefficient_table(ds, ids, feats, n_jobs=trainer.n_jobs,
-                                                    progress=trainer.progress, executor=executor)
-                subspace = fit_subspace(coef)
-                mod = modulation_table(ds, subspace, feats, n_jobs=trainer.n_jobs, progress=trainer.progress,
-                                       executor=executor)
+                subspace, mod = _learned_statistics(ds, feats, trainer, executor, split_of, seed, cold=False)
                 rel = rel.merge(mod, on="recording_id", how="left")
         except ValueError as exc:
             raise TrainConfigError(f"features.baseline = true: {exc}") from None
