@@ -273,25 +273,49 @@ def _kept(basis: np.ndarray, keep) -> np.ndarray:
     return basis * np.concatenate([keep, keep])[None, :, None]
 
 
-def modulation_tooth_z(white, baseline_spectrum, noise, teeth: int, subspace: ModulationSubspace,
-                       keep=None) -> np.ndarray:
-    """(Z,) matched-subspace z-scores ``(2 E_k - p) / sqrt(2 p)`` of every pinion tooth
-    (module docstring): about N(0, 1)-like (a standardised χ²_p) for a healthy recording.
-    ``keep``: (k-1,) bool, the orders ``white`` holds (None: all); the templates are cut to
-    them (the cold residual has no mesh orders)."""
-    basis = _kept(modulation_basis(baseline_spectrum, noise, teeth), keep) @ subspace.matrix   # (Z, 2(k-1), p)
-    w = _stack(white)
-    require(w.size == basis.shape[1], "", "white", np.asarray(white).shape,
-            f"must have noise.size = {basis.shape[1] // 2} orders")
+def _tooth_z(basis: np.ndarray, w: np.ndarray, subspace: ModulationSubspace) -> np.ndarray:
+    """:func:`modulation_tooth_z` on a built (and cut) ``basis`` and the stacked ``w``."""
+    basis = basis @ subspace.matrix                                                  # (Z, 2(k-1), p)
     p = subspace.dims
-    z = np.full(teeth, np.nan)
-    for t in range(teeth):
+    z = np.full(basis.shape[0], np.nan)
+    for t in range(basis.shape[0]):
         q, r = np.linalg.qr(basis[t])
         if np.min(np.abs(np.diag(r))) <= 1e-12 * max(1.0, np.max(np.abs(np.diag(r)))):
             continue                       # a baseline without mesh content: no template
         e = float(np.sum((q.T @ w) ** 2))
         z[t] = (2.0 * e - p) / math.sqrt(2.0 * p)
     return z
+
+
+def _tooth_mf(basis: np.ndarray, w: np.ndarray, subspace: ModulationSubspace) -> np.ndarray:
+    """:func:`modulation_tooth_mf` on a built (and cut) ``basis`` and the stacked ``w``."""
+    require(subspace.mean_direction is not None, "ModulationSubspace", "mean_direction", None,
+            "is needed by the matched filter (refit the subspace)")
+    s = (basis @ np.asarray(subspace.mean_direction, float)[:, None])[..., 0]          # (Z, 2(k-1))
+    norm = np.linalg.norm(s, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # whitened coordinates have variance 1/2 each: sqrt(2) makes the statistic unit-variance
+        t = math.sqrt(2.0) * (s @ w) / norm
+    return np.where(norm > 1e-12 * max(1.0, float(np.max(norm, initial=0.0))), t, np.nan)
+
+
+def _basis_and_white(white, baseline_spectrum, noise, teeth: int, keep) -> tuple[np.ndarray, np.ndarray]:
+    """The teeth's templates cut to ``keep`` and ``white`` stacked, checked against each other:
+    built once for both statistics."""
+    basis = _kept(modulation_basis(baseline_spectrum, noise, teeth), keep)
+    w = _stack(white)
+    require(w.size == basis.shape[1], "", "white", np.asarray(white).shape,
+            f"must have noise.size = {basis.shape[1] // 2} orders")
+    return basis, w
+
+
+def modulation_tooth_z(white, baseline_spectrum, noise, teeth: int, subspace: ModulationSubspace,
+                       keep=None) -> np.ndarray:
+    """(Z,) matched-subspace z-scores ``(2 E_k - p) / sqrt(2 p)`` of every pinion tooth
+    (module docstring): about N(0, 1)-like (a standardised χ²_p) for a healthy recording.
+    ``keep``: (k-1,) bool, the orders ``white`` holds (None: all); the templates are cut to
+    them (the cold residual has no mesh orders)."""
+    return _tooth_z(*_basis_and_white(white, baseline_spectrum, noise, teeth, keep), subspace)
 
 
 def modulation_tooth_mf(white, baseline_spectrum, noise, teeth: int, subspace: ModulationSubspace,
@@ -303,16 +327,7 @@ def modulation_tooth_mf(white, baseline_spectrum, noise, teeth: int, subspace: M
     ``keep`` as in :func:`modulation_tooth_z`."""
     require(subspace.mean_direction is not None, "ModulationSubspace", "mean_direction", None,
             "is needed by the matched filter (refit the subspace)")
-    mu = np.asarray(subspace.mean_direction, float)[:, None]
-    s = (_kept(modulation_basis(baseline_spectrum, noise, teeth), keep) @ mu)[..., 0]              # (Z, 2(k-1))
-    w = _stack(white)
-    require(w.size == s.shape[1], "", "white", np.asarray(white).shape,
-            f"must have noise.size = {s.shape[1] // 2} orders")
-    norm = np.linalg.norm(s, axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        # whitened coordinates have variance 1/2 each: sqrt(2) makes the statistic unit-variance
-        t = math.sqrt(2.0) * (s @ w) / norm
-    return np.where(norm > 1e-12 * max(1.0, float(np.max(norm, initial=0.0))), t, np.nan)
+    return _tooth_mf(*_basis_and_white(white, baseline_spectrum, noise, teeth, keep), subspace)
 
 
 def _largest(values: np.ndarray, key: str, tooth_key: str) -> dict:
@@ -333,13 +348,12 @@ def modulation_statistics(white, baseline_spectrum, noise, teeth: int, subspace:
     tooth z-score of :func:`modulation_tooth_z` and of :func:`modulation_tooth_mf`, each with
     its tooth (NaN and -1 where no tooth has a template, and for the matched filter where the
     subspace has no mean direction). ``keep`` as in :func:`modulation_tooth_z`."""
-    out = _largest(modulation_tooth_z(white, baseline_spectrum, noise, teeth, subspace, keep),
-                   f"{prefix}mod_z_max", f"{prefix}mod_tooth")
+    basis, w = _basis_and_white(white, baseline_spectrum, noise, teeth, keep)   # once for both
+    out = _largest(_tooth_z(basis, w, subspace), f"{prefix}mod_z_max", f"{prefix}mod_tooth")
     if subspace.mean_direction is None:
         out.update({f"{prefix}mf_z_max": float("nan"), f"{prefix}mf_tooth": -1.0})
     else:
-        out.update(_largest(modulation_tooth_mf(white, baseline_spectrum, noise, teeth, subspace, keep),
-                            f"{prefix}mf_z_max", f"{prefix}mf_tooth"))
+        out.update(_largest(_tooth_mf(basis, w, subspace), f"{prefix}mf_z_max", f"{prefix}mf_tooth"))
     return out
 
 
