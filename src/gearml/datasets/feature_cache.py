@@ -235,13 +235,9 @@ def _recording_tsas(sig, channels: list[str], fs: float, feats: FeatureConfig, t
     return recording_tsas(acc, fs, teeth, tach_v=tach, rpm=rpm, tsa_angle=feats.tsa_angle)
 
 
-def _unit_compared(root: str, rows: list[dict], feats: FeatureConfig, teeth: tuple[int, int],
-                   channels: list[str], fs: float, score_ids=None):
-    """For each recording of one unit (``rows``; only those in ``score_ids`` if given): ``(row,
-    tsas, shafts, n_base)`` -- its (pinion, wheel) TSAs, the (pinion, wheel)
-    :class:`~gearml.features.baseline.TSABaseline` of the unit's *other* baseline recordings
-    at its operating point (None for a shaft none covers) and how many there are. TSAs are
-    computed once each, and only for the recordings used."""
+def _tsa_reader(root: str, feats: FeatureConfig, teeth: tuple[int, int], channels: list[str], fs: float):
+    """``tsa_of(row)``: the (pinion, wheel) TSAs of a stored recording, each computed once and
+    each shard memory-mapped once."""
     shards: dict[str, np.ndarray] = {}
     tsas: dict[str, tuple] = {}
 
@@ -250,6 +246,17 @@ def _unit_compared(root: str, rows: list[dict], feats: FeatureConfig, teeth: tup
             arr = shards.setdefault(r["shard"], np.load(Path(root) / r["shard"], mmap_mode="r"))
             tsas[r["recording_id"]] = _recording_tsas(arr[r["shard_row"]], channels, fs, feats, teeth)
         return tsas[r["recording_id"]]
+    return tsa_of
+
+
+def _unit_compared(root: str, rows: list[dict], feats: FeatureConfig, teeth: tuple[int, int],
+                   channels: list[str], fs: float, score_ids=None):
+    """For each recording of one unit (``rows``; only those in ``score_ids`` if given): ``(row,
+    tsas, shafts, n_base)`` -- its (pinion, wheel) TSAs, the (pinion, wheel)
+    :class:`~gearml.features.baseline.TSABaseline` of the unit's *other* baseline recordings
+    at its operating point (None for a shaft none covers) and how many there are. TSAs are
+    computed once each, and only for the recordings used."""
+    tsa_of = _tsa_reader(root, feats, teeth, channels, fs)
 
     means: dict[tuple, object] = {}     # one baseline per (shaft, recordings): the states share it
     for r in rows:
@@ -294,11 +301,10 @@ def _unit_modulation_coefficient_rows(root: str, rows: list[dict], feats: Featur
 def _own_tsas(root: str, rows: list[dict], feats: FeatureConfig, teeth: tuple[int, int], channels: list[str],
               fs: float, ids):
     """``(row, pinion TSA)`` of the recordings ``ids`` of one unit (``rows``), no baseline read."""
-    shards: dict[str, np.ndarray] = {}
+    tsa_of = _tsa_reader(root, feats, teeth, channels, fs)
     for r in rows:
         if r["recording_id"] in ids:
-            arr = shards.setdefault(r["shard"], np.load(Path(root) / r["shard"], mmap_mode="r"))
-            yield r, _recording_tsas(arr[r["shard_row"]], channels, fs, feats, teeth)[0]
+            yield r, tsa_of(r)[0]
 
 
 def _unit_cold_coefficient_rows(root: str, rows: list[dict], feats: FeatureConfig, teeth: tuple[int, int],

@@ -335,19 +335,16 @@ def predict_file(rec, model, grader, settings: RecordingSettings, meta: dict | N
                 rpm_feat = per_sample_rpm(sig, len(acc))
             rows = recording_scalar_features(acc, fs, feats, teeth, tach_v=tach, rpm=rpm_feat)
             inputs = pd.DataFrame(rows)
-            if baseline is not None:
+            if baseline is not None or modulation is not None:
                 # the per-sample speed the features used, when they derived one
                 known = rpm_feat if rpm_feat is not rpm else None
                 tsas, speed_mean = _recording_tsas(sig, teeth, feats.get("tsa_angle", "speed"), len(acc), known)
-                rel, shafts = baseline.columns(rec.path, tsas, teeth, speed_mean, torque, modulation)
-                base_info = {"n_baseline": rel.pop("n_baseline"), "baseline_speed_rpm": rel.pop("baseline_speed_rpm")}
+                if baseline is not None:
+                    rel, shafts = baseline.columns(rec.path, tsas, teeth, speed_mean, torque, modulation)
+                    base_info = {"n_baseline": rel.pop("n_baseline"), "baseline_speed_rpm": rel.pop("baseline_speed_rpm")}
+                else:   # a cold model with the learned statistics: the recording's own TSA residual
+                    rel = cold_modulation_statistics(tsas[0], teeth[0], modulation)
                 for k, v in rel.items():
-                    inputs[k] = v
-            elif modulation is not None:
-                # a cold model with the learned statistics: the recording's own TSA residual
-                known = rpm_feat if rpm_feat is not rpm else None
-                tsas, _ = _recording_tsas(sig, teeth, feats.get("tsa_angle", "speed"), len(acc), known)
-                for k, v in cold_modulation_statistics(tsas[0], teeth[0], modulation).items():
                     inputs[k] = v
             proba = model.predict_proba(inputs)
             pg_all = grader.predict_proba(inputs) if grader is not None else None
