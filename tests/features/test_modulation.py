@@ -132,6 +132,13 @@ def test_modulation_functions_are_the_bumps_weighted_by_the_directions():
     np.testing.assert_allclose(f[0, 0], gauss(BUMP_CENTRES_MESH_PERIODS[3]), atol=1e-12)
     np.testing.assert_allclose(f[1, 1], gauss(BUMP_CENTRES_MESH_PERIODS[5]), atol=1e-12)
     assert np.all(f[0, 1] == 0) and np.all(f[1, 0] == 0)
+    # the mean direction drawn the same way; a subspace without one is refused by name
+    from gearml.features.modulation import mean_modulation_functions
+    with_mean = ModulationSubspace(sub.directions, sub.variance_fraction, 10, mean_direction=tuple(d[0]),
+                                   mean_resultant_length=0.5)
+    np.testing.assert_array_equal(mean_modulation_functions(with_mean, u), f[0])
+    with pytest.raises(ValueError, match="mean_direction"):
+        mean_modulation_functions(sub, u)
 
 
 def test_healthy_matched_filter_statistics_are_standard_normal():

@@ -86,7 +86,8 @@ from gearml.features.tsa import residual_spectrum
 
 __all__ = ["BUMP_CENTRES_MESH_PERIODS", "BUMP_WIDTH_MESH_PERIODS", "COLD_MODULATION_KEYS", "MODULATION_KEYS", "N_BUMPS",
            "ModulationSubspace", "modulation_basis", "modulation_coefficients", "modulation_functions",
-           "cold_modulation_coefficients", "cold_modulation_statistics", "modulation_columns", "modulation_statistics",
+           "cold_modulation_coefficients", "cold_modulation_statistics", "mean_modulation_functions",
+           "modulation_columns", "modulation_statistics",
            "modulation_tooth_mf", "modulation_tooth_z"]
 
 #: Gaussian bumps spanning the modulation functions a(u), φ(u): their number, centres (mesh
@@ -256,10 +257,23 @@ def modulation_functions(subspace: ModulationSubspace, u_mesh_periods) -> np.nda
     relative to the mesh waveform) and phase modulation ``φ(u)`` (row 1, mesh periods), at
     ``u`` mesh periods after the tooth's engagement: what the subspace has learned a pit
     does to the mesh (for its figure)."""
+    return _functions(np.asarray(subspace.directions, float), u_mesh_periods)
+
+
+def mean_modulation_functions(subspace: ModulationSubspace, u_mesh_periods) -> np.ndarray:
+    """(2, len(u)): the subspace's :attr:`~ModulationSubspace.mean_direction` (the one-sided
+    matched filter's template) as ``a(u)`` and ``φ(u)``, as :func:`modulation_functions`."""
+    require(subspace.mean_direction is not None, "ModulationSubspace", "mean_direction", None,
+            "has no mean direction (a subspace saved before it existed)")
+    return _functions(np.asarray(subspace.mean_direction, float)[None, :], u_mesh_periods)[0]
+
+
+def _functions(directions: np.ndarray, u_mesh_periods) -> np.ndarray:
+    """(p, 2, len(u)): coefficient rows ``directions`` (p, 2 N_BUMPS) as AM and PM functions."""
     u = np.asarray(u_mesh_periods, float)
     bumps = np.exp(-0.5 * ((u[None, :] - np.asarray(BUMP_CENTRES_MESH_PERIODS)[:, None])
                            / BUMP_WIDTH_MESH_PERIODS) ** 2)                           # (L, len(u))
-    d = np.asarray(subspace.directions, float).reshape(subspace.dims, N_BUMPS, 2)      # (p, L, AM/PM)
+    d = directions.reshape(directions.shape[0], N_BUMPS, 2)                             # (p, L, AM/PM)
     return np.einsum("plk,lu->pku", d, bumps)
 
 

@@ -274,15 +274,19 @@ def modulation_subspace_figure(subspace, contact_ratio: float | None = None) -> 
     """The learned modulation subspace (:class:`gearml.features.modulation.ModulationSubspace`):
     each direction's amplitude and phase modulation against the pinion angle after the
     tooth's engagement (mesh periods), with its share of the training vectors' variance, and
-    the mean direction of the one-sided matched filter where the subspace has one; the
-    tooth's contact (``contact_ratio`` mesh periods) shaded when given."""
-    from gearml.features.modulation import ModulationSubspace, modulation_functions
+    the mean direction of the one-sided matched filter where the subspace has one (each
+    direction then drawn with the sign that agrees with it: an SVD direction has none of its
+    own, so runs are comparable); the tooth's contact (``contact_ratio`` mesh periods) shaded
+    when given; the legend below the panels, clear of the curves."""
+    from gearml.features.modulation import mean_modulation_functions, modulation_functions
     u = np.linspace(-0.5, 2.5, 301)
     f = modulation_functions(subspace, u)
     mean = None
     if subspace.mean_direction is not None:
-        mean = modulation_functions(ModulationSubspace((subspace.mean_direction,), (1.0,), subspace.n_fitted), u)[0]
-    fig = _fig(7.0, 4.6)
+        mean = mean_modulation_functions(subspace, u)
+        signs = np.sign(np.asarray(subspace.directions, float) @ np.asarray(subspace.mean_direction, float))
+        f = f * np.where(signs == 0, 1.0, signs)[:, None, None]
+    fig = _fig(7.0, 5.4)
     axes = fig.subplots(2, 1, sharex=True)
     for ax, row, what in zip(axes, (0, 1), ("amplitude modulation a(u) (relative)",
                                             "phase modulation φ(u) (mesh periods)")):
@@ -297,9 +301,10 @@ def modulation_subspace_figure(subspace, contact_ratio: float | None = None) -> 
         ax.axhline(0.0, color="0.5", lw=0.5)
         ax.set_ylabel(what, fontsize="small")
         ax.grid(True, lw=0.3, alpha=0.5)
-    axes[0].legend(fontsize="x-small", loc="upper left")
     axes[1].set_xlabel("pinion angle after the tooth engages (mesh periods)")
     axes[0].set_title(f"Learned modulation subspace ({subspace.n_fitted} training recordings; unit-norm directions)",
                       fontsize="small")
-    fig.tight_layout()
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=2, fontsize="x-small", frameon=False)
+    fig.tight_layout(rect=(0, 0.09, 1, 1))
     return fig
