@@ -183,7 +183,44 @@ def test_force_path_ranges_draw_the_housing_mode_per_recording(compose):
         "natural_frequency_range_hz"] == [400.0, 4000.0]
 
 
+def test_force_path_modes_are_drawn_after_the_first_and_build_a_modal_path(compose):
+    """sensor.path.n_modes > 1: the first mode is what a one-mode path draws (same stream,
+    drawn first); the further modes are drawn in the same ranges, their modal masses a
+    log-uniform factor of the first's, and spec_input builds a ModalForcePath of them bound
+    to the recording's dynamics. n_modes 1 is the one-mode path exactly."""
+    import math
+    from gearml.datasets.design import spec_input, spec_pair_and_dynamics
+    from gearml.signals.transfer import ForcePath, ModalForcePath
+    cfg = compose("generate", ["experiment=ci", "sensor=seed_rig"])
+    cfg["sensor"]["path"] = {"preset": "seed_rig", "natural_frequency_range_hz": [400.0, 4000.0],
+                             "damping_range": [0.02, 0.1]}
+    one = build_design(cfg)[1]
+    cfg["sensor"]["path"]["n_modes"] = 1
+    assert build_design(cfg)[1] == one
+    cfg["sensor"]["path"] |= {"n_modes": 3, "relative_mass_range": [0.3, 3.0]}
+    pair, three = build_design(cfg)
+    _, params = spec_pair_and_dynamics(pair.name, cfg["dynamics"])
+    for a, b in zip(three, one):
+        assert {k: v for k, v in a.items() if "extra" not in k and k != "recording_id"} == \
+            {k: v for k, v in b.items() if k != "recording_id"}
+        m, k, z = (np.asarray(a[f"path_extra_{n}"]) for n in
+                   ("housing_masses_kg", "mount_stiffnesses_n_per_m", "damping_ratios"))
+        assert m.shape == k.shape == z.shape == (2,)
+        f = np.sqrt(k / m) / (2 * math.pi)
+        assert np.all((f >= 400.0) & (f <= 4000.0) & (z >= 0.02) & (z <= 0.1))
+        assert np.all((m >= 0.3 * 5.0) & (m <= 3.0 * 5.0))
+        path = spec_input(a, pair, params).sensor.path
+        assert isinstance(path, ModalForcePath) and len(path.modes) == 3
+        assert path.modes[1] == ForcePath(m[0], k[0], z[0]).with_source(spec_input(a, pair, params).dynamics)
+    assert len({s["path_extra_housing_masses_kg"][0] for s in three}) == len(three)
+    assert compose("generate", ["experiment=rig_sim_errors_casing"])["sensor"]["path"]["n_modes"] == 2
+
+
 @pytest.mark.parametrize("path, match", [
+    ({"preset": "seed_rig", "n_modes": 2}, "sensor.path.n_modes = 2: more than one mode needs"),
+    ({"preset": "seed_rig", "n_modes": 0}, "sensor.path.n_modes = 0: must be an integer >= 1"),
+    ({"preset": "seed_rig", "natural_frequency_range_hz": [400.0, 4000.0], "n_modes": 2,
+      "relative_mass_range": [0.0, 2.0]}, r"sensor.path.relative_mass_range = \[0.0, 2.0\]"),
     ({"preset": "nope"}, "sensor.path.preset = 'nope'"),
     ({"housing_mass_kg": 5.0}, "sensor.path = "),
     ({"preset": "seed_rig", "damping_ratio": 1.5}, "sensor.path.damping_ratio = 1.5"),

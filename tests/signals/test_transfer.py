@@ -9,7 +9,7 @@ import pytest
 from scipy import signal as sg
 
 from gearml.signals.sensor import SensorModel
-from gearml.signals.transfer import ForcePath, force_path_preset
+from gearml.signals.transfer import ForcePath, ModalForcePath, force_path_preset
 
 _freqz_sos = getattr(sg, "freqz_sos", None) or sg.sosfreqz
 FS = 160_000.0
@@ -149,3 +149,82 @@ def test_with_source_takes_the_dynamics_pinion_and_bearing():
     p = force_path_preset("seed_rig", params)
     assert (p.pinion_mass_kg, p.bearing_stiffness_n_per_m, p.bearing_damping_n_s_per_m) == \
         (params.m1_kg, params.kb1_n_per_m, params.cb1_n_s_per_m)
+
+
+def _two_modes(drive="mesh_force"):
+    return ModalForcePath((ForcePath(5.0, 5.0 * (2 * math.pi * 900.0) ** 2, 0.04, drive=drive),
+                           ForcePath(2.0, 2.0 * (2 * math.pi * 3000.0) ** 2, 0.03, drive=drive)))
+
+
+def test_modal_path_is_two_independent_housing_modes_integrated_by_solve_ivp():
+    """Modal superposition against an independent solver: two SDOF housing modes
+    m_r x_r'' + c_r x_r' + k_r x_r = F(t), F = kb1 y1 + cb1 y1' (bearing-force drive) for a
+    smooth pinion motion from rest, integrated by solve_ivp (DOP853, rtol 1e-10); the
+    accelerometer reads x_1'' + x_2''. ModalForcePath.apply gets only y1''."""
+    from scipy.integrate import solve_ivp
+    path = _two_modes("bearing_force")
+    tau, f0 = 2e-3, 1200.0
+    w0 = 2 * math.pi * f0
+
+    def y1(t):           # t^2 e^{-t/tau} sin(w0 t): y1(0) = y1'(0) = 0, smooth
+        return t**2 * np.exp(-t / tau) * np.sin(w0 * t)
+
+    t_end = 0.02
+    n = int(t_end * FS)
+    t = np.arange(n) / FS
+    h = 1.0 / FS
+    acc = (y1(t + h) - 2 * y1(t) + y1(t - h)) / h**2   # y1'' (central difference, O(h^2) ~ 1e-7)
+    kb, cb = path.modes[0].bearing_stiffness_n_per_m, path.modes[0].bearing_damping_n_s_per_m
+    dy1 = lambda tt: (2 * tt - tt**2 / tau) * np.exp(-tt / tau) * np.sin(w0 * tt) \
+        + tt**2 * np.exp(-tt / tau) * w0 * np.cos(w0 * tt)  # noqa: E731
+
+    def rhs(tt, s):
+        f = kb * y1(tt) + cb * dy1(tt)
+        out = []
+        for r, m in enumerate(path.modes):
+            x, v = s[2 * r], s[2 * r + 1]
+            out += [v, (f - m.mount_damping_n_s_per_m * v - m.mount_stiffness_n_per_m * x) / m.housing_mass_kg]
+        return out
+
+    sol = solve_ivp(rhs, (0.0, t_end), np.zeros(4), method="DOP853", t_eval=t, rtol=1e-10, atol=1e-20)
+    f_t = kb * y1(t) + cb * dy1(t)
+    ref = sum((f_t - m.mount_damping_n_s_per_m * sol.y[2 * r + 1] - m.mount_stiffness_n_per_m * sol.y[2 * r])
+              / m.housing_mass_kg for r, m in enumerate(path.modes))
+    got = path.apply(acc, FS)
+    # bilinear at 160 kHz against the exact modes: O((w/fs)^2) for modes at 0.9 and 3 kHz
+    assert np.max(np.abs(got - ref)) < 5e-3 * np.max(np.abs(ref))
+    # and it is the sum of its modes, with the modal-sum response
+    np.testing.assert_array_equal(got, path.modes[0].apply(acc, FS) + path.modes[1].apply(acc, FS))
+    f = np.array([100.0, 900.0, 2000.0, 3000.0])
+    np.testing.assert_allclose(path.response(f), sdof_closed_form(f, path.modes[0]) + sdof_closed_form(f, path.modes[1]),
+                               rtol=1e-12)
+
+
+def test_modal_path_of_one_mode_is_that_mode_and_binds_every_mode_to_the_source():
+    from gearml.physics.dynamics import dynamic_preset
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal(4000)
+    one = force_path_preset("seed_rig")
+    assert np.array_equal(ModalForcePath((one,)).apply(x, FS), one.apply(x, FS))
+    two = _two_modes()
+    assert two.natural_frequency_hz == pytest.approx(3000.0)
+    params = dynamic_preset("seed_table1")
+    bound = two.with_source(params)
+    assert all((m.pinion_mass_kg, m.bearing_stiffness_n_per_m) == (params.m1_kg, params.kb1_n_per_m)
+               for m in bound.modes)
+    sensor = SensorModel(snr_db=None, path=two)
+    from gearml.signals.sensor import decimate_to_rate, housing_transfer
+    assert np.array_equal(sensor.apply(x, FS),
+                          decimate_to_rate(housing_transfer(two.apply(x, FS), FS, (3500.0,), (0.03,), (1.0,)),
+                                           FS, 10_000.0))
+
+
+@pytest.mark.parametrize("modes, match", [
+    ((), r"ModalForcePath.modes = \(\)"),
+    ((3,), r"ModalForcePath.modes\[0\] = 3"),
+    ((ForcePath(5.0, 7e7, 0.02), ForcePath(5.0, 7e7, 0.02, drive="bearing_force")),
+     "must share one source side"),
+])
+def test_invalid_modal_paths_name_the_field_and_value(modes, match):
+    with pytest.raises(ValueError, match=match):
+        ModalForcePath(modes)

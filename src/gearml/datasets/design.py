@@ -34,7 +34,7 @@ from gearml.physics.faults import (active_flank_x_range_m, BrokenTooth, growing_
 from gearml.physics.geometry import GEAR_PAIR_PRESETS, GearPair, gear_pair_preset
 from gearml.physics.speed import SpeedProfile
 from gearml.signals.sensor import SensorModel, ShaftExcitation, ShaftLockedTone
-from gearml.signals.transfer import DRIVES, FORCE_PATH_PRESETS, ForcePath, force_path_preset
+from gearml.signals.transfer import DRIVES, FORCE_PATH_PRESETS, ForcePath, ModalForcePath, force_path_preset
 from gearml.physics.stiffness import CONTACT_EXTENSIONS, mesh_stiffness
 from gearml.signals.simulate import SimulationInput, deviation_metadata
 
@@ -418,7 +418,14 @@ class PathConfig:
     ``natural_frequency_range_hz`` / ``damping_range`` (optional): the housing mode is drawn
     per recording (a unit: once for life) uniformly in these ranges, from a stream of its own
     (its mount stiffness then ``m_h (2 pi f)^2``): an accelerometer at an unknown place on an
-    unknown casing, where the fixed fields describe one known mode."""
+    unknown casing, where the fixed fields describe one known mode.
+
+    ``n_modes`` (optional, default 1): housing modes summed at the accelerometer
+    (:class:`gearml.signals.transfer.ModalForcePath`), each drawn from the two ranges above
+    (so ``natural_frequency_range_hz`` is then required); the first has the modal mass
+    ``housing_mass_kg``, each further one that times a factor drawn log-uniformly in
+    ``relative_mass_range`` (default ``[1, 1]``). Drawn after the first mode's frequency and
+    damping, from the same stream, so a one-mode path draws exactly what it drew before."""
 
     preset: str | None = None                     # a FORCE_PATH_PRESETS name, e.g. seed_rig
     housing_mass_kg: float | None = None          # modal mass of the housing mode (kg)
@@ -427,6 +434,8 @@ class PathConfig:
     drive: str | None = None                      # mesh_force (default) | bearing_force
     natural_frequency_range_hz: tuple[float, float] | None = None  # drawn housing mode (Hz)
     damping_range: tuple[float, float] | None = None               # drawn damping ratio
+    n_modes: int | None = None                                     # housing modes summed (1)
+    relative_mass_range: tuple[float, float] | None = None         # modes 2..: modal mass factor
 
     def __post_init__(self) -> None:
         if self.preset is not None and self.preset not in FORCE_PATH_PRESETS:
@@ -453,6 +462,18 @@ class PathConfig:
             if lo <= 0.0 or hi >= 1.0:
                 _fail("sensor.path.damping_range", _shown(self.damping_range), "must lie in (0, 1)")
             object.__setattr__(self, "damping_range", tuple(float(v) for v in self.damping_range))
+        if self.n_modes is not None:
+            if isinstance(self.n_modes, bool) or not isinstance(self.n_modes, int) or self.n_modes < 1:
+                _fail("sensor.path.n_modes", self.n_modes, "must be an integer >= 1")
+            if self.n_modes > 1 and self.natural_frequency_range_hz is None:
+                _fail("sensor.path.n_modes", self.n_modes,
+                      "more than one mode needs sensor.path.natural_frequency_range_hz to draw them from")
+        if self.relative_mass_range is not None:
+            lo, _ = _range("sensor.path.relative_mass_range", self.relative_mass_range, 0.0)
+            if lo <= 0.0:
+                _fail("sensor.path.relative_mass_range", _shown(self.relative_mass_range),
+                      "must be positive factors")
+            object.__setattr__(self, "relative_mass_range", tuple(float(v) for v in self.relative_mass_range))
 
     def given(self) -> dict:
         """The settings given (not null), as the config wrote them."""
@@ -486,6 +507,27 @@ class PathConfig:
         if self.damping_range is not None:
             res["damping_ratio"] = float(rng.uniform(*self.damping_range))
         return res
+
+    def draw_extra_modes(self, rng: np.random.Generator, first: dict) -> dict:
+        """Modes 2..``n_modes`` of one recording, drawn after :meth:`draw` from the same
+        ``rng`` (each: frequency, damping, modal-mass factor); ``{}`` for one mode. Keys:
+        ``extra_housing_masses_kg``, ``extra_mount_stiffnesses_n_per_m``,
+        ``extra_damping_ratios`` (lists)."""
+        n = 1 if self.n_modes is None else int(self.n_modes)
+        if n == 1:
+            return {}
+        log_lo, log_hi = (math.log(v) for v in (self.relative_mass_range or (1.0, 1.0)))
+        masses, stiffs, zetas = [], [], []
+        for _ in range(n - 1):
+            f = float(rng.uniform(*self.natural_frequency_range_hz))
+            z = float(rng.uniform(*self.damping_range)) if self.damping_range is not None \
+                else float(first["damping_ratio"])
+            m = float(first["housing_mass_kg"]) * math.exp(float(rng.uniform(log_lo, log_hi)))
+            masses.append(m)
+            stiffs.append(m * (2.0 * math.pi * f) ** 2)
+            zetas.append(z)
+        return {"extra_housing_masses_kg": masses, "extra_mount_stiffnesses_n_per_m": stiffs,
+                "extra_damping_ratios": zetas}
 
 
 @dataclass(frozen=True)
@@ -860,6 +902,7 @@ def _nuisance_draws(cfg: GenerateConfig, pair: GearPair, rng: np.random.Generato
         res = sen.path.draw(prng)
         spec.update({f"path_{k}": (str(res[k]) if k == "drive" else float(res[k]))
                      for k in _PATH_KEYS})
+        spec.update({f"path_{k}": v for k, v in sen.path.draw_extra_modes(prng, res).items()})
     if sen.shaft is not None:
         # Shaft unbalance / misalignment, from a stream of its own (absent: no key, nothing
         # drawn, ids unchanged; present: no other draw moves)
@@ -1135,8 +1178,14 @@ def spec_sensor(spec: dict, params=None) -> SensorModel:
                                spec["second_stage_am_depth"], spec["second_stage_am_phase_rad"])
     path = None
     if spec.get("path_housing_mass_kg") is not None:
+        drive = spec.get("path_drive", "mesh_force")
         path = ForcePath(spec["path_housing_mass_kg"], spec["path_mount_stiffness_n_per_m"],
-                         spec["path_damping_ratio"], drive=spec.get("path_drive", "mesh_force"))
+                         spec["path_damping_ratio"], drive=drive)
+        if isinstance(spec.get("path_extra_housing_masses_kg"), (list, tuple, np.ndarray)):
+            path = ModalForcePath((path, *(
+                ForcePath(m, k, z, drive=drive) for m, k, z in zip(
+                    spec["path_extra_housing_masses_kg"], spec["path_extra_mount_stiffnesses_n_per_m"],
+                    spec["path_extra_damping_ratios"]))))
         if params is not None:
             path = path.with_source(params)
     shaft = None

@@ -36,7 +36,7 @@ import numpy as np
 from scipy import signal as _sig
 
 from gearml.common.checks import choice, error, positive_finite
-from gearml.signals.transfer import ForcePath
+from gearml.signals.transfer import ForcePath, ModalForcePath
 
 __all__ = [
     "HousingForm",
@@ -714,7 +714,8 @@ class SensorModel:
         mount's accelerance) added after decimation and the tone, before the noise; None
         (default) → none: every output is exactly what it was without this field.
     path : a :class:`gearml.signals.transfer.ForcePath` (force-driven housing mode, e.g.
-        ``force_path_preset("seed_rig")``) applied to the input FIRST, before the modes
+        ``force_path_preset("seed_rig")``) or a :class:`gearml.signals.transfer.ModalForcePath`
+        (several such modes summed at the accelerometer) applied to the input FIRST, before the modes
         above; the modes then stand for what lies between the housing and the sensor (the
         accelerometer's mounted resonance, several kHz). None (default) → no force path:
         every output is exactly what it was without this field.
@@ -731,7 +732,7 @@ class SensorModel:
     seed: int | None = None
     form: HousingForm = "transmissibility"
     second_stage: ShaftLockedTone | None = None
-    path: ForcePath | None = None
+    path: ForcePath | ModalForcePath | None = None
     shaft: ShaftExcitation | None = None
     _modes: tuple = field(init=False, repr=False, compare=False)
 
@@ -754,8 +755,8 @@ class SensorModel:
         choice("", "form", self.form, _FORMS)
         if self.second_stage is not None and not isinstance(self.second_stage, ShaftLockedTone):
             raise ValueError(f"second_stage must be a ShaftLockedTone or None, got {self.second_stage!r}")
-        if self.path is not None and not isinstance(self.path, ForcePath):
-            raise error("SensorModel", "path", self.path, "must be a ForcePath or None")
+        if self.path is not None and not isinstance(self.path, (ForcePath, ModalForcePath)):
+            raise error("SensorModel", "path", self.path, "must be a ForcePath, a ModalForcePath or None")
         if self.shaft is not None and not isinstance(self.shaft, ShaftExcitation):
             raise error("SensorModel", "shaft", self.shaft, "must be a ShaftExcitation or None")
         object.__setattr__(self, "_modes", (fn, zeta, g))

@@ -62,7 +62,7 @@ from scipy import signal as _sig
 from gearml.common.checks import (choice, error, finite_number, nonnegative_finite, positive_finite,
                                   require)
 
-__all__ = ["DRIVES", "FORCE_PATH_PRESETS", "ForcePath", "force_path_preset"]
+__all__ = ["DRIVES", "FORCE_PATH_PRESETS", "ForcePath", "ModalForcePath", "force_path_preset"]
 
 Drive = Literal["mesh_force", "bearing_force"]
 DRIVES = ("mesh_force", "bearing_force")
@@ -159,6 +159,61 @@ class ForcePath:
         ``fs_hz`` (causal, from rest)."""
         x = np.asarray(accel_m_s2, dtype=float)
         return _sig.sosfilt(self.sos(fs_hz), x, axis=axis)
+
+
+@dataclass(frozen=True)
+class ModalForcePath:
+    """Several housing modes read by one accelerometer: the modal superposition of
+    :class:`ForcePath` modes driven by the same force,
+    ``H(s) = N(s) Σ_r 1 / (m_r s² + c_r s + k_r)`` (Ewins, *Modal Testing*, 2000, Sec. 2.7:
+    a receptance is the sum of its modes' SDOF terms; ``m_r`` here is mode ``r``'s modal mass
+    seen from the pinion bearing and read at the accelerometer, ``1 / (φ_r(a) φ_r(p))`` for
+    mass-normalised shapes). Every mode is taken with the same sign of ``φ_r(a) φ_r(p)``
+    (an ASSUMPTION: the accelerometer's place on the casing, and so the signs, is unknown).
+
+    A casing has more than one mode in the mesh band; one SDOF mode passes either the mesh
+    line (a mode near the mesh frequency) or the impacts (a mode near the gear-body mode),
+    where a real housing-mounted accelerometer reads both (README, *Does a simulated healthy
+    gear look like a real one?*).
+
+    ``modes``: one or more :class:`ForcePath` with the same source side (``m1``, ``kb1``,
+    ``cb1``, ``drive``); the same interface as :class:`ForcePath`. One mode gives exactly
+    that mode's output.
+    """
+
+    modes: tuple[ForcePath, ...]
+
+    def __post_init__(self) -> None:
+        modes = tuple(self.modes) if isinstance(self.modes, (list, tuple)) else None
+        require(bool(modes), "ModalForcePath", "modes", self.modes, "must be a non-empty sequence of ForcePath")
+        for i, m in enumerate(modes):
+            require(isinstance(m, ForcePath), "ModalForcePath", f"modes[{i}]", m, "must be a ForcePath")
+        src = [(m.pinion_mass_kg, m.bearing_stiffness_n_per_m, m.bearing_damping_n_s_per_m, m.drive)
+               for m in modes]
+        require(len(set(src)) == 1, "ModalForcePath", "modes", src,
+                "must share one source side (pinion mass, bearing stiffness and damping, drive)")
+        object.__setattr__(self, "modes", modes)
+
+    @property
+    def natural_frequency_hz(self) -> float:
+        """The highest mode's ``sqrt(k / m) / 2π`` (what the sampling rate must exceed)."""
+        return max(m.natural_frequency_hz for m in self.modes)
+
+    def with_source(self, params) -> "ModalForcePath":
+        """Every mode bound to a ``DynamicParams`` (:meth:`ForcePath.with_source`)."""
+        return ModalForcePath(tuple(m.with_source(params) for m in self.modes))
+
+    def response(self, freqs_hz) -> np.ndarray:
+        """Continuous-time ``H(j 2π f)``: the sum of the modes' responses."""
+        return sum(m.response(freqs_hz) for m in self.modes)
+
+    def apply(self, accel_m_s2, fs_hz: float, *, axis: int = -1) -> np.ndarray:
+        """Housing acceleration (m/s²): the sum of the modes' outputs (each as
+        :meth:`ForcePath.apply`, causal, from rest)."""
+        out = self.modes[0].apply(accel_m_s2, fs_hz, axis=axis)
+        for m in self.modes[1:]:
+            out = out + m.apply(accel_m_s2, fs_hz, axis=axis)
+        return out
 
 
 def _seed_rig() -> ForcePath:
