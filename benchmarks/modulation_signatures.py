@@ -19,6 +19,9 @@ signature itself, ``S = TSA(f) - TSA(h)`` of the recording's noiseless twin pair
   each signature (largest over the teeth of ``Re <S turned to tooth j, w> / ||S||``), the
   energy detector weighted by the signature's magnitude spectrum (knows ``|S|``, not its
   phase), and the transfer-weighted tooth-window energy (``tooth_z_max``, no knowledge);
+* the oracle's best balanced accuracy per SNR, ``(1 + max(TPR - FPR)) / 2`` over every
+  threshold on those scores: the threshold picked in hindsight on the test recordings, so
+  an upper bound on what a detector with a threshold fixed beforehand can reach;
 
 and one ``RESULT`` line. ~5 min for 40 fleet units on this 2-core machine (the twins'
 simulation and the subspace fit are most of it).
@@ -67,7 +70,7 @@ def main() -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
 
     import pandas as pd
-    from sklearn.metrics import roc_auc_score
+    from sklearn.metrics import roc_auc_score, roc_curve
 
     from gearml._app import compose_config
     from gearml.datasets.feature_cache import OPERATING_POINT, modulation_coefficient_table
@@ -157,8 +160,14 @@ def main() -> None:
     print("AUROC per SNR (pooled; healthy recordings scored with each signature of their unit and point):")
     for snr, g in sc.groupby("snr_db"):
         line = {m: roc_auc_score(g.faulty, g[m]) for m in ("oracle", "magnitude", "window")}
-        print(f"  {snr:g} dB: " + ", ".join(f"{m} {v:.3f}" for m, v in line.items()))
+        # the oracle's best balanced accuracy, its threshold chosen on these same scores (an
+        # upper bound for any threshold a detector could have chosen beforehand): (1 + max J) / 2
+        fpr, tpr, _ = roc_curve(g.faulty, g.oracle)
+        best_bal = 0.5 * (1.0 + float(np.max(tpr - fpr)))
+        print(f"  {snr:g} dB: " + ", ".join(f"{m} {v:.3f}" for m, v in line.items())
+              + f"; oracle's best balanced accuracy {best_bal:.3f}")
         out.update({f"{m}_auroc_snr{snr:g}": v for m, v in line.items()})
+        out[f"oracle_best_balanced_accuracy_snr{snr:g}"] = best_bal
     print("RESULT " + " ".join(f"{k}={v:.3f}" for k, v in out.items()) + f" wall_s={time.perf_counter() - t0:.0f}")
 
 
