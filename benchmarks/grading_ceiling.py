@@ -61,7 +61,8 @@ import pandas as pd
 
 from gearml.datasets.feature_cache import OPERATING_POINT
 from gearml.datasets.store import open_units_dataset
-from gearml.features.baseline import baseline_statistics, recording_tsas, tsa_baseline, whitened_difference
+from gearml.datasets.feature_cache import stored_recording_tsas
+from gearml.features.baseline import baseline_statistics, tsa_baseline, whitened_difference
 from gearml.features.modulation import N_BUMPS, modulation_basis, modulation_coefficients
 from gearml.physics.geometry import gear_pair_preset
 from gearml.validation.detectability import grading_from_stiffness, stiffness_changes
@@ -76,9 +77,7 @@ def _rows(ds, teeth: tuple[int, int], tsa_angle: str) -> pd.DataFrame:
     z = teeth[0]
 
     def pinion(i):
-        sig = ds.signals(int(i))
-        acc, tach, rpm = (np.asarray(sig[ch.index(c)], float) for c in ("acceleration_m_s2", "tach_v", "speed_rpm"))
-        return recording_tsas(acc, ds.fs_hz, teeth, tach_v=tach, rpm=rpm, tsa_angle=tsa_angle)[0]
+        return stored_recording_tsas(ds.signals(int(i)), ch, ds.fs_hz, teeth, tsa_angle)[0]
 
     out = []
     for (unit, *point), mp in m.groupby(["unit_id", *OPERATING_POINT], sort=True):

@@ -75,7 +75,8 @@ def main() -> None:
     from gearml._app import compose_config
     from gearml.datasets.feature_cache import OPERATING_POINT, modulation_coefficient_table
     from gearml.datasets.store import open_dataset
-    from gearml.features.baseline import recording_tsas, tsa_baseline, whitened_difference
+    from gearml.datasets.feature_cache import stored_recording_tsas
+    from gearml.features.baseline import tsa_baseline, whitened_difference
     from gearml.features.localization import tooth_windows
     from gearml.features.modulation import modulation_basis
     from gearml.physics.geometry import gear_pair_preset
@@ -99,18 +100,14 @@ def main() -> None:
     ch = list(ds.channels)
     angle = cfg.features.get("tsa_angle", "speed")
 
-    def channels(i):
-        s = ds.signals(int(i))
-        return tuple(np.asarray(s[ch.index(c)], float) for c in ("acceleration_m_s2", "tach_v", "speed_rpm"))
-
-    def pinion(x, tach, rpm):
-        return recording_tsas(x, ds.fs_hz, teeth, tach_v=tach, rpm=rpm, tsa_angle=angle)[0]
+    def pinion(i):
+        return stored_recording_tsas(ds.signals(int(i)), ch, ds.fs_hz, teeth, angle)[0]
 
     rows = []
     for (unit, *_), mp in man.groupby(["unit_id", *OPERATING_POINT], sort=True):
-        base = tsa_baseline([pinion(*channels(i)) for i in mp.index[mp.baseline.astype(bool)]])
+        base = tsa_baseline([pinion(i) for i in mp.index[mp.baseline.astype(bool)]])
         for i, r in mp[~mp.baseline.astype(bool)].iterrows():
-            wd = whitened_difference(pinion(*channels(i)), base, z)
+            wd = whitened_difference(pinion(i), base, z)
             rows.append({"recording_id": r.recording_id, "unit": unit, "point": tuple(r[k] for k in OPERATING_POINT),
                          "grade": int(r.grade), "snr_db": float(r.snr_db), "tooth": int(r.faulty_tooth),
                          "white": wd.white, "noise": wd.noise, "gain": wd.transfer_gain, "base": base.spectrum})

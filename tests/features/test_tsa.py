@@ -303,3 +303,19 @@ def test_tsa_residual_image_is_noise_referenced_and_shows_the_faulty_tooth():
     assert 13 <= col <= 16 and f.max() > h.max() + 10
     # no noise estimate (one revolution): zeros, not an error
     assert not tsa_residual_image(_revolutions(1, spr), Z, n_freq=8, n_time=8).any()
+
+
+def test_white_orders_is_the_residual_in_noise_units_whatever_the_scaling():
+    """white_orders: Y_k / sqrt(N_k) on the non-mesh orders and 0 at order 0, the mesh orders
+    and Nyquist; the same from residual_spectrum's scaled spectrum (rfft / spr, noise / spr²)
+    as whitened_residual's, and noise-like (unit mean power) for a healthy perfect gear."""
+    from gearml.features.tsa import residual_spectrum, white_orders, whitened_residual
+    spr = Z * 64
+    tsa = _revolutions(40, spr, sigma=0.3, seed=4)
+    spec = residual_spectrum(tsa, Z)
+    w = white_orders(spec.spectrum, spec.noise, spec.nonmesh)
+    np.testing.assert_allclose(w, whitened_residual(tsa, Z).white, rtol=1e-12, atol=1e-12)
+    k = np.arange(w.size)
+    assert np.all(w[(k == 0) | (k % Z == 0) | (k == spr // 2)] == 0)
+    assert np.mean(np.abs(w[spec.nonmesh]) ** 2) == pytest.approx(1.0, rel=0.1)
+    np.testing.assert_allclose(white_orders(7.0 * spec.spectrum, 49.0 * spec.noise, spec.nonmesh), w, rtol=1e-12)

@@ -51,7 +51,7 @@ from gearml.physics.geometry import gear_pair_preset
 
 __all__ = ["BASELINE_COLUMNS", "OPERATING_POINT", "baseline_table", "modulation_coefficient_table",
            "modulation_table", "DEFAULT_FEATURES", "FeatureConfig", "cache_key", "feature_key", "feature_table", "image_cache", "recording_images",
-           "recording_scalar_features", "iter_recording_images", "window_bounds"]
+           "recording_scalar_features", "iter_recording_images", "stored_recording_tsas", "window_bounds"]
 
 #: The default ``features`` mapping (:class:`FeatureConfig`'s defaults).
 DEFAULT_FEATURES = to_dict(FeatureConfig())
@@ -229,10 +229,12 @@ def _image_shard(root: str, shard: str, rows: list[dict], feats: FeatureConfig, 
     return np.concatenate(images), index
 
 
-def _recording_tsas(sig, channels: list[str], fs: float, feats: FeatureConfig, teeth: tuple[int, int]):
-    """Pinion and wheel TSAs of one stored recording (:func:`gearml.features.baseline.recording_tsas`)."""
+def stored_recording_tsas(sig, channels: list[str], fs_hz: float, teeth: tuple[int, int], tsa_angle: str):
+    """Pinion and wheel TSAs of one stored recording: ``sig`` its (n_channels, n_samples)
+    array (``Dataset.signals``) with channel names ``channels`` (acceleration, tach and speed
+    read from it), sampled at ``fs_hz``; :func:`gearml.features.baseline.recording_tsas`."""
     acc, tach, rpm = (np.asarray(sig[channels.index(c)], float) for c in ("acceleration_m_s2", "tach_v", "speed_rpm"))
-    return recording_tsas(acc, fs, teeth, tach_v=tach, rpm=rpm, tsa_angle=feats.tsa_angle)
+    return recording_tsas(acc, fs_hz, teeth, tach_v=tach, rpm=rpm, tsa_angle=tsa_angle)
 
 
 def _tsa_reader(root: str, feats: FeatureConfig, teeth: tuple[int, int], channels: list[str], fs: float):
@@ -244,7 +246,8 @@ def _tsa_reader(root: str, feats: FeatureConfig, teeth: tuple[int, int], channel
     def tsa_of(r):
         if r["recording_id"] not in tsas:
             arr = shards.setdefault(r["shard"], np.load(Path(root) / r["shard"], mmap_mode="r"))
-            tsas[r["recording_id"]] = _recording_tsas(arr[r["shard_row"]], channels, fs, feats, teeth)
+            tsas[r["recording_id"]] = stored_recording_tsas(arr[r["shard_row"]], channels, fs, teeth,
+                                                               feats.tsa_angle)
         return tsas[r["recording_id"]]
     return tsa_of
 

@@ -82,7 +82,7 @@ import numpy as np
 
 from gearml.common.checks import positive_int, require
 from gearml.features.baseline import whitened_difference
-from gearml.features.tsa import residual_spectrum
+from gearml.features.tsa import residual_spectrum, white_orders
 
 __all__ = ["BUMP_CENTRES_MESH_PERIODS", "BUMP_WIDTH_MESH_PERIODS", "COLD_MODULATION_KEYS", "MODULATION_KEYS", "N_BUMPS",
            "ModulationSubspace", "modulation_basis", "modulation_coefficients", "modulation_functions",
@@ -380,7 +380,7 @@ def _cold_inputs(pinion_tsa, teeth: int):
     k = spec.spectrum.size - 1
     keep = spec.nonmesh[1:k]
     noise = spec.noise[1:k]
-    return np.where(keep, spec.spectrum[1:k] / np.sqrt(noise), 0.0), spec.spectrum, noise, keep
+    return white_orders(spec.spectrum[1:k], noise, keep), spec.spectrum, noise, keep
 
 
 def cold_modulation_statistics(pinion_tsa, teeth: int, subspace: ModulationSubspace) -> dict:

@@ -81,6 +81,7 @@ __all__ = [
     "ResidualSpectrum",
     "WhitenedResidual",
     "residual_spectrum",
+    "white_orders",
     "whitened_residual",
     "envelope_spectrum",
     "fm4",
@@ -531,6 +532,13 @@ def _tsa_noise_spectrum(result: TSAResult, z: int):
     return Y, np.where(noise > 0, noise, np.min(noise[noise > 0])), nonmesh
 
 
+def white_orders(spectrum, noise, nonmesh) -> np.ndarray:
+    """``spectrum / sqrt(noise)`` on the ``nonmesh`` orders, 0 elsewhere: each order of a TSA
+    residual in units of the noise amplitude left in it (any common scaling of ``spectrum``
+    and ``sqrt(noise)`` cancels)."""
+    return np.where(nonmesh, spectrum / np.sqrt(noise), 0.0)
+
+
 class ResidualSpectrum(NamedTuple):
     """The TSA's order spectrum and the noise power left in each order
     (:func:`residual_spectrum`), in :func:`gearml.features.baseline.tsa_spectrum`'s scaling."""
@@ -580,7 +588,7 @@ def whitened_residual(result: TSAResult, teeth: int) -> WhitenedResidual | None:
     shape = np.interp(k, mesh, np.abs(Y[mesh]) ** 2)
     shape = np.convolve(shape, np.ones(4 * z) / (4 * z), mode="same")   # +-2 mesh harmonics
     shape = shape / shape.max() if shape.max() > 0 else np.ones_like(shape)
-    return WhitenedResidual(np.where(nonmesh, Y / np.sqrt(noise), 0.0), np.sqrt(shape), result.samples_per_rev)
+    return WhitenedResidual(white_orders(Y, noise, nonmesh), np.sqrt(shape), result.samples_per_rev)
 
 
 def tsa_residual_image(result: TSAResult, teeth: int, *, n_freq: int = 64, n_time: int = 64,
@@ -601,7 +609,7 @@ def tsa_residual_image(result: TSAResult, teeth: int, *, n_freq: int = 64, n_tim
     if spec is None:
         return np.zeros((n_freq, n_time), np.float32)
     Y, noise, nonmesh = spec
-    white = np.fft.irfft(np.where(nonmesh, Y / np.sqrt(noise), 0.0), n=spr) * math.sqrt(spr / 2.0)
+    white = np.fft.irfft(white_orders(Y, noise, nonmesh), n=spr) * math.sqrt(spr / 2.0)
     wl = min(int(window_len), spr // 4)
     wrapped = np.concatenate([white[-wl // 2:], white, white[:wl // 2]])   # circular in angle
     img = spectrogram_image(wrapped, float(spr), n_freq=n_freq, n_time=n_time, window_len=wl,
