@@ -22,7 +22,8 @@ UNSET = {"dynamics.bearing_stiffness_scale_range", "dynamics.gear_mass_scale_ran
          "units", "units.operating_points", "units.speed_range_rpm", "units.torque_range_nm",
          "sensor.second_stage", "sensor.path", "sensor.shaft",
          *(f"sensor.path.{k}" for k in ("housing_mass_kg", "mount_stiffness_n_per_m", "damping_ratio", "drive",
-                                        "natural_frequency_range_hz", "damping_range")),
+                                        "natural_frequency_range_hz", "damping_range", "n_modes",
+                                        "relative_mass_range")),
          "errors.pinion_grade", "errors.wheel_grade",
          "executor.n_jobs", "executor.address", "executor.n_workers"}
 
