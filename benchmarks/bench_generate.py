@@ -18,6 +18,7 @@ loading, excludes nothing).
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -46,13 +47,15 @@ def _fleet() -> None:
         t_one, _ = _run([f"data_root={tmp}/one", "experiment=fleet", "units.n_units=20", "executor.n_jobs=1",
                          "plots=false"])
         t_all, rss = _run([f"data_root={tmp}/all", "experiment=fleet", "executor.n_jobs=-1", "plots=false"])
+        # the content hash, so a run also shows whether the libraries moved the bytes
+        content = json.loads((Path(tmp) / "all" / "datasets" / "fleet" / "dataset.json").read_text())["content_hash"]
     n, n_one = 19200, 20 * 24
     print(f"fleet ({n} x 2 s @ 10 kHz): all cores {t_all / 60:.1f} min ({n / t_all:.1f} rec/s, target <= 30 min); "
           f"one process on {n_one} recordings {n_one / t_one:.1f} rec/s; speed-up {(n / t_all) / (n_one / t_one):.2f}x; "
           f"peak RSS of the main process {rss:.0f} MiB")
     print(f"RESULT fleet_wall_min={t_all / 60:.1f} fleet_rec_per_s={n / t_all:.1f} "
           f"one_process_rec_per_s={n_one / t_one:.1f} parallel_speedup={(n / t_all) / (n_one / t_one):.2f} "
-          f"load_after={os.getloadavg()[0]:.1f}")
+          f"load_after={os.getloadavg()[0]:.1f} fleet_content_hash={content}")
 
 
 def main() -> None:

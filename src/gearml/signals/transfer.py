@@ -165,10 +165,10 @@ class ForcePath:
 class ModalForcePath:
     """Several housing modes read by one accelerometer: the modal superposition of
     :class:`ForcePath` modes driven by the same force,
-    ``H(s) = N(s) Σ_r 1 / (m_r s² + c_r s + k_r)`` (Ewins, *Modal Testing*, 2000, Sec. 2.7:
-    a receptance is the sum of its modes' SDOF terms; ``m_r`` here is mode ``r``'s modal mass
-    seen from the pinion bearing and read at the accelerometer, ``1 / (φ_r(a) φ_r(p))`` for
-    mass-normalised shapes). Every mode is taken with the same sign of ``φ_r(a) φ_r(p)``
+    ``H(s) = N(s) Σ_r 1 / (m_r s² + c_r s + k_r)`` (Ewins, *Modal Testing: Theory, Practice
+    and Application*, 2nd ed., 2000, ch. 2: a receptance is the sum of its modes' SDOF
+    terms); ``m_r`` here is mode ``r``'s modal mass seen from the pinion bearing and read at
+    the accelerometer, ``1 / (φ_r(a) φ_r(p))`` for mass-normalised shapes. Every mode is taken with the same sign of ``φ_r(a) φ_r(p)``
     (an ASSUMPTION: the accelerometer's place on the casing, and so the signs, is unknown).
 
     A casing has more than one mode in the mesh band; one SDOF mode passes either the mesh
