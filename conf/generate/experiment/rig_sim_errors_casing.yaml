@@ -13,8 +13,8 @@
 #     32x harmonic is 0.24 of the mean stiffness, 64x 0.15).
 # Both are uncertainty drawn where the rig's drawings are missing, not a fitted model.
 # replicates 16 (960 recordings, 480 healthy; ~5.5 min on 2 cores): the realism check reads
-# the 5 and 95 % quantiles, and with 120 healthy recordings the 95 % quantile of the 32x line
-# fraction moved between 0.19 and 0.31 from one draw of the housing modes to another.
+# the 5 and 95 % quantiles; with 120 healthy recordings (replicates 4) the 95 % quantile of the
+# 32x line fraction rests on its top 6 (0.186 there, 0.245 with 16 replicates).
 defaults:
   - rig_sim_errors_housing
 name: rig_sim_errors_casing
