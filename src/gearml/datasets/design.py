@@ -96,6 +96,15 @@ def _range(key, value, lo=None, hi=None):
     return a, b
 
 
+def _open_range(key, value, lo: float, hi: float | None = None, why: str = "") -> tuple[float, float]:
+    """A checked [low, high] setting (:func:`_range`) strictly inside (``lo``, ``hi``): both
+    bounds excluded (``hi`` None: no upper bound); ``why`` is the message when one is not."""
+    a, b = _range(key, value, lo, hi)
+    if a <= lo or (hi is not None and b >= hi):
+        _fail(key, _shown(value), why)
+    return float(a), float(b)
+
+
 def _pair(key, value, lo=None, hi=None) -> tuple:
     """A checked [low, high] setting (:func:`_range`), kept as the tuple of the numbers given."""
     _range(key, value, lo, hi)
@@ -258,14 +267,10 @@ class FaultsConfig:
                       "must be [0, 0] (healthy) or strictly positive")
             grades.append(dataclasses.replace(g, area_fraction=tuple(g.area_fraction)))
         object.__setattr__(self, "grades", tuple(grades))
-        r_lo, _ = _range("faults.pit_radius_m", self.pit_radius_m, 0.0)
-        if r_lo <= 0:
-            _fail("faults.pit_radius_m", _shown(self.pit_radius_m), "radii must be positive")
+        _open_range("faults.pit_radius_m", self.pit_radius_m, 0.0, why="radii must be positive")
         object.__setattr__(self, "pit_radius_m", tuple(self.pit_radius_m))
         _num("faults.pit_radius_jitter", self.pit_radius_jitter, 0.0, 0.9)
-        d_lo, _ = _range("faults.pit_depth_m", self.pit_depth_m, 0.0)
-        if d_lo <= 0:
-            _fail("faults.pit_depth_m", _shown(self.pit_depth_m), "depths must be positive")
+        _open_range("faults.pit_depth_m", self.pit_depth_m, 0.0, why="depths must be positive")
         object.__setattr__(self, "pit_depth_m", tuple(self.pit_depth_m))
         if not self.grades and not self.broken_tooth.enabled:
             _fail("faults.grades", list(self.grades),
@@ -452,16 +457,12 @@ class PathConfig:
         if res["drive"] not in DRIVES:
             _fail("sensor.path.drive", res["drive"], f"must be one of {list(DRIVES)}")
         if self.natural_frequency_range_hz is not None:
-            lo, _ = _range("sensor.path.natural_frequency_range_hz", self.natural_frequency_range_hz, 0.0)
-            if lo <= 0.0:
-                _fail("sensor.path.natural_frequency_range_hz", _shown(self.natural_frequency_range_hz),
-                      "must be positive frequencies (Hz)")
-            object.__setattr__(self, "natural_frequency_range_hz", tuple(float(v) for v in self.natural_frequency_range_hz))
+            object.__setattr__(self, "natural_frequency_range_hz", _open_range(
+                "sensor.path.natural_frequency_range_hz", self.natural_frequency_range_hz, 0.0,
+                why="must be positive frequencies (Hz)"))
         if self.damping_range is not None:
-            lo, hi = _range("sensor.path.damping_range", self.damping_range, 0.0, 1.0)
-            if lo <= 0.0 or hi >= 1.0:
-                _fail("sensor.path.damping_range", _shown(self.damping_range), "must lie in (0, 1)")
-            object.__setattr__(self, "damping_range", tuple(float(v) for v in self.damping_range))
+            object.__setattr__(self, "damping_range", _open_range(
+                "sensor.path.damping_range", self.damping_range, 0.0, 1.0, why="must lie in (0, 1)"))
         if self.n_modes is not None:
             if isinstance(self.n_modes, bool) or not isinstance(self.n_modes, int) or self.n_modes < 1:
                 _fail("sensor.path.n_modes", self.n_modes, "must be an integer >= 1")
@@ -469,11 +470,8 @@ class PathConfig:
                 _fail("sensor.path.n_modes", self.n_modes,
                       "more than one mode needs sensor.path.natural_frequency_range_hz to draw them from")
         if self.relative_mass_range is not None:
-            lo, _ = _range("sensor.path.relative_mass_range", self.relative_mass_range, 0.0)
-            if lo <= 0.0:
-                _fail("sensor.path.relative_mass_range", _shown(self.relative_mass_range),
-                      "must be positive factors")
-            object.__setattr__(self, "relative_mass_range", tuple(float(v) for v in self.relative_mass_range))
+            object.__setattr__(self, "relative_mass_range", _open_range(
+                "sensor.path.relative_mass_range", self.relative_mass_range, 0.0, why="must be positive factors"))
 
     def given(self) -> dict:
         """The settings given (not null), as the config wrote them."""

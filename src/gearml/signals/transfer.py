@@ -168,8 +168,9 @@ class ModalForcePath:
     ``H(s) = N(s) Σ_r 1 / (m_r s² + c_r s + k_r)`` (Ewins, *Modal Testing: Theory, Practice
     and Application*, 2nd ed., 2000, ch. 2: a receptance is the sum of its modes' SDOF
     terms); ``m_r`` here is mode ``r``'s modal mass seen from the pinion bearing and read at
-    the accelerometer, ``1 / (φ_r(a) φ_r(p))`` for mass-normalised shapes. Every mode is taken with the same sign of ``φ_r(a) φ_r(p)``
-    (an ASSUMPTION: the accelerometer's place on the casing, and so the signs, is unknown).
+    the accelerometer, ``1 / (φ_r(a) φ_r(p))`` for mass-normalised shapes. Every mode is
+    taken with the same sign of ``φ_r(a) φ_r(p)`` (an ASSUMPTION: the accelerometer's place
+    on the casing, and so the signs, is unknown).
 
     A casing has more than one mode in the mesh band; one SDOF mode passes either the mesh
     line (a mode near the mesh frequency) or the impacts (a mode near the gear-body mode),
@@ -210,10 +211,7 @@ class ModalForcePath:
     def apply(self, accel_m_s2, fs_hz: float, *, axis: int = -1) -> np.ndarray:
         """Housing acceleration (m/s²): the sum of the modes' outputs (each as
         :meth:`ForcePath.apply`, causal, from rest)."""
-        out = self.modes[0].apply(accel_m_s2, fs_hz, axis=axis)
-        for m in self.modes[1:]:
-            out = out + m.apply(accel_m_s2, fs_hz, axis=axis)
-        return out
+        return sum(m.apply(accel_m_s2, fs_hz, axis=axis) for m in self.modes)
 
 
 def _seed_rig() -> ForcePath:
